@@ -158,7 +158,7 @@ def build_and_solve(case, n_el_per_link: int, steps: int, shear_factor: float = 
 
 
 def deviation(case, t, rE):
-    from om_flexarm.trajectory import forward_kinematics
+    from om_flexarm.model.trajectory import forward_kinematics
     traj = case.make_trajectory()
     lengths = [l.length_m for l in case.links]
     rigid = forward_kinematics(lengths, traj.joint_motion(t)[0])[:, -1, :]

@@ -88,7 +88,7 @@ def required_step(overrides, case_path=PAPER_CASE, default=1e-4) -> float:
     """Largest max_step_s accepted by the rk4 stability check (the bound its error message states)."""
     import om_flexarm as of
     case = of.load_case(case_path, list(overrides) + ["simulation.n_time_points=2"])
-    dyn = __import__("om_flexarm.dynamics", fromlist=["ArmDynamics"]).ArmDynamics(case.arm())
+    dyn = __import__("om_flexarm.model.dynamics", fromlist=["ArmDynamics"]).ArmDynamics(case.arm())
     omega = max(float(inv.modes.omega_rad_s.max()) for inv in dyn.links if inv.n_modes)
     return min(default, 0.95 * 2.5 / omega)
 

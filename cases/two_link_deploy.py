@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 import om_flexarm
-from om_flexarm.components.arm_design_group import AGGREGATIONS
+from om_flexarm.components import AGGREGATIONS
 
 HERE = Path(__file__).resolve().parent
 

@@ -2,18 +2,23 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
-from pathlib import Path
-
+from . import simulate
 from .case import CaseError, case_reference_markdown, load_case
-from .components.arm_design_group import AGGREGATIONS
-from .problem import DERIVATIVES
-from .recording import RecorderExistsError
-from .simulate import SimulationError
+from .components import AGGREGATIONS, DEFAULT_AGGREGATION, DERIVATIVES
+from .components.aggregations import aggregation_help
+from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot_runs
+from .model import SimulationError
+from .problem import RecorderExistsError, RecordingPathError, build_problem, run_problem
+from .reproduction import run_table1, table1_text, write_reproduction
 
 EXAMPLES = {
     "simulate": """examples:
@@ -78,12 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
                    epilog=EXAMPLES["case-reference"], formatter_class=argparse.RawDescriptionHelpFormatter)
 
     p = sub.add_parser("optimize", help="minimum-weight design of a case (SLSQP)",
-                       epilog=EXAMPLES["optimize"], formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EXAMPLES["optimize"] + "\n\naggregations (--aggregation):\n" + aggregation_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_case_arguments(p)
     _add_optimizer_arguments(p)
-    p.add_argument("--aggregation", choices=AGGREGATIONS, default="mcc",
-                   help="equivalent constraints: most critical (mcc, default), mcc-refined, "
-                        "Kreisselmeier-Steinhauser (ks) or every time point (all)")
+    p.add_argument("--aggregation", choices=tuple(AGGREGATIONS), default=DEFAULT_AGGREGATION, metavar="NAME",
+                   help=f"equivalent time-independent constraints, default {DEFAULT_AGGREGATION}; one of "
+                        f"{', '.join(AGGREGATIONS)} (each described below)")
     p.add_argument("--rho", type=float, default=50.0, help="KS aggregation factor c (default 50)")
     p.add_argument("--record", default=None, metavar="FILE.sql",
                    help="record the run to this SQLite file (an existing file is refused, see --overwrite)")
@@ -138,9 +143,6 @@ def _add_optimizer_arguments(p):
 
 
 def cmd_optimize(args) -> int:
-    import tempfile
-    from pathlib import Path
-    from .problem import build_problem, run_problem
     case = load_case(args.case, args.overrides)
     with tempfile.TemporaryDirectory() as tmp:
         record = args.record if args.record else str(Path(tmp) / "run.sql")
@@ -148,8 +150,6 @@ def cmd_optimize(args) -> int:
                              recorder=record, tol=args.tol, maxiter=args.maxiter,
                              progress=not (args.quiet or args.json), overwrite=args.overwrite)
         if args.quiet or args.json:     # OpenMDAO prints 'Optimization FAILED ...' itself; the result says it
-            import contextlib
-            import io
             with contextlib.redirect_stdout(io.StringIO()):
                 result = run_problem(prob)
         else:
@@ -177,8 +177,6 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_table1(args) -> int:
-    import tempfile
-    from .reproduction import run_table1, table1_text, write_reproduction
     case = load_case(args.case, args.overrides)
     doc = Path(args.doc)
     figures = Path(args.figures_dir) if args.figures_dir else doc.parent / "figures" / doc.stem
@@ -200,7 +198,6 @@ def cmd_table1(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plots import plot_runs
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(args.files):
         raise CaseError(f"--labels: expected {len(args.files)} labels, got {len(labels)}")
@@ -209,7 +206,6 @@ def cmd_plot(args) -> int:
             raise CaseError(f"{f}: no such recording file")
     for path in plot_runs(args.files, args.out_dir, labels=labels):
         print(path)
-    from .arm_plots import arm_figures_of_recording
     for f, label in zip(args.files, labels or [None] * len(args.files)):
         for path in arm_figures_of_recording(f, args.out_dir, gif=args.gif, scale=args.scale, label=label):
             print(path)
@@ -217,7 +213,6 @@ def cmd_plot(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    from .arm_plots import arm_figures
     case = load_case(args.case, args.overrides)
     d = case.initial_diameters_m if args.diameters_mm is None else args.diameters_mm
     if len(d) != len(case.initial_diameters_m):
@@ -230,7 +225,6 @@ def cmd_animate(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .api import simulate
     case = load_case(args.case, args.overrides)
     response = simulate(case, args.diameters_mm)
     summary = response.summary()
@@ -269,7 +263,7 @@ def main(argv=None) -> int:
             return cmd_plot(args)
         if args.command == "animate":
             return cmd_animate(args)
-    except (CaseError, SimulationError, RecorderExistsError) as exc:
+    except (CaseError, SimulationError, RecorderExistsError, RecordingPathError, RecordingError) as exc:
         print(f"om-flexarm: error: {exc}", file=sys.stderr)
         return 2
     return 1

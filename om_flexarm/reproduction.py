@@ -10,9 +10,14 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
+from . import simulate
 from .case import Case
-from .plots import plot_runs, run_label
+from .figures import plot_runs, run_label
 from .problem import OptimizationResult, build_problem, run_problem
+
+FIG3_POINT = "L2E2N1-top"   # the paper's Fig. 3: link 2, element 2, node 1 = the middle of link 2, top fibre
 
 # Table 1 of the paper: weight (N), D11, D12, D21, D22 (mm), number of iterations
 PAPER_TABLE1 = {
@@ -83,9 +88,6 @@ def table1_text(results: dict[str, OptimizationResult]) -> str:
 
 def verdict_lines(results: dict[str, OptimizationResult], case: Case) -> list[str]:
     """The reproduction targets, checked, and the diagnostic that explains the gap."""
-    import numpy as np
-
-    from .api import simulate
     lines = ["## Targets", ""]
     for label, r in results.items():
         paper_label = COMPARED_WITH.get(label, label)
@@ -119,9 +121,6 @@ def verdict_lines(results: dict[str, OptimizationResult], case: Case) -> list[st
 
 def deviation_peaks(case: Case, diameters_mm, count: int = 3):
     """The ``count`` highest local maxima of delta(t) at a design: [(t_s, delta_m), ...]."""
-    import numpy as np
-
-    from .api import simulate
     r = simulate(case, np.asarray(diameters_mm) * 1e-3)
     d = r.deviation_m
     peaks = [i for i in range(1, len(d) - 1) if d[i] >= d[i - 1] and d[i] >= d[i + 1]]
@@ -161,7 +160,7 @@ def write_reproduction(results: dict[str, OptimizationResult], case: Case, doc_p
     doc_path = Path(doc_path)
     figures_dir = Path(figures_dir)
     paths = [r.recorder for r in results.values()]
-    figures = plot_runs(paths, figures_dir, case, labels=list(results))
+    figures = plot_runs(paths, figures_dir, case, labels=list(results), stress_point=FIG3_POINT)
     rel = [Path(f).resolve().relative_to(doc_path.parent.resolve()) if Path(f).resolve().is_relative_to(
         doc_path.parent.resolve()) else Path(f).resolve() for f in figures]
     s = case.simulation

@@ -149,9 +149,9 @@ def run_checks(cache):
     import test_rigid_limit as tr
     import test_energy as te
     import test_spinup as ts
-    from om_flexarm.dynamics import ArmDynamics
-    from om_flexarm.invariants import link_invariants
-    from om_flexarm.simulate import SimulationError
+    from om_flexarm.model.dynamics import ArmDynamics
+    from om_flexarm.model.invariants import link_invariants
+    from om_flexarm.model.integration import SimulationError
 
     c = {}
 

@@ -3,7 +3,7 @@ import numpy as np
 import openmdao.api as om
 import pytest
 
-from om_flexarm import aggregation as agg
+from om_flexarm import constraints as agg
 
 
 def _random_g(seed=0, n_c=5, n_t=41):

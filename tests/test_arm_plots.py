@@ -7,12 +7,12 @@ import pytest
 from PIL import Image
 
 import om_flexarm as fa
-from om_flexarm.aggregation import constraint_histories, mcc
+from om_flexarm.constraints import constraint_histories, mcc
 from om_flexarm.cli import main
-from om_flexarm.dynamics import ArmDynamics
-from om_flexarm.filmstrip import animation_gif, snapshot_indices
-from om_flexarm.margin_map import margins
-from om_flexarm.shapes import arm_shape, auto_scale
+from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.figures.filmstrip import animation_gif, snapshot_indices
+from om_flexarm.figures.margin_map import margins
+from om_flexarm.model.shapes import arm_shape, auto_scale
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")

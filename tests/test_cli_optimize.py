@@ -25,8 +25,8 @@ def test_optimize_json_then_plot(tmp_path, capsys, monkeypatch):
     assert len(out["diameters_mm"]) == 4
     assert main(["plot", str(record), "--out-dir", str(tmp_path / "figs")]) == 0
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [
-        "fig2_design_history.png", "fig3_stress_link2_middle_top.png", "fig4_deviation.png",
-        "ks10_filmstrip.png", "ks10_margin_map.png"]
+        "fig2_design_history.png", f"fig3_stress_{out['critical_stress_point']}.png", "fig4_deviation.png",
+        "ks10_filmstrip.png", "ks10_margin_map.png"]      # Fig. 3 at the optimum's most stressed point
     assert sorted(p.name for p in tmp_path.iterdir()) == ["figs", "ks10.sql"]     # no litter
 
 
@@ -61,10 +61,13 @@ def test_run_script_model_components_and_connections(tmp_path, monkeypatch):
     prob.final_setup()
     data = _get_viewer_data(prob)
     names = [child["name"] for child in data["tree"]["children"] if child.get("type") != "filler"]
-    assert names[:5] == ["design", "geometry", "simulation", "histories", "aggregate"]
+    # the paper's steps in order: geometry/mass, dynamic simulation, recovery, constraint histories, aggregation
+    assert names[:6] == ["design", "geometry", "simulation", "recovery", "histories", "aggregate"]
     connections = {(c["src"], c["tgt"]) for c in data["connections_list"]}
-    assert {("design.D", "geometry.D"), ("design.D", "simulation.D"), ("simulation.stress", "histories.stress"),
-            ("simulation.deviation", "histories.deviation"), ("histories.g", "aggregate.g")} <= connections
+    assert {("design.D", "geometry.D"), ("design.D", "simulation.D"), ("geometry.c", "recovery.c"),
+            ("simulation.theta", "recovery.theta"), ("simulation.nodal_displacements", "recovery.nodal_displacements"),
+            ("recovery.stress", "histories.stress"), ("recovery.deviation", "histories.deviation"),
+            ("histories.g", "aggregate.g")} <= connections
 
 
 @pytest.mark.slow
@@ -72,5 +75,5 @@ def test_table1_command(tmp_path, capsys):
     doc = tmp_path / "reproduction.md"
     assert main(["table1", CASE, "--doc", str(doc), "--quiet"]) == 0
     text = doc.read_text()
-    assert "| MCC | ours |" in text and "fig3_stress_link2_middle_top.png" in text
+    assert "| MCC | ours |" in text and "fig3_stress_L2E2N1-top.png" in text
     assert (tmp_path / "figures" / "reproduction" / "fig4_deviation.png").is_file()

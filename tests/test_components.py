@@ -5,10 +5,11 @@ import pytest
 from openmdao.utils.assert_utils import assert_check_partials
 
 import om_flexarm as fa
-from om_flexarm.components import ArmSimulation, ConstraintHistories, MostCritical, SectionGeometry
+import om_flexarm.model
+from om_flexarm.components import ArmSimulation, ConstraintHistories, MostCritical, ResponseRecovery, SectionGeometry
 from om_flexarm.components import arm_simulation
-from om_flexarm.sections import Tube
-from om_flexarm.simulate import SimulationError
+from om_flexarm.model.sections import Tube
+from om_flexarm.model.integration import SimulationError
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 D_MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
@@ -60,16 +61,53 @@ def test_most_critical_partials(refined):
     assert_check_partials(prob.check_partials(method="cs", out_stream=None), atol=1e-8, rtol=1e-8)
 
 
-def test_arm_simulation_matches_the_core():
-    case = fa.load_case(CASE)
-    prob = _one(ArmSimulation(case=case), D=D_MCC)
+def _simulation_and_recovery(case, **sim_options):
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("geometry", SectionGeometry(case=case))
+    prob.model.add_subsystem("simulation", ArmSimulation(case=case, **sim_options))
+    prob.model.add_subsystem("recovery", ResponseRecovery(case=case))
+    prob.model.connect("geometry.c", "recovery.c")
+    for name in ("theta", "nodal_displacements", "failed"):
+        prob.model.connect(f"simulation.{name}", f"recovery.{name}")
+    prob.setup(force_alloc_complex=True)
+    prob.set_val("geometry.D", D_MCC)
+    prob.set_val("simulation.D", D_MCC)
+    prob.run_model()
+    return prob
+
+
+@pytest.mark.parametrize("path", [CASE, "cases/two_link_deploy.toml"])
+def test_simulation_and_recovery_match_the_core(path):
+    """The paper's two steps as two components give the core's response (a different code path: modal
+    stress matrices and dyn.frames in the core, nodal gathers and the tip chain in the components)."""
+    case = fa.load_case(path)
+    prob = _simulation_and_recovery(case)
     response = fa.simulate(case, D_MCC)
-    np.testing.assert_array_equal(prob.get_val("deviation"), response.deviation_m)
-    np.testing.assert_array_equal(prob.get_val("stress"), response.stress_Pa)
-    np.testing.assert_array_equal(prob.get_val("t"), response.t_s)
-    assert prob.get_val("max_deviation")[0] == response.max_deviation_m
-    assert prob.get_val("failed")[0] == 0.0
-    assert prob.model.c.stress_labels == response.stress_labels
+    np.testing.assert_allclose(prob.get_val("recovery.deviation"), response.deviation_m, rtol=1e-10, atol=1e-16)
+    np.testing.assert_allclose(prob.get_val("recovery.stress"), response.stress_Pa, rtol=1e-10, atol=1e-6)
+    np.testing.assert_array_equal(prob.get_val("simulation.t"), response.t_s)
+    np.testing.assert_allclose(prob.get_val("recovery.end_effector"),
+                               fa.model.ArmDynamics(case.arm(D_MCC)).end_effector(response.theta_rad, response.eta),
+                               rtol=0, atol=1e-14)
+    assert prob.get_val("recovery.max_deviation")[0] == pytest.approx(response.max_deviation_m, rel=1e-12)
+    assert prob.get_val("simulation.failed")[0] == 0.0
+    assert prob.model.recovery.stress_labels == response.stress_labels
+
+
+@pytest.mark.parametrize("mode", ["position", "displacement"])
+def test_recovery_partials_by_complex_step(mode):
+    case = fa.load_case(CASE, [f"simulation.deviation={mode!r}".replace("'", '"'), "simulation.n_time_points=21",
+                               "links.*.n_elements=4"])
+    rng = np.random.default_rng(3)
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("recovery", ResponseRecovery(case=case), promotes=["*"])
+    prob.setup(force_alloc_complex=True)
+    n_t, n_u = 21, case.n_nodal_dofs
+    prob.set_val("theta", np.radians([120.0, -150.0]) + rng.normal(0, 0.3, (n_t, 2)))
+    prob.set_val("nodal_displacements", rng.normal(0, 1e-3, (n_t, n_u)))
+    prob.set_val("c", rng.uniform(0.01, 0.03, 8))
+    prob.run_model()
+    assert_check_partials(prob.check_partials(method="cs", out_stream=None), atol=1e-9, rtol=1e-9)
 
 
 def _failing(*args, **kwargs):
@@ -80,11 +118,11 @@ def test_failed_simulation_returns_penalty_values(monkeypatch):
     case = fa.load_case(CASE)
     monkeypatch.setattr(arm_simulation, "simulate_arm", _failing)
     with pytest.warns(RuntimeWarning, match="penalty"):
-        prob = _one(ArmSimulation(case=case, penalty_factor=10.0), D=D_MCC)
-    assert prob.get_val("failed")[0] == 1.0
-    assert prob.get_val("max_deviation")[0] == pytest.approx(10 * case.constraints.max_deviation_m)
-    assert prob.get_val("max_abs_stress")[0] == pytest.approx(10 * case.constraints.allowable_stress_Pa)
-    assert prob.model.c.n_failures == 1
+        prob = _simulation_and_recovery(case)
+    assert prob.get_val("simulation.failed")[0] == 1.0
+    assert prob.get_val("recovery.max_deviation")[0] == pytest.approx(10 * case.constraints.max_deviation_m)
+    assert prob.get_val("recovery.max_abs_stress")[0] == pytest.approx(10 * case.constraints.allowable_stress_Pa)
+    assert prob.model.simulation.n_failures == 1
 
 
 def test_failed_simulation_can_raise_analysis_error(monkeypatch):

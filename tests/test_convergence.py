@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.arm import Link
-from om_flexarm.invariants import link_invariants
-from om_flexarm.sections import GivenSection
+from om_flexarm.model.arm import Link
+from om_flexarm.model.invariants import link_invariants
+from om_flexarm.model.sections import GivenSection
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3

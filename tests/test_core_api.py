@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.dynamics import ArmDynamics
-from om_flexarm.simulate import simulate_arm
-from om_flexarm.trajectory import CartesianPath, cycloid
+from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.model.integration import simulate_arm
+from om_flexarm.model.trajectory import CartesianPath, cycloid
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 

@@ -14,8 +14,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import om_flexarm as fa
-from om_flexarm import kernel
-from om_flexarm.dynamics import ArmDynamics
+from om_flexarm.model import kernel
+from om_flexarm.model.dynamics import ArmDynamics
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3

@@ -13,7 +13,7 @@ import openmdao.api as om
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.components import arm_simulation
+from om_flexarm.components import ResponseRecovery, arm_simulation
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 # all diameters at the 5 mm lower bound, with gravity: the arm sags and the response is not finite
@@ -72,8 +72,10 @@ def test_ks_finite_for_large_rho_and_values_far_from_zero(rho, scale, monkeypatc
         stress, deviation = scale * sa * ramp, scale * dm * ramp[:, 0]
     else:             # every g far on the feasible side: stress 0, deviation g ~ +1e3
         stress, deviation = 0.0 * ramp, scale * dm * ramp[:, 0]
-    fake = dataclasses.replace(real, stress_Pa=stress, deviation_m=deviation)
-    monkeypatch.setattr(arm_simulation, "simulate_arm", lambda *a, **k: fake)
+    def fake_recovery(self, inputs, outputs):     # the recovery step returns the far-from-zero histories
+        outputs["stress"], outputs["deviation"] = stress, deviation
+        outputs["max_deviation"], outputs["max_abs_stress"] = np.max(deviation), np.max(np.abs(stress))
+    monkeypatch.setattr(ResponseRecovery, "compute", fake_recovery)
     prob = fa.build_problem(case, "ks", ks_rho=rho, recorder=None)
     prob.run_model()
     ks = prob.get_val("aggregate.KS").ravel()

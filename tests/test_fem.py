@@ -8,9 +8,9 @@ M L / (E I).  A uniformly distributed load q gives q L^4 / (8 E I) at the tip (c
 import numpy as np
 import pytest
 
-from om_flexarm.arm import Link
-from om_flexarm.invariants import link_matrices
-from om_flexarm.sections import GivenSection, Tube
+from om_flexarm.model.arm import Link
+from om_flexarm.model.invariants import link_matrices
+from om_flexarm.model.sections import GivenSection, Tube
 
 E, L = 72e9, 0.6
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm import kernel
-from om_flexarm.arm import Arm, Link
-from om_flexarm.dynamics import ArmDynamics
-from om_flexarm.sections import Tube
-from om_flexarm.simulate import SimulationOptions, simulate_arm
-from om_flexarm.trajectory import JointCycloidal
+from om_flexarm.model import kernel
+from om_flexarm.model.arm import Arm, Link
+from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.model.sections import Tube
+from om_flexarm.model.integration import SimulationOptions, simulate_arm
+from om_flexarm.model.trajectory import JointCycloidal
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 MCC_M = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from om_flexarm.arm import Link
-from om_flexarm.invariants import link_invariants, link_matrices
-from om_flexarm.modes import clamped_free_modes
-from om_flexarm.sections import GivenSection
+from om_flexarm.model.arm import Link
+from om_flexarm.model.invariants import link_invariants, link_matrices
+from om_flexarm.model.modes import clamped_free_modes
+from om_flexarm.model.sections import GivenSection
 
 E, RHO, L = 72e9, 2700.0, 0.6
 SEC = GivenSection(7.0e-4, 1.6e-7, 0.025)

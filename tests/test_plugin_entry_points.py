@@ -6,7 +6,7 @@ from importlib.metadata import entry_points
 import openmdao.api as om
 
 EXPECTED = {
-    "openmdao_component": {"SectionGeometry", "ArmSimulation", "ConstraintHistories", "MostCritical",
+    "openmdao_component": {"SectionGeometry", "ArmSimulation", "ResponseRecovery", "ConstraintHistories", "MostCritical",
                            "CriticalPoints", "InducedExponential", "ViolationIntegral"},
     "openmdao_group": {"ArmDesignGroup"},
 }

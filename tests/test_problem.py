@@ -10,11 +10,11 @@ import pytest
 from openmdao.utils.assert_utils import assert_check_totals
 
 import om_flexarm as fa
-from om_flexarm import aggregation as agg
+from om_flexarm import constraints as agg
 from om_flexarm.components import arm_simulation
-from om_flexarm.plots import plot_runs
+from om_flexarm.figures import plot_runs
 from om_flexarm.reproduction import run_table1, table1_markdown
-from om_flexarm.simulate import SimulationError
+from om_flexarm.model.integration import SimulationError
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 
@@ -80,15 +80,14 @@ def test_recording_reads_back_and_plots(table1, tmp_path):
     driver_cases = reader.list_cases("driver", recurse=False, out_stream=None)
     assert len(driver_cases) == r.model_evaluations            # one driver case per model evaluation
     last = reader.get_case(driver_cases[-1])
-    for name in ("design.D", "geometry.weight", "aggregate.KS", "simulation.max_deviation",
-                 "simulation.max_abs_stress"):
+    for name in ("design.D", "geometry.weight", "aggregate.KS", "recovery.max_deviation",
+                 "recovery.max_abs_stress"):
         assert name in last.outputs
     final = reader.get_case("final")
-    assert final.get_val("simulation.stress").shape == (case.simulation.n_time_points, 16)
+    assert final.get_val("recovery.stress").shape == (case.simulation.n_time_points, 16)
     assert final.get_val("geometry.weight")[0] == pytest.approx(r.weight_N)
-    files = plot_runs([x.recorder for x in results.values()], tmp_path, labels=list(results))
-    assert [f.name for f in files] == ["fig2_design_history.png", "fig3_stress_link2_middle_top.png",
-                                       "fig4_deviation.png"]
+    files = plot_runs([x.recorder for x in results.values()], tmp_path, labels=list(results), stress_point="L2E2N1-top")
+    assert [f.name for f in files] == ["fig2_design_history.png", "fig3_stress_L2E2N1-top.png", "fig4_deviation.png"]
     assert all(f.stat().st_size > 10_000 for f in files)
     text = table1_markdown(results)
     assert "| | paper | 15.719 | 54.266 |" in text

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from om_flexarm.cli import main
-from om_flexarm.progress import constraint_name, worst_constraint
+from om_flexarm.problem.progress import constraint_name, worst_constraint
 
 CASE = str(Path(__file__).resolve().parents[1] / "cases" / "two_link_deploy_horizontal.toml")
 LINE = re.compile(r"^  iter +(\d+)  evals +(\d+)  weight +([\d.]+) N  worst g ([+-][\d.]+) \((.+)\) +([\d.]+) s$")

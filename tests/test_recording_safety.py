@@ -12,7 +12,7 @@ import pytest
 
 import om_flexarm as fa
 from om_flexarm.cli import main
-from om_flexarm.recording import RecorderExistsError
+from om_flexarm.problem.recording import RecorderExistsError
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")

@@ -26,8 +26,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import om_flexarm as fa
-from om_flexarm.dynamics import ArmDynamics
-from om_flexarm.trajectory import forward_kinematics
+from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.model.trajectory import forward_kinematics
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 INITIAL = np.full(4, 0.05)

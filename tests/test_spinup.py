@@ -20,11 +20,11 @@ because the centrifugal softening -Omega^2 M then beats the elastic stiffness.
 import numpy as np
 import pytest
 
-from om_flexarm.arm import Arm, Link
-from om_flexarm.dynamics import ArmDynamics
-from om_flexarm.sections import GivenSection
-from om_flexarm.simulate import SimulationError, SimulationOptions, simulate_arm
-from om_flexarm.trajectory import JointFunctions
+from om_flexarm.model.arm import Arm, Link
+from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.model.sections import GivenSection
+from om_flexarm.model.integration import SimulationError, SimulationOptions, simulate_arm
+from om_flexarm.model.trajectory import JointFunctions
 
 L_M, EA, EI, RHOA, TS = 10.0, 2.8e7, 1.4e4, 1.2, 15.0
 E_PA = 7.0e10

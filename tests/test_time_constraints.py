@@ -6,10 +6,11 @@ import pytest
 from openmdao.utils.assert_utils import assert_check_partials
 
 import om_flexarm as fa
-from om_flexarm import aggregates, aggregation
+from om_flexarm import constraints as aggregates
+from om_flexarm import constraints as aggregation
 from om_flexarm.components import CriticalPoints, InducedExponential, ViolationIntegral
-from om_flexarm.critical_points import critical_points, interpolate, local_minima
-from om_flexarm.time_constraints import fine_grid_check
+from om_flexarm.constraints.critical_points import critical_points, interpolate, local_minima
+from om_flexarm.problem import fine_grid_check
 
 CASE = "cases/two_link_deploy_horizontal.toml"
 

@@ -1,22 +1,28 @@
-"""OpenMDAO components of om_flexarm: one ``om.ExplicitComponent`` per file, each a thin wrapper.
+"""OpenMDAO components of om_flexarm: one ``om.ExplicitComponent`` per file, each a thin wrapper of the core.
+
+In the order of the paper's steps (section 2, then section 3):
 
 * :class:`SectionGeometry` (section_geometry.py): outer diameters -> A, I, c, element masses, weight;
-* :class:`ArmSimulation` (arm_simulation.py): outer diameters -> deviation, stress and torque histories;
+* :class:`ArmSimulation` (arm_simulation.py): outer diameters -> joint-angle, nodal-displacement and torque
+  histories (the dynamic simulation; FD partials);
+* :class:`ResponseRecovery` (response_recovery.py): -> fibre stresses and end-effector deviation (analytic);
 * :class:`ConstraintHistories` (constraint_histories.py): histories -> normalised constraints g >= 0;
-* :class:`MostCritical` (most_critical.py): the most critical constraint over time (MCC, eq. 11);
-* :class:`CriticalPoints` (critical_points.py): every local minimum over time as its own constraint;
-* :class:`InducedExponential` (induced_exponential.py): the induced-exponential aggregate;
-* :class:`ViolationIntegral` (violation_integral.py): the time integral of the violation.
-
-KS aggregation is OpenMDAO's own ``om.KSComp``; see :mod:`om_flexarm.problem`.
+* the aggregations over time (aggregations.py is their registry): :class:`MostCritical` (MCC, eq. 11),
+  ``om.KSComp`` (KS, eq. 10), :class:`CriticalPoints`, :class:`InducedExponential`,
+  :class:`ViolationIntegral`;
+* :class:`ArmDesignGroup` (arm_design_group.py) wires them into the design problem of one case.
 """
+from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, Aggregation, aggregation, aggregation_settings
+from .arm_design_group import DERIVATIVES, ArmDesignGroup, objective_ref
 from .arm_simulation import ArmSimulation
 from .constraint_histories import ConstraintHistories
 from .critical_points import CriticalPoints
 from .induced_exponential import InducedExponential
 from .most_critical import MostCritical
+from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
 from .violation_integral import ViolationIntegral
 
-__all__ = ["ArmSimulation", "ConstraintHistories", "CriticalPoints", "InducedExponential", "MostCritical",
-           "SectionGeometry", "ViolationIntegral"]
+__all__ = ["AGGREGATIONS", "Aggregation", "ArmDesignGroup", "ArmSimulation", "ConstraintHistories", "CriticalPoints",
+           "DEFAULT_AGGREGATION", "DERIVATIVES", "InducedExponential", "MostCritical", "ResponseRecovery",
+           "SectionGeometry", "ViolationIntegral", "aggregation", "aggregation_settings", "objective_ref"]

@@ -1,57 +1,96 @@
-"""ArmDesignGroup: the design model of one case, wired from the components of this package.
+"""ArmDesignGroup: the design problem of one case (the paper's eq. 1), wired from the paper's steps.
 
-    design (IndepVarComp, D in mm) -> geometry (SectionGeometry) -> weight
-                                   -> simulation (ArmSimulation) -> histories (ConstraintHistories)
-                                                                 -> aggregate (MostCritical | om.KSComp)
+    design (IndepVarComp, D in mm) -> geometry (SectionGeometry: A, I, c, weight)
+                                   -> simulation (ArmSimulation: theta, nodal displacements, torques; FD partials)
+                                   -> recovery (ResponseRecovery: fibre stresses, deviation; analytic partials)
+                                   -> histories (ConstraintHistories: g >= 0)
+                                   -> aggregate (the ``aggregation``'s component; none for 'all')
 
-``aggregation`` picks the equivalent constraints: ``'mcc'`` (MostCritical, eq. 11), ``'ks'`` (om.KSComp
-along the time axis with ``lower_flag=True``: its output is the paper's eq. 10 with the sign reversed,
-``KS = -g_bar``, so the constraint is ``KS <= 0``), or ``'all'`` (no aggregation: ``histories.g >= 0`` at
-every time point); beyond the paper, ``'ks-lower'`` and ``'ks-adaptive'`` (om.KSComp too),
-``'ie'`` (InducedExponential), ``'integral'`` (ViolationIntegral) and ``'critical-points'``
-(CriticalPoints), see :mod:`om_flexarm.time_constraints` for the constraints each one declares.  The group declares no design variables or constraints; :func:`om_flexarm.build_problem`
-does.
+``aggregation`` names an entry of :data:`om_flexarm.components.aggregations.AGGREGATIONS` (the one registry
+of equivalent constraints).  With ``declare_problem=True`` (default) the group declares its own design
+variables (the diameters in mm, scaled by the initial design), its objective (the weight, scaled so that
+SLSQP's first step is ``first_step_mm`` long, see :func:`objective_ref`) and the aggregation's
+constraints, so that a Problem built by hand around it is a complete design problem that
+:func:`om_flexarm.run_problem` can run and summarise.
 """
 from __future__ import annotations
 
+import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation, stress_labels
+from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, aggregation, aggregation_settings
+from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
 from .constraint_histories import ConstraintHistories
-from .critical_points import CriticalPoints
-from .induced_exponential import InducedExponential
-from .most_critical import MostCritical
+from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
-from .violation_integral import ViolationIntegral
 
-AGGREGATIONS = ("mcc", "mcc-refined", "ks", "all", "ks-lower", "ks-adaptive", "ie", "integral",
-                "critical-points")
+DERIVATIVES = ("fd-partials", "fd-totals")
+
+
+def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
+    """Objective ``ref`` (N) for which SLSQP's first step, -grad f, is ``first_step_mm`` long.
+
+    Design variables use ``ref = `` the initial diameters (x = 1 at the start); with SLSQP's identity
+    initial Hessian the first step is ``-grad f`` in scaled variables.  Larger first steps (3-10 mm) were
+    tried on the paper's case: SLSQP then overshoots into the region where the deviation constraint is
+    strongly nonlinear and may stop, 'successfully', at a heavier design; with 1 mm all four Table 1 runs
+    converge in 20-27 iterations, ordered as in the paper.
+    """
+    if not (isinstance(first_step_mm, (int, float)) and np.isfinite(first_step_mm) and first_step_mm > 0):
+        raise ValueError(f"first_step_mm: expected a positive number of mm, got {first_step_mm!r}")
+    d0 = case.initial_diameters_m
+    grad = np.empty(d0.size)
+    h = 1e-6
+    for i in range(d0.size):
+        e = np.zeros(d0.size)
+        e[i] = h
+        grad[i] = (case.arm(d0 + e).weight_N - case.arm(d0 - e).weight_N) / (2 * h) * 1e-3  # N/mm
+    ref_mm = d0 * 1e3
+    return float(np.linalg.norm(ref_mm**2 * grad) / first_step_mm)
 
 
 class ArmDesignGroup(om.Group):
-    """Design variables, weight, simulated response, constraint histories and their aggregation."""
+    """Design variables, weight, simulated response, recovered stresses and deviation, constraint histories
+    and their aggregation over time."""
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case")
-        self.options.declare("aggregation", values=AGGREGATIONS, default="mcc",
-                             desc="equivalent time-independent constraints")
+        self.options.declare("aggregation", values=tuple(AGGREGATIONS), default=DEFAULT_AGGREGATION,
+                             desc="equivalent time-independent constraints (om_flexarm.components.aggregations)")
         self.options.declare("ks_rho", types=(int, float), default=50.0,
                              desc="aggregation factor c (rho) of ks, ks-lower, ie; the first rho of ks-adaptive")
-        self.options.declare("cp_max_points", types=int, default=6,
-                             desc="critical-points: constraint slots per history")
-        self.options.declare("cp_threshold", types=float, default=1.0,
-                             desc="critical-points: local minima below this value are constraints")
-        self.options.declare("fd_step", types=float, default=1e-6, desc="simulation finite-difference step")
+        self.options.declare("aggregation_options", types=dict, default={},
+                             desc="settings of the aggregation (see aggregation_settings)")
+        self.options.declare("derivatives", values=DERIVATIVES, default="fd-partials",
+                             desc="fd-partials: FD of the simulation only; fd-totals: overall FD (the paper)")
+        self.options.declare("fd_step", types=float, default=1e-6, desc="finite-difference step")
         self.options.declare("fd_form", values=FD_FORMS, default="forward", desc="finite-difference form")
         self.options.declare("fd_step_calc", values=FD_STEP_CALCS, default="rel_element",
                              desc="finite-difference step scaling")
         self.options.declare("on_failure", values=("penalty", "raise"), default="penalty",
                              desc="what a failed simulation does (see ArmSimulation)")
+        self.options.declare("declare_problem", types=bool, default=True,
+                             desc="declare the design variables, objective and constraints")
+        self.options.declare("first_step_mm", types=(int, float), default=1.0,
+                             desc="length of SLSQP's first step (objective scaling, objective_ref)")
+
+    @property
+    def aggregation(self):
+        """The registry entry of this group's aggregation."""
+        return aggregation(self.options["aggregation"])
+
+    @property
+    def settings(self) -> dict:
+        """The aggregation settings in force (rho included)."""
+        return aggregation_settings(self.options["aggregation_options"], rho=float(self.options["ks_rho"]))
 
     def setup(self):
         opts = self.options
         case = opts["case"]
+        if not (np.isfinite(opts["fd_step"]) and opts["fd_step"] > 0):
+            raise ValueError(f"fd_step: expected a positive finite step, got {opts['fd_step']!r}")
+        agg, settings = self.aggregation, self.settings
         n_t = case.simulation.n_time_points
         design = self.add_subsystem("design", om.IndepVarComp())
         design.add_output("D", val=case.initial_diameters_m * 1e3, units="mm",
@@ -60,29 +99,27 @@ class ArmDesignGroup(om.Group):
         self.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                        fd_step_calc=opts["fd_step_calc"],
                                                        on_failure=opts["on_failure"]))
-        labels = stress_labels(case)
+        self.add_subsystem("recovery", ResponseRecovery(case=case))
         hist = self.add_subsystem("histories", ConstraintHistories(
-            n_time_points=n_t, stress_labels=labels,
+            n_time_points=n_t, stress_labels=case.stress_labels,
             allowable_stress_Pa=float(case.constraints.allowable_stress_Pa),
             max_deviation_m=float(case.constraints.max_deviation_m)))
-        n_c = len(hist.labels)
         self.connect("design.D", ["geometry.D", "simulation.D"])
-        self.connect("simulation.stress", "histories.stress")
-        self.connect("simulation.deviation", "histories.deviation")
-        if opts["aggregation"] in ("mcc", "mcc-refined"):
-            self.add_subsystem("aggregate", MostCritical(n_constraints=n_c, n_time_points=n_t,
-                                                         refined=opts["aggregation"] == "mcc-refined"))
-        elif opts["aggregation"] in ("ks", "ks-lower", "ks-adaptive"):
-            self.add_subsystem("aggregate", om.KSComp(width=n_t, vec_size=n_c, rho=float(opts["ks_rho"]),
-                                                      lower_flag=True, upper=0.0))
-        elif opts["aggregation"] == "ie":
-            self.add_subsystem("aggregate", InducedExponential(n_constraints=n_c, n_time_points=n_t,
-                                                               rho=float(opts["ks_rho"])))
-        elif opts["aggregation"] == "integral":
-            self.add_subsystem("aggregate", ViolationIntegral(n_constraints=n_c, n_time_points=n_t))
-        elif opts["aggregation"] == "critical-points":
-            self.add_subsystem("aggregate", CriticalPoints(n_constraints=n_c, n_time_points=n_t,
-                                                           max_points=opts["cp_max_points"],
-                                                           threshold=opts["cp_threshold"]))
-        if opts["aggregation"] != "all":
+        self.connect("geometry.c", "recovery.c")
+        for name in ("theta", "nodal_displacements", "failed"):
+            self.connect(f"simulation.{name}", f"recovery.{name}")
+        self.connect("recovery.stress", "histories.stress")
+        self.connect("recovery.deviation", "histories.deviation")
+        component = agg.make(len(hist.labels), n_t, settings)
+        if component is not None:
+            self.add_subsystem("aggregate", component)
             self.connect("histories.g", "aggregate.g")
+        if opts["declare_problem"]:
+            d0_mm = case.initial_diameters_m * 1e3
+            self.add_design_var("design.D", lower=case.design.lower_m * 1e3, upper=case.design.upper_m * 1e3,
+                                ref=d0_mm, units="mm")
+            self.add_objective("geometry.weight", ref=objective_ref(case, opts["first_step_mm"]), units="N")
+            agg.add_constraint(self, n_t, settings)
+        if opts["derivatives"] == "fd-totals":
+            self.approx_totals(method="fd", step=opts["fd_step"], form=opts["fd_form"],
+                               step_calc=opts["fd_step_calc"])

@@ -2,7 +2,7 @@
 
 Rows of ``g`` (shape ``(2 n_s + 1, N_t)``, time along the last axis as ``om.KSComp`` expects):
 ``1 - sigma/sigma_allow`` for every stress point, then ``1 + sigma/sigma_allow``, then
-``1 - delta/delta_max`` (:func:`om_flexarm.aggregation.constraint_histories`).  The map is linear; its
+``1 - delta/delta_max`` (:func:`om_flexarm.constraints.constraint_histories`).  The map is linear; its
 partials are constant and declared once.
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..aggregation import constraint_histories, constraint_labels
+from ..constraints.histories import constraint_histories, constraint_labels
 
 
 class ConstraintHistories(om.ExplicitComponent):

@@ -2,7 +2,7 @@
 
 ``g_cp[j, k]`` is the k-th smallest local minimum of the C1 cubic interpolant of
 ``g[j, :]``, located between grid points; unused slots hold ``threshold``
-(:func:`om_flexarm.critical_points.critical_points`).  Analytic partials: by the envelope theorem the
+(:func:`om_flexarm.constraints.critical_points.critical_points`).  Analytic partials: by the envelope theorem the
 derivative of a local minimum's value is the interpolant's derivative with respect to the samples at the
 minimum, eight non-zeros at most per slot; declared as a dense block per row.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..critical_points import critical_points
+from ..constraints.critical_points import critical_points
 
 
 class CriticalPoints(om.ExplicitComponent):

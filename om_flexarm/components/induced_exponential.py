@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..aggregates import induced_exponential, induced_exponential_jacobian
+from ..constraints.induced_exponential import induced_exponential, induced_exponential_jacobian
 
 
 class InducedExponential(om.ExplicitComponent):

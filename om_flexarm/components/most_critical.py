@@ -1,7 +1,7 @@
 """MostCritical: the most critical value of each constraint history over time (the paper's eq. 11).
 
 ``g_min[j] = min_n g[j, n]``; with ``refined=True`` the minimum of the parabola through the grid minimum
-and its two neighbours (:func:`om_flexarm.aggregation.mcc_refined`), so that the equivalent constraint
+and its two neighbours (:func:`om_flexarm.constraints.mcc_refined`), so that the equivalent constraint
 depends far less on the time grid.  The partials are those of the active grid point(s): exact away from the
 instants where the critical time jumps from one grid point to another, one-sided there (the paper's
 "piecewise-smooth" equivalent constraint).
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..aggregation import mcc, mcc_jacobian, mcc_refined, mcc_refined_index_jacobian, mcc_refined_jacobian
+from ..constraints.most_critical import mcc, mcc_jacobian, mcc_refined, mcc_refined_index_jacobian, mcc_refined_jacobian
 
 
 class MostCritical(om.ExplicitComponent):

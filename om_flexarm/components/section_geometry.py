@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..arm import STANDARD_GRAVITY
+from ..model.arm import STANDARD_GRAVITY
 from ..case import Case
-from ..sections import Tube
+from ..model.sections import Tube
 
 
 class SectionGeometry(om.ExplicitComponent):
@@ -23,7 +23,7 @@ class SectionGeometry(om.ExplicitComponent):
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case (links, materials, wall ratios)")
-        self.options.declare("gravity_m_s2", types=float, default=STANDARD_GRAVITY,
+        self.options.declare("weight_gravity_m_s2", types=float, default=STANDARD_GRAVITY,
                              desc="acceleration that turns structural mass into weight (m/s^2)")
 
     def setup(self):
@@ -67,7 +67,7 @@ class SectionGeometry(om.ExplicitComponent):
         outputs["I"] = self._inertia_f * d**4
         outputs["c"] = 0.5 * d
         outputs["element_mass"] = self._mass_f * d**2
-        outputs["weight"] = self.options["gravity_m_s2"] * np.sum(outputs["element_mass"])
+        outputs["weight"] = self.options["weight_gravity_m_s2"] * np.sum(outputs["element_mass"])
 
     def compute_partials(self, inputs, partials):
         d = inputs["D"][self._segment]
@@ -75,5 +75,5 @@ class SectionGeometry(om.ExplicitComponent):
         partials["I", "D"] = 4.0 * self._inertia_f * d**3
         dm = 2.0 * self._mass_f * d
         partials["element_mass", "D"] = dm
-        partials["weight", "D"] = self.options["gravity_m_s2"] * np.bincount(
+        partials["weight", "D"] = self.options["weight_gravity_m_s2"] * np.bincount(
             self._segment, weights=dm, minlength=len(inputs["D"]))[np.newaxis, :]

@@ -1,6 +1,6 @@
 """ViolationIntegral: the time integral of the constraint violation (the paper's ref. [2], the historical baseline).
 
-``psi[j] = (1/T) int max(0, -g_j)^2 dt`` by the trapezoidal rule (:func:`om_flexarm.aggregates.violation_integral`),
+``psi[j] = (1/T) int max(0, -g_j)^2 dt`` by the trapezoidal rule (:func:`om_flexarm.constraints.violation_integral.violation_integral`),
 constrained ``psi <= tol``.  Zero, with zero gradient, everywhere in the feasible domain: the optimiser
 learns of a constraint only once it is violated.  Analytic partials, a dense row per history.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..aggregates import violation_integral, violation_integral_jacobian
+from ..constraints.violation_integral import violation_integral, violation_integral_jacobian
 
 
 class ViolationIntegral(om.ExplicitComponent):

@@ -15,12 +15,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .aggregation import constraint_histories, mcc  # noqa: E402
+from .style import new_figure
+from ..constraints.histories import constraint_histories
+from ..constraints.most_critical import mcc
 
 
 def margins(stress_Pa, deviation_m, allowable_stress_Pa, max_deviation_m):
@@ -38,10 +37,11 @@ def margin_map(t_s, stress_Pa, deviation_m, stress_labels, allowable_stress_Pa, 
     n_s = len(stress_labels)
     value, index = mcc(g)
     from matplotlib.colors import LogNorm
-    cmap = plt.get_cmap("RdYlGn_r").copy()
+    cmap = matplotlib.colormaps["RdYlGn_r"].copy()
     cmap.set_over("magenta")
     cmap.set_under(cmap(0.0))
-    fig, ax = plt.subplots(figsize=(9.5, 0.28 * (n_s + 1) + 2.2))
+    fig = new_figure((9.5, 0.28 * (n_s + 1) + 2.2))
+    ax = fig.subplots()
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     utilisation = np.maximum(1.0 - m, 1e-300)
     im = ax.imshow(utilisation, aspect="auto", cmap=cmap, norm=LogNorm(vmin=0.01, vmax=1.0), interpolation="nearest",
@@ -68,7 +68,6 @@ def margin_map(t_s, stress_Pa, deviation_m, stress_labels, allowable_stress_Pa, 
                  "^ tension, v compression, o deviation, * active", fontsize=9)
     fig.tight_layout()
     fig.savefig(out_path, dpi=120)
-    plt.close(fig)
     return Path(out_path)
 
 

@@ -1,7 +1,7 @@
 """The arm's own figures of one design: filmstrip, animation and constraint-margin map, as files.
 
-:func:`arm_figures` writes ``{prefix}filmstrip.png`` (:mod:`om_flexarm.filmstrip`),
-``{prefix}margin_map.png`` (:mod:`om_flexarm.margin_map`) and, with ``gif=True``,
+:func:`arm_figures` writes ``{prefix}filmstrip.png`` (:mod:`om_flexarm.figures.filmstrip`),
+``{prefix}margin_map.png`` (:mod:`om_flexarm.figures.margin_map`) and, with ``gif=True``,
 ``{prefix}animation.gif`` for a case and a design; :func:`arm_figures_of_recording` does it for the final
 design of a recording file (re-simulated: the recorder keeps stresses and deviation, not the modal
 coordinates), or for its last recorded design when the run was interrupted.  These are what
@@ -11,40 +11,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .dynamics import ArmDynamics
+from ..model.dynamics import ArmDynamics
+from ..model.integration import simulate_arm
 from .filmstrip import animation_gif, filmstrip
 from .margin_map import margin_map_of_response
+from .recordings import recorded_design
 
 
 def arm_figures(case, diameters_m=None, out_dir=".", prefix: str = "", gif: bool = False,
                 scale: float | None = None, title: str = "", response=None) -> list[Path]:
     """Filmstrip, margin map (and GIF) of ``case`` at ``diameters_m`` (m; the initial design if None)."""
-    from .api import simulate
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dyn = ArmDynamics(case.arm(diameters_m))
-    response = response if response is not None else simulate(case, diameters_m)
+    response = response if response is not None else simulate_arm(
+        case.arm(diameters_m), case.make_trajectory(), case.simulation)
     files = [filmstrip(dyn, response, out_dir / f"{prefix}filmstrip.png", scale=scale, title=title),
              margin_map_of_response(case, response, out_dir / f"{prefix}margin_map.png", title=title)]
     if gif:
         files.append(animation_gif(dyn, response, out_dir / f"{prefix}animation.gif", scale=scale, title=title))
     return files
-
-
-def recorded_design(path):
-    """(case, diameters (m), description) of the final design in a recording file, else its last driver
-    case (an interrupted run)."""
-    import openmdao.api as om
-    from .plots import recorded_case
-    case = recorded_case(path)[0]
-    reader = om.CaseReader(str(path))
-    problem = reader.list_cases("problem", out_stream=None)
-    if problem:
-        return case, reader.get_case(problem[-1]).get_val("design.D", units="m"), "final design"
-    driver = reader.list_cases("driver", recurse=False, out_stream=None)
-    if not driver:
-        raise ValueError(f"{path}: no recorded design")
-    return case, reader.get_case(driver[-1]).get_val("design.D", units="m"), "last recorded design (interrupted run)"
 
 
 def arm_figures_of_recording(path, out_dir=".", gif: bool = False, scale: float | None = None,

@@ -1,39 +1,15 @@
-"""Time-dependent constraints and their equivalent time-independent constraints (paper, section 3).
-
-Plain numpy, no OpenMDAO; the components in :mod:`om_flexarm.components` wrap these functions.
-
-Constraint histories are arrays ``g`` of shape ``(n_constraints, n_time_points)``, normalised so that a
-design is feasible where ``g >= 0``:
-
-* ``g = 1 - sigma / sigma_allow`` and ``g = 1 + sigma / sigma_allow`` at every stress point (the paper's
-  ``-75 MPa <= sigma <= 75 MPa``), and ``g = 1 - delta / delta_max`` for the end-effector deviation.
-
-Equivalent constraints, one per row of ``g``:
+"""The most critical constraint (the paper's eq. 11), on the grid and refined between grid points.
 
 * :func:`mcc`: the most critical constraint, ``min_n g_jn`` (eq. 11);
 * :func:`mcc_refined`: the same minimum located between grid points by the parabola through the grid
-  minimum and its two neighbours, so that the value depends much less on the sampling grid;
-* :func:`ks`: the Kreisselmeier-Steinhauser envelope, ``-(1/c) ln sum_n exp(-c g_jn)`` (eq. 10), a
-  reference for tests; in the OpenMDAO model KS is ``om.KSComp``.  It is always below the minimum, by at
-  most :func:`ks_bias_bound` ``= ln(N_t) / c``;
-* :func:`all_points`: every time point of every constraint (no aggregation), the reference.
+  minimum and its two neighbours, so that the value depends much less on the sampling grid.
+
+Rows of ``g`` are constraint histories (:mod:`om_flexarm.constraints.histories`).  Plain numpy;
+:class:`om_flexarm.components.MostCritical` wraps these functions.
 """
 from __future__ import annotations
 
 import numpy as np
-
-
-def constraint_labels(stress_labels) -> tuple[str, ...]:
-    """Row labels of :func:`constraint_histories`: upper stress limits, lower stress limits, deviation."""
-    return (tuple(f"{s} sigma<=+allow" for s in stress_labels)
-            + tuple(f"{s} sigma>=-allow" for s in stress_labels) + ("deviation",))
-
-
-def constraint_histories(stress_Pa, deviation_m, allowable_stress_Pa: float, max_deviation_m: float):
-    """Normalised constraint histories ``g`` (2 n_s + 1, N_t) from stresses (N_t, n_s) and deviation (N_t,)."""
-    s = np.asarray(stress_Pa, dtype=float) / allowable_stress_Pa
-    d = np.asarray(deviation_m, dtype=float) / max_deviation_m
-    return np.vstack([1.0 - s.T, 1.0 + s.T, (1.0 - d)[np.newaxis, :]])
 
 
 def mcc(g):
@@ -115,20 +91,3 @@ def mcc_refined_index_jacobian(g):
     jac[rows, rows, im] += -0.5 * c_b + 0.5 * c_a
     jac[rows, rows, i] += -c_a
     return jac
-
-
-def ks(g, rho: float):
-    """The paper's KS equivalent constraint (eq. 10), ``-(1/rho) ln sum_n exp(-rho g_jn)``, per row."""
-    g = np.atleast_2d(g)
-    g_min = g.min(axis=-1)
-    return g_min - np.log(np.exp(-rho * (g - g_min[:, np.newaxis])).sum(axis=-1)) / rho
-
-
-def ks_bias_bound(n_time_points: int, rho: float) -> float:
-    """Upper bound of ``min g - ks(g)``: ``ln(N_t) / rho`` (reached when all N_t values are equal)."""
-    return float(np.log(n_time_points) / rho)
-
-
-def all_points(g):
-    """Every time point of every constraint, flattened row by row."""
-    return np.atleast_2d(g).ravel()

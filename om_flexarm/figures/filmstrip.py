@@ -13,13 +13,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .dynamics import ArmDynamics  # noqa: E402
-from .shapes import arm_shape, auto_scale  # noqa: E402
+from .style import new_figure
+from ..model.dynamics import ArmDynamics
+from ..model.shapes import arm_shape, auto_scale
 
 
 def snapshot_indices(response, n_snapshots: int = 7) -> np.ndarray:
@@ -65,10 +63,11 @@ def filmstrip(dyn: ArmDynamics, response, out_path, scale: float | None = None, 
     n_panels = len(idx) + 1
     cols = min(4, n_panels)
     rows = int(np.ceil(n_panels / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 3.3 * rows + 0.5), squeeze=False)
+    fig = new_figure((3.3 * cols, 3.3 * rows + 0.5))
+    axes = fig.subplots(rows, cols, squeeze=False)
     path = response.rigid_end_effector_m
     worst = int(np.argmax(response.deviation_m))
-    cmap = plt.get_cmap("viridis")
+    cmap = matplotlib.colormaps["viridis"]
     for p, ax in enumerate(axes.flat):
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
@@ -95,7 +94,6 @@ def filmstrip(dyn: ArmDynamics, response, out_path, scale: float | None = None, 
     fig.supylabel("y (m)", fontsize=8)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
-    plt.close(fig)
     return Path(out_path)
 
 
@@ -107,7 +105,8 @@ def animation_gif(dyn: ArmDynamics, response, out_path, scale: float | None = No
         scale = auto_scale(dyn, response.theta_rad, response.eta)
     idx = np.unique(np.round(np.linspace(0, len(response.t_s) - 1, frames)).astype(int))
     xlim, ylim = _limits(dyn, response, scale)
-    fig, ax = plt.subplots(figsize=(4.8, 4.8))
+    fig = new_figure((4.8, 4.8))
+    ax = fig.subplots()
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
@@ -137,5 +136,4 @@ def animation_gif(dyn: ArmDynamics, response, out_path, scale: float | None = No
 
     anim = FuncAnimation(fig, draw, frames=idx, blit=False)
     anim.save(str(out_path), writer=PillowWriter(fps=fps), dpi=dpi)
-    plt.close(fig)
     return Path(out_path)

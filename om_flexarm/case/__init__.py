@@ -1,0 +1,11 @@
+"""Case files: the schema of every option, validation, loading and ``--set`` overrides.
+
+Imports only the physics core (:mod:`om_flexarm.model`): no OpenMDAO, no matplotlib.
+"""
+from .case import Case, ConstraintsCase, DesignCase, LinkCase, ModelCase, TrajectoryCase, case_from_dict
+from .loading import apply_overrides, load_case, parse_override
+from .schema import SCHEMA, CaseError, Key, case_reference_markdown
+
+__all__ = ["Case", "CaseError", "ConstraintsCase", "DesignCase", "Key", "LinkCase", "ModelCase", "SCHEMA",
+           "TrajectoryCase", "apply_overrides", "case_from_dict", "case_reference_markdown", "load_case",
+           "parse_override"]

@@ -1,0 +1,211 @@
+"""The case-file schema: every key declared once (type, unit, default, bounds, meaning), and its check.
+
+:data:`SCHEMA` is the one home of every case option: the loader (:mod:`om_flexarm.case.loading`), the
+``--set`` overrides and ``docs/case-reference.md`` (:func:`case_reference_markdown`) all read it, and
+errors name the file, the key path and what was expected, in one line (:class:`CaseError`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from ..model.integration import INTEGRATORS
+
+
+class CaseError(ValueError):
+    """A case file (or an override) is malformed; the message is one line naming the key."""
+
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    name: str
+    type: str            # "float", "int", "bool", "str", "floats"
+    unit: str
+    default: Any
+    desc: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple | None = None
+    length: int | None = None
+
+    def expectation(self) -> str:
+        parts = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
+                 "floats": "a list of numbers"}[self.type]
+        if self.length:
+            parts = f"a list of {self.length} numbers"
+        if self.choices:
+            parts = "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.lo is not None or self.hi is not None:
+            lo = "" if self.lo is None else f"{self.lo:g} {'<' if self.lo_open else '<='} "
+            hi = "" if self.hi is None else f" {'<' if self.hi_open else '<='} {self.hi:g}"
+            parts += f" with {lo}value{hi}"
+        return parts
+
+
+# table name -> keys; "links" is an array of tables, one per link from the base
+SCHEMA: dict[str, tuple[Key, ...]] = {
+    "": (
+        Key("name", "str", "", REQUIRED, "case name, used in file names of results"),
+        Key("description", "str", "", "", "one-line description"),
+    ),
+    "links": (
+        Key("length_m", "float", "m", REQUIRED, "undeformed link length (joint to joint)", lo=0, lo_open=True,
+            hi=1e3),
+        Key("n_elements", "int", "", REQUIRED, "beam finite elements in the link (multiple of the "
+            "number of diameters)", lo=1, hi=512),
+        Key("youngs_modulus_Pa", "float", "Pa", REQUIRED, "Young's modulus E", lo=0, lo_open=True, hi=1e13),
+        Key("density_kg_m3", "float", "kg/m^3", REQUIRED, "mass density rho", lo=0, lo_open=True, hi=1e6),
+        Key("wall_ratio", "float", "", 0.1, "tube wall thickness over outer diameter", lo=0, hi=0.5,
+            lo_open=True),
+        Key("outer_diameters_m", "floats", "m", REQUIRED, "initial outer diameters of the link's "
+            "segments (the design variables)", lo=0, lo_open=True, hi=10.0),
+        Key("tip_mass_kg", "float", "kg", 0.0, "point mass carried at the link tip (next actuator, "
+            "or end effector and payload)", lo=0, hi=1e6),
+        Key("tip_rotary_inertia_kg_m2", "float", "kg m^2", 0.0, "rotary inertia of the tip body", lo=0, hi=1e6),
+        Key("bending_modes", "int", "", 2, "clamped-free bending modes kept (<= 2 n_elements)", lo=0, hi=1024),
+        Key("axial_modes", "int", "", 1, "clamped-free axial modes kept (<= n_elements)", lo=0, hi=512),
+        Key("modes_include_attached", "bool", "", False, "include the tip body in the eigenproblem"),
+    ),
+    "trajectory": (
+        Key("kind", "str", "", "cartesian_line", "'cartesian_line': straight end-effector line, two-link "
+            "arms; 'joint_cycloidal': every joint cycloidal from initial to final angle",
+            choices=("cartesian_line", "joint_cycloidal")),
+        Key("duration_s", "float", "s", REQUIRED, "duration T of the motion", lo=0, lo_open=True, hi=1e4),
+        Key("initial_joint_angles_deg", "floats", "deg", REQUIRED, "initial relative joint angles "
+            "(the elbow branch follows from them)", lo=-1e4, hi=1e4),
+        Key("displacement_m", "floats", "m", [0.0, 0.0], "total end-effector displacement "
+            "[Delta X, Delta Y] (cartesian_line)", length=2, lo=-1e4, hi=1e4),
+        Key("final_joint_angles_deg", "floats", "deg", [], "final relative joint angles "
+            "(joint_cycloidal)", lo=-1e4, hi=1e4),
+    ),
+    "model": (
+        Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0], "gravity vector in the plane of motion "
+            "(zero: horizontal plane)", length=2, lo=-1e3, hi=1e3),
+        Key("geometric_stiffening", "bool", "", False, "centrifugal geometric stiffness of each link"),
+        Key("rayleigh_alpha_1_s", "float", "1/s", 0.0, "mass-proportional Rayleigh damping", lo=0, hi=1e6),
+        Key("rayleigh_beta_s", "float", "s", 0.0, "stiffness-proportional Rayleigh damping", lo=0, hi=1.0),
+    ),
+    "simulation": (
+        Key("n_time_points", "int", "", 201, "uniform output points N_t on [0, T + settle]", lo=2,
+            hi=10**6),
+        Key("settle_time_s", "float", "s", 0.0, "simulated time after the motion ends", lo=0, hi=1e4),
+        Key("driving", "str", "", "prescribed", "'prescribed' joint motion or open-loop 'torque' "
+            "(rigid inverse-dynamics torques)", choices=("prescribed", "torque")),
+        Key("integrator", "str", "", "rk4", "time integrator: fixed-step 'rk4' or 'trapezoidal' (implicit, "
+            "A-stable; both smooth in the design), or a SciPy solve_ivp method", choices=INTEGRATORS),
+        Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=0, lo_open=True, hi=0.1),
+        Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=0, lo_open=True, hi=1.0),
+        Key("max_step_s", "float", "s", 1e-4, "rk4, trapezoidal: upper bound of the fixed step (the step "
+            "divides the output interval)", lo=0, lo_open=True, hi=1.0),
+        Key("kernel", "str", "", "compiled", "rk4: 'compiled' (numba) or the 'numpy' reference",
+            choices=("compiled", "numpy")),
+        Key("initial_state", "str", "", "static", "'static': start in gravity equilibrium; "
+            "'undeformed'", choices=("static", "undeformed")),
+        Key("deviation", "str", "", "position", "deviation from positions, or from 'displacement' "
+            "since t = 0", choices=("position", "displacement")),
+    ),
+    "constraints": (
+        Key("allowable_stress_Pa", "float", "Pa", 75e6, "allowable |stress| at every fibre point",
+            lo=0, lo_open=True, hi=1e12),
+        Key("max_deviation_m", "float", "m", 1e-3, "allowable end-effector deviation", lo=0, lo_open=True, hi=1e3),
+    ),
+    "design": (
+        Key("lower_m", "float", "m", 0.005, "lower bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
+        Key("upper_m", "float", "m", 0.2, "upper bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
+    ),
+}
+
+
+def check_value(key: Key, value, where: str):
+    def fail(got=value):
+        raise CaseError(f"{where}: expected {key.expectation()}, got {got!r}")
+
+    if key.type == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            fail()
+        value = float(value)
+        values = [value]
+    elif key.type == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail()
+        values = [value]
+    elif key.type == "bool":
+        if not isinstance(value, bool):
+            fail()
+        return value
+    elif key.type == "str":
+        if not isinstance(value, str):
+            fail()
+        if key.choices and value not in key.choices:
+            fail()
+        return value
+    else:  # floats
+        if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                              or not math.isfinite(v) for v in value):
+            fail()
+        if key.length is not None and len(value) != key.length:
+            fail()
+        value = tuple(float(v) for v in value)
+        values = list(value)
+    for v in values:
+        if key.lo is not None and (v < key.lo or (key.lo_open and v == key.lo)):
+            fail()
+        if key.hi is not None and (v > key.hi or (key.hi_open and v == key.hi)):
+            fail()
+    return value
+
+
+def check_table(table, keys: tuple[Key, ...], where: str, source: str) -> dict:
+    prefix = f"{source}: {where}." if where else f"{source}: "
+    if not isinstance(table, dict):
+        raise CaseError(f"{source}: {where}: expected a table, got {table!r}")
+    known = {k.name for k in keys}
+    for name in table:
+        if name not in known and not (where == "" and name in SCHEMA):
+            raise CaseError(f"{prefix}{name}: unknown key (expected one of {', '.join(sorted(known))})")
+    out = {}
+    for key in keys:
+        if key.name in table:
+            out[key.name] = check_value(key, table[key.name], f"{prefix}{key.name}")
+        elif key.default is REQUIRED:
+            raise CaseError(f"{prefix}{key.name}: missing key, expected {key.expectation()}"
+                            + (f" in {key.unit}" if key.unit else ""))
+        else:
+            out[key.name] = tuple(key.default) if isinstance(key.default, list) else key.default
+    return out
+
+
+
+def case_reference_markdown() -> str:
+    """The case-file reference (docs/case-reference.md), generated from :data:`SCHEMA`."""
+    lines = ["# Case-file reference", "",
+             "Generated from `om_flexarm.case.SCHEMA` by `om-flexarm case-reference`; do not edit by hand.",
+             "Every quantity is in SI units except angles, given in degrees as the key names say.",
+             "Any key can be overridden on the command line with `--set table.key=value`; link keys with",
+             "`--set links.K.key=value` (K = 1 for the link at the base) or `links.*.key=value` for all links.",
+             ""]
+    titles = {"": "Top level", "links": "`[[links]]` (one table per link, from the base)"}
+    for table, keys in SCHEMA.items():
+        lines += [f"## {titles.get(table, f'`[{table}]`')}", "",
+                  "| key | unit | default | allowed | meaning |", "| --- | --- | --- | --- | --- |"]
+        for key in keys:
+            default = "required" if key.default is REQUIRED else f"`{_toml_repr(key.default)}`"
+            lines.append(f"| `{key.name}` | {key.unit or '-'} | {default} | {key.expectation()} | {key.desc} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_repr(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_repr(v) for v in value) + "]"
+    return f"{value:g}"

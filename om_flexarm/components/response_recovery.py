@@ -1,0 +1,169 @@
+"""ResponseRecovery: joint-angle and nodal-displacement histories -> fibre stresses and end-effector deviation.
+
+The paper's recovery step (section 2, after the integration): "the element stresses are computed by the
+stress-displacement relations.  The displacements of the points of interest in the global reference
+frame are found by using theta and the nodal displacements in the body frames.  The deviation of a point
+is defined as the difference between the global displacements of that point in the flexible and rigid
+models."  A thin wrapper of :class:`om_flexarm.model.recovery.StressRecovery` and
+:class:`~om_flexarm.model.recovery.EndEffectorKinematics`; the rigid path is the rigid forward
+kinematics of the case's prescribed joint motion, computed once.
+
+Partials are analytic and sparse (checked by complex step, ``set_check_partial_options``): the stresses are
+linear in the nodal displacements and in the outer-fibre distances ``c`` (from
+:class:`~om_flexarm.components.SectionGeometry`); the deviation needs the end-effector Jacobians.  When the
+simulation failed (``failed = 1``) every output holds ``penalty_factor`` times its allowable and the
+partials are zero, so that SLSQP's line search backs off.
+"""
+from __future__ import annotations
+
+import numpy as np
+import openmdao.api as om
+
+from ..case import Case
+from ..model.recovery import deviation, end_effector_kinematics_of, stress_recovery_of
+from ..model.trajectory import forward_kinematics
+
+
+def _argmax_real(a):
+    return int(np.argmax(np.real(a)))
+
+
+class ResponseRecovery(om.ExplicitComponent):
+    """Fibre stresses at the top and bottom of every node and the end effector's deviation from the rigid path."""
+
+    def initialize(self):
+        self.options.declare("case", types=Case, desc="the validated case (links, task, constraints)")
+        self.options.declare("penalty_factor", types=float, default=10.0,
+                             desc="outputs of a failed simulation, in allowables")
+
+    def setup(self):
+        case = self.options["case"]
+        n_t = case.simulation.n_time_points
+        n_l, n_u = len(case.links), case.n_nodal_dofs
+        n_e = sum(link.n_elements for link in case.links)
+        self._stress_map = stress_recovery_of(case.links)
+        self._ee_kinematics = end_effector_kinematics_of(case.links)
+        self._deviation_mode = case.simulation.deviation
+        t = np.linspace(0.0, case.trajectory.duration_s + case.simulation.settle_time_s, n_t)
+        theta_ref = case.make_trajectory().joint_motion(t)[0]
+        self._r_rigid = forward_kinematics([link.length_m for link in case.links], theta_ref)[:, -1]
+        self.stress_labels = case.stress_labels
+        n_s = len(self.stress_labels)
+        self._sizes = (n_t, n_l, n_u, n_s)
+
+        self.add_input("theta", shape=(n_t, n_l), units="rad", desc="relative joint angle histories")
+        self.add_input("nodal_displacements", shape=(n_t, n_u), units=None,
+                       desc="nodal displacements [u (m), v (m), psi (rad)] of every link in its own frame")
+        self.add_input("c", shape=n_e, units="m", desc="outer-fibre distance of each element")
+        self.add_input("failed", val=0.0, units=None, desc="1 if the simulation failed")
+        self.add_output("stress", shape=(n_t, n_s), units="Pa",
+                        desc="bending fibre stress history at every stress point (top/bottom of every node)")
+        self.add_output("end_effector", shape=(n_t, 2), units="m", desc="global end-effector position")
+        self.add_output("deviation", shape=n_t, units="m", desc="end-effector deviation from the rigid path")
+        self.add_output("max_deviation", val=0.0, units="m", desc="maximum of the deviation over the grid")
+        self.add_output("max_abs_stress", val=0.0, units="Pa", desc="maximum |stress| over time and points")
+
+        sr = self._stress_map
+        tt, pp = np.meshgrid(np.arange(n_t), np.arange(n_s), indexing="ij")
+        row = (tt * n_s + pp)
+        self.declare_partials("stress", "nodal_displacements", rows=np.repeat(row.ravel(), 6),
+                              cols=(tt[..., None] * n_u + sr.dofs[pp]).ravel())
+        self.declare_partials("stress", "c", rows=row.ravel(), cols=sr.element[pp].ravel())
+        # end effector and deviation: theta of the same time, and the tip columns of U
+        tip = self._ee_kinematics.tip.ravel()
+        self._tip_columns = tip
+        ee_rows = np.arange(n_t * 2)
+        self.declare_partials("end_effector", "theta", rows=np.repeat(ee_rows, n_l),
+                              cols=(np.repeat(np.arange(n_t), 2 * n_l) * n_l + np.tile(np.arange(n_l), 2 * n_t)))
+        self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
+                              cols=(np.repeat(np.arange(n_t), 2 * tip.size) * n_u + np.tile(tip, 2 * n_t)))
+        d_rows_th, d_cols_th, d_rows_u, d_cols_u = [], [], [], []
+        for k in range(n_t):
+            times = [k] if (self._deviation_mode == "position" or k == 0) else [k, 0]
+            for s in times:
+                d_rows_th += [k] * n_l
+                d_cols_th += list(s * n_l + np.arange(n_l))
+                d_rows_u += [k] * tip.size
+                d_cols_u += list(s * n_u + tip)
+        self.declare_partials("deviation", "theta", rows=d_rows_th, cols=d_cols_th)
+        self.declare_partials("deviation", "nodal_displacements", rows=d_rows_u, cols=d_cols_u)
+        self.declare_partials("max_deviation", ["theta", "nodal_displacements"])
+        self.declare_partials("max_abs_stress", ["nodal_displacements", "c"])
+        self.set_check_partial_options(wrt="*", method="cs")
+
+    # ------------------------------------------------------------------ values
+    def _failed(self, inputs) -> bool:
+        return bool(np.real(inputs["failed"]) > 0.5)
+
+    def compute(self, inputs, outputs):
+        if self._failed(inputs):
+            c = self.options["case"].constraints
+            k = self.options["penalty_factor"]
+            outputs["stress"] = k * c.allowable_stress_Pa
+            outputs["deviation"] = k * c.max_deviation_m
+            outputs["end_effector"] = self._r_rigid
+        else:
+            U, theta = inputs["nodal_displacements"], inputs["theta"]
+            outputs["stress"] = self._stress_map.stresses(U, inputs["c"])
+            outputs["end_effector"] = r = self._ee_kinematics.end_effector(theta, U)
+            outputs["deviation"] = deviation(r, self._r_rigid, self._deviation_mode)
+        dev, stress = outputs["deviation"], outputs["stress"]
+        outputs["max_deviation"] = dev[_argmax_real(dev)]
+        j = _argmax_real(np.abs(np.real(stress)).ravel())
+        flat = stress.ravel()[j]
+        outputs["max_abs_stress"] = flat if np.real(flat) >= 0 else -flat
+
+    # ------------------------------------------------------------------ partials
+    def compute_partials(self, inputs, partials):
+        n_t, n_l, n_u, n_s = self._sizes
+        if self._failed(inputs):
+            for key in partials:
+                partials[key] = 0.0
+            return
+        U, theta, c = inputs["nodal_displacements"], inputs["theta"], inputs["c"]
+        d_u, d_c = self._stress_map.partials(U, c)
+        partials["stress", "nodal_displacements"] = d_u.ravel()
+        partials["stress", "c"] = d_c.ravel()
+        d_theta, d_tip = self._ee_kinematics.jacobians(theta, U)          # (n_t, 2, N), (n_t, 2, N, 3)
+        d_tip = d_tip.reshape(n_t, 2, -1)
+        partials["end_effector", "theta"] = d_theta.ravel()
+        partials["end_effector", "nodal_displacements"] = d_tip.ravel()
+
+        diff = self._ee_kinematics.end_effector(theta, U) - self._r_rigid
+        if self._deviation_mode == "displacement":
+            diff = diff - diff[0]
+        dev = np.sqrt(np.sum(diff**2, axis=1))
+        e = np.divide(diff, dev[:, None], out=np.zeros_like(diff), where=dev[:, None] > 1e-300)
+        g_th = np.einsum("ti,tik->tk", e, d_theta)                  # d dev_t / d theta_t
+        g_u = np.einsum("ti,tik->tk", e, d_tip)
+        vals_th, vals_u = [], []
+        for k in range(n_t):
+            vals_th.append(g_th[k])
+            vals_u.append(g_u[k])
+            if self._deviation_mode == "displacement" and k > 0:
+                vals_th.append(-np.einsum("i,ik->k", e[k], d_theta[0]))
+                vals_u.append(-np.einsum("i,ik->k", e[k], d_tip[0]))
+        partials["deviation", "theta"] = np.concatenate(vals_th)
+        partials["deviation", "nodal_displacements"] = np.concatenate(vals_u)
+
+        k = _argmax_real(dev)
+        row_th = np.zeros((n_t, n_l))
+        row_u = np.zeros((n_t, n_u))
+        row_th[k] = g_th[k]
+        row_u[k, self._tip_columns] = g_u[k]
+        if self._deviation_mode == "displacement" and k > 0:
+            row_th[0] -= np.einsum("i,ik->k", e[k], d_theta[0])
+            row_u[0, self._tip_columns] -= np.einsum("i,ik->k", e[k], d_tip[0])
+        partials["max_deviation", "theta"] = row_th.ravel()[None, :]
+        partials["max_deviation", "nodal_displacements"] = row_u.ravel()[None, :]
+
+        stress = self._stress_map.stresses(U, c)
+        j = _argmax_real(np.abs(np.real(stress)).ravel())
+        t, p = divmod(j, n_s)
+        sign = 1.0 if np.real(stress[t, p]) >= 0 else -1.0
+        row_u = np.zeros((n_t, n_u))
+        np.add.at(row_u[t], self._stress_map.dofs[p], sign * d_u[t, p])
+        row_c = np.zeros(len(c))
+        row_c[self._stress_map.element[p]] = sign * d_c[t, p]
+        partials["max_abs_stress", "nodal_displacements"] = row_u.ravel()[None, :]
+        partials["max_abs_stress", "c"] = row_c[None, :]

@@ -1,0 +1,114 @@
+"""The one reader of recording files (.sql) for every figure and report.
+
+A recording written by :func:`om_flexarm.build_problem` / :func:`om_flexarm.run_problem` holds one run:
+driver cases (one per driver model evaluation, in order; SLSQP iterations and line-search trials alike)
+and the problem case ``'final'`` with the full histories of the optimum.  :func:`read_run` returns them as
+plain arrays; :func:`recorded_design` the design to re-simulate (the final one, or the last recorded
+design of an interrupted run).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import openmdao.api as om
+
+
+class RecordingError(ValueError):
+    """A file is not a usable om_flexarm recording; the message is one line naming the file."""
+
+
+def run_label(aggregation: str, ks_rho=None) -> str:
+    """The paper's row label: 'KS-30', 'MCC', ..."""
+    if aggregation == "ks":
+        return f"KS-{float(ks_rho):g}"
+    return {"mcc": "MCC", "mcc-refined": "MCC-refined", "all": "all-points"}.get(aggregation, aggregation)
+
+
+def _reader(path):
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording file")
+    try:
+        return om.CaseReader(str(path))
+    except Exception as exc:   # sqlite3 and OpenMDAO raise many kinds for a file that is not a recording
+        raise RecordingError(f"{path}: not a readable OpenMDAO recording ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0] if str(exc) else 'unreadable'})") from None
+
+
+def recorded_case(path):
+    """The Case and the design group's options recorded with the model (om.CaseReader model options)."""
+    try:
+        options = _reader(path).list_model_options(out_stream=None)
+        return options["simulation"]["case"], options["root"]
+    except RecordingError:
+        raise
+    except Exception as exc:
+        raise RecordingError(f"{path}: not an om_flexarm recording (no design model recorded: "
+                             f"{type(exc).__name__} {exc})") from None
+
+
+def _driver_cases(reader, path):
+    try:
+        return reader.get_cases("driver", recurse=False)
+    except Exception as exc:
+        raise RecordingError(f"{path}: the driver cases cannot be read ({type(exc).__name__}: {exc})") from None
+
+
+def read_run(path, label: str | None = None) -> dict:
+    """Design history and final histories of one recording file.
+
+    Keys: ``label``, ``path``, ``weight_N``, ``diameters_mm``, ``max_deviation_m``, ``max_abs_stress_Pa``
+    (one entry per driver evaluation, in order), ``iteration`` (True where the evaluation is an SLSQP
+    iterate, i.e. derivatives were computed there; all True when unknown), and from the final case, if
+    any: ``t_s``, ``deviation_m``, ``stress_Pa``, ``final_weight_N``, ``final_diameters_mm``.
+    """
+    reader = _reader(path)
+    case, root = recorded_case(path)
+    driver = _driver_cases(reader, path)
+    if label is None:
+        label = run_label(root["aggregation"], root["ks_rho"])
+
+    def series(name, units):
+        return np.array([np.ravel(c.get_val(name, units=units)) for c in driver]).reshape(len(driver), -1)
+
+    run = {"label": label, "path": str(path), "case": case,
+           "weight_N": series("geometry.weight", "N")[:, 0] if driver else np.zeros(0),
+           "diameters_mm": series("design.D", "mm") if driver else np.zeros((0, case.n_design_variables)),
+           "max_deviation_m": series("recovery.max_deviation", "m")[:, 0] if driver else np.zeros(0),
+           "max_abs_stress_Pa": series("recovery.max_abs_stress", "Pa")[:, 0] if driver else np.zeros(0)}
+    run["iteration"] = _iterates(reader, driver)
+    problem = reader.list_cases("problem", out_stream=None)
+    if problem:
+        final = reader.get_case(problem[-1])
+        run["t_s"] = final.get_val("simulation.t", units="s")
+        run["deviation_m"] = final.get_val("recovery.deviation", units="m")
+        run["stress_Pa"] = final.get_val("recovery.stress", units="Pa")
+        run["final_weight_N"] = float(final.get_val("geometry.weight", units="N")[0])
+        run["final_diameters_mm"] = final.get_val("design.D", units="mm")
+    return run
+
+
+def _iterates(reader, driver) -> np.ndarray:
+    """True for the driver cases at which the driver computed derivatives (SLSQP's iterates)."""
+    try:
+        with_derivs = {c.name for c in driver if c.derivatives is not None}
+    except Exception:
+        with_derivs = set()
+    if not with_derivs:
+        return np.ones(len(driver), dtype=bool)
+    return np.array([c.name in with_derivs for c in driver], dtype=bool)
+
+
+def recorded_design(path):
+    """(case, diameters (m), description) of the final design in a recording file, else its last driver
+    case (an interrupted run)."""
+    case = recorded_case(path)[0]
+    reader = _reader(path)
+    problem = reader.list_cases("problem", out_stream=None)
+    if problem:
+        return case, reader.get_case(problem[-1]).get_val("design.D", units="m"), "final design"
+    driver = reader.list_cases("driver", recurse=False, out_stream=None)
+    if not driver:
+        raise RecordingError(f"{path}: no design recorded yet (the run stopped before its first evaluation)")
+    return case, reader.get_case(driver[-1]).get_val("design.D", units="m"), "last recorded design (interrupted run)"

@@ -1,0 +1,93 @@
+"""build_problem: the paper's design problem (eq. 1) as a ready-to-run OpenMDAO problem.
+
+    minimise   W(D)                         (structural weight, ``geometry.weight``)
+    subject to g_bar_j(D) >= 0              (one equivalent constraint per constraint history)
+               lower <= D <= upper          (the case's bounds, in mm at the problem boundary)
+
+solved by ``ScipyOptimizeDriver(optimizer='SLSQP')`` (the paper used NLPQL, also SQP).  The model is one
+:class:`~om_flexarm.components.ArmDesignGroup`, which declares the design variables, objective and
+constraints itself; this module adds the driver, the recorders and the progress lines.
+
+Derivatives (``derivatives=``):
+
+* ``'fd-partials'``: only the simulation is differenced (its FD partials); geometry, recovery, constraint
+  histories and the aggregation have analytic partials and OpenMDAO chains them;
+* ``'fd-totals'``: the paper's "overall finite differences" (the group's ``approx_totals``).
+
+With MCC the two differ where the critical time jumps between grid points: FD totals blend the left and
+right derivatives (the paper's argument), FD partials take the derivative at the current critical point.
+
+Recording: an ``om.SqliteRecorder`` on the driver records design variables, objective, constraints and
+``recovery.max_deviation``, ``recovery.max_abs_stress`` for every driver model evaluation (one case per
+evaluation, named in order across the restarts of ``ks-adaptive``), and :func:`om_flexarm.run_problem`
+records the final design's full histories as the problem case ``'final'``.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import openmdao.api as om
+
+from ..case import Case
+from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, aggregation_settings
+from ..components.arm_design_group import DERIVATIVES, ArmDesignGroup
+from .progress import ProgressReporter
+from .recording import create_recording
+
+DRIVER_INCLUDES = ["recovery.max_deviation", "recovery.max_abs_stress", "simulation.failed"]
+
+
+def _positive(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+
+
+def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: float = 50.0,
+                  derivatives: str = "fd-partials", recorder: str | Path | None = None, *,
+                  fd_step: float = 1e-6, fd_form: str = "forward", fd_step_calc: str = "rel_element",
+                  tol: float = 1e-6, maxiter: int = 100, first_step_mm: float = 1.0, on_failure: str = "penalty",
+                  progress: bool = False, aggregation_options: dict | None = None, name: str | None = None,
+                  overwrite: bool = False) -> om.Problem:
+    """The set-up design problem of ``case``; run it with :func:`om_flexarm.run_problem`.
+
+    ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
+    --help`` lists them; default ``'ks-adaptive'``).  ``ks_rho``: the KS factor c (rho) of ks, ks-lower and
+    ie, the first rho of ks-adaptive.  ``recorder``: a .sql file path to record to (default None: no
+    recording); relative paths are taken from the current directory, not from OpenMDAO's
+    ``{problem_name}_out`` folder; an existing file is refused
+    (:class:`om_flexarm.problem.recording.RecorderExistsError`) unless ``overwrite=True``.
+    ``progress``: print one line per SLSQP iteration (:mod:`om_flexarm.problem.progress`).
+    Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
+    """
+    if not isinstance(case, Case):
+        raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
+    aggregation_entry(aggregation)
+    if derivatives not in DERIVATIVES:
+        raise ValueError(f"derivatives: expected one of {', '.join(DERIVATIVES)}, got {derivatives!r}")
+    _positive("ks_rho", ks_rho)
+    _positive("fd_step", fd_step)
+    _positive("tol", tol)
+    _positive("first_step_mm", first_step_mm)
+    if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
+        raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
+    settings = aggregation_settings(aggregation_options)
+    model = ArmDesignGroup(case=case, aggregation=aggregation, ks_rho=float(ks_rho),
+                           aggregation_options={k: v for k, v in settings.items() if k != "rho"},
+                           derivatives=derivatives, fd_step=float(fd_step), fd_form=fd_form,
+                           fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm))
+    prob = om.Problem(model, name=name, reports=False)
+    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", tol=float(tol), maxiter=maxiter, disp=False)
+    if recorder is not None:
+        rec = om.SqliteRecorder(str(create_recording(recorder, overwrite)))
+        prob.driver.add_recorder(rec)
+        prob.driver.recording_options["includes"] = list(DRIVER_INCLUDES)
+        prob.add_recorder(rec)
+        prob.recording_options["includes"] = ["*"]
+    if progress:
+        prob.driver.add_recorder(ProgressReporter())
+        prob.driver.recording_options["includes"] = list(DRIVER_INCLUDES)
+        prob.driver.recording_options["record_derivatives"] = True     # one progress line per iteration
+    prob.setup()
+    prob.set_val("design.D", case.initial_diameters_m * 1e3, units="mm")
+    return prob
