@@ -12,7 +12,7 @@ without changing the design problem.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,6 +49,28 @@ class TrajectoryCase:
 
 
 @dataclass(frozen=True)
+class TaskCase:
+    """One task of a duty cycle: a motion and the payload carried at the end effector during it."""
+
+    name: str
+    payload_kg: float
+    trajectory: TrajectoryCase
+
+
+@dataclass(frozen=True)
+class ActuatorsCase:
+    """Joint torque limits (N m), one per joint from the base; 0 means no limit, () no limits at all."""
+
+    peak_torque_Nm: tuple[float, ...] = ()
+    rms_torque_Nm: tuple[float, ...] = ()
+
+    def limited(self, which: str) -> tuple[int, ...]:
+        """Indices of the joints with a ``'peak'`` or ``'rms'`` limit."""
+        values = self.peak_torque_Nm if which == "peak" else self.rms_torque_Nm
+        return tuple(i for i, v in enumerate(values) if v > 0)
+
+
+@dataclass(frozen=True)
 class ModelCase:
     gravity_m_s2: tuple[float, float]
     geometric_stiffening: bool
@@ -81,6 +103,27 @@ class Case:
     constraints: ConstraintsCase
     design: DesignCase
     source: str = "<case>"
+    tasks: tuple[TaskCase, ...] = ()           # () : one task, ``trajectory``
+    actuators: ActuatorsCase = ActuatorsCase()
+
+    @property
+    def task_list(self) -> tuple[TaskCase, ...]:
+        """The case's tasks: its [[tasks]], or the one task of its [trajectory] (named 'task', no payload)."""
+        return self.tasks or (TaskCase("task", 0.0, self.trajectory),)
+
+    @property
+    def is_multi_task(self) -> bool:
+        return len(self.tasks) > 1
+
+    def for_task(self, task: int | str) -> "Case":
+        """The single-task case of task ``task`` (index or name): its trajectory, its payload added to the
+        last link's tip mass."""
+        tasks = self.task_list
+        index = task if isinstance(task, int) else [t.name for t in tasks].index(task)
+        t = tasks[index]
+        links = self.links[:-1] + (replace(self.links[-1], tip_mass_kg=self.links[-1].tip_mass_kg + t.payload_kg),)
+        return replace(self, name=f"{self.name}:{t.name}" if self.tasks else self.name, links=links,
+                       trajectory=t.trajectory, tasks=(t,) if self.tasks else ())
 
     @property
     def n_design_variables(self) -> int:
@@ -164,21 +207,22 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
                             f"(1 per element), got {link.axial_modes}")
         links.append(link)
     sections = {}
-    for name in ("trajectory", "model", "simulation", "constraints", "design"):
+    tasks = _tasks(data, len(links), source)
+    for name in ("trajectory", "model", "simulation", "constraints", "design", "actuators"):
         if name == "trajectory" and name not in data:
-            raise CaseError(f"{source}: trajectory: missing table, expected [trajectory]")
+            if tasks:
+                continue
+            raise CaseError(f"{source}: trajectory: missing table, expected [trajectory] (or [[tasks]])")
         sections[name] = check_table(data.get(name, {}), SCHEMA[name], name, source)
-    tr = TrajectoryCase(**sections["trajectory"])
+    tr = TrajectoryCase(**sections["trajectory"]) if "trajectory" in sections else tasks[0].trajectory
     n = len(links)
-    if len(tr.initial_joint_angles_deg) != n:
-        raise CaseError(f"{source}: trajectory.initial_joint_angles_deg: expected {n} angles (one per link), "
-                        f"got {len(tr.initial_joint_angles_deg)}")
-    if tr.kind == "cartesian_line" and n != 2:
-        raise CaseError(f"{source}: trajectory.kind: expected 'joint_cycloidal' for a {n}-link arm "
-                        f"('cartesian_line' needs two links), got 'cartesian_line'")
-    if tr.kind == "joint_cycloidal" and len(tr.final_joint_angles_deg) != n:
-        raise CaseError(f"{source}: trajectory.final_joint_angles_deg: expected {n} angles, "
-                        f"got {len(tr.final_joint_angles_deg)}")
+    actuators = ActuatorsCase(**sections["actuators"])
+    for key in ("peak_torque_Nm", "rms_torque_Nm"):
+        if getattr(actuators, key) and len(getattr(actuators, key)) != n:
+            raise CaseError(f"{source}: actuators.{key}: expected {n} values (one per joint, 0 for no limit), "
+                            f"got {len(getattr(actuators, key))}")
+    if "trajectory" in sections:
+        _check_trajectory(tr, n, source, "trajectory")
     design = DesignCase(**sections["design"])
     if design.lower_m > design.upper_m:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
@@ -186,7 +230,8 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
     sim = sections["simulation"]
     case = Case(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                 model=ModelCase(**sections["model"]), simulation=SimulationOptions(**sim),
-                constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source)
+                constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source,
+                tasks=tasks, actuators=actuators)
     for link, k in zip(links, range(1, n + 1)):
         for d in link.outer_diameters_m:
             if not design.lower_m <= d <= design.upper_m:
@@ -194,10 +239,49 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
                                 f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
     if sum(link.bending_modes + link.axial_modes for link in links) == 0:
         raise CaseError(f"{source}: links.*.bending_modes: expected at least one elastic mode in the arm, got none")
-    try:
-        case.make_trajectory()
-    except UnreachablePathError as exc:
-        raise CaseError(f"{source}: {exc}") from None
+    for k in range(len(case.task_list)):
+        try:
+            case.for_task(k).make_trajectory()
+        except UnreachablePathError as exc:
+            where = f"tasks.{k + 1} ({case.task_list[k].name}): " if tasks else ""
+            raise CaseError(f"{source}: {where}{exc}") from None
     return case
+
+
+def _tasks(data: dict, n_links: int, source: str) -> tuple[TaskCase, ...]:
+    """The validated [[tasks]] of a case document (() when it has none)."""
+    raw = data.get("tasks")
+    if raw is None:
+        return ()
+    if not isinstance(raw, list) or not raw:
+        raise CaseError(f"{source}: tasks: expected one or more [[tasks]] tables, got {raw!r}")
+    tasks, names = [], set()
+    for k, table in enumerate(raw):
+        where = f"tasks.{k + 1}"
+        values = check_table(table, SCHEMA["tasks"], where, source)
+        name = values.pop("name")
+        if not (name[:1].isascii() and name[:1].isalpha() and all(c.isascii() and (c.isalnum() or c == "_")
+                                                                   for c in name)):
+            raise CaseError(f"{source}: {where}.name: expected a letter, then letters, digits or '_', got {name!r}")
+        if name in names:
+            raise CaseError(f"{source}: {where}.name: expected a name no other task has, got {name!r} twice")
+        names.add(name)
+        payload = values.pop("payload_kg")
+        tr = TrajectoryCase(**values)
+        _check_trajectory(tr, n_links, source, where)
+        tasks.append(TaskCase(name, payload, tr))
+    return tuple(tasks)
+
+
+def _check_trajectory(tr: TrajectoryCase, n: int, source: str, where: str) -> None:
+    if len(tr.initial_joint_angles_deg) != n:
+        raise CaseError(f"{source}: {where}.initial_joint_angles_deg: expected {n} angles (one per link), "
+                        f"got {len(tr.initial_joint_angles_deg)}")
+    if tr.kind == "cartesian_line" and n != 2:
+        raise CaseError(f"{source}: {where}.kind: expected 'joint_cycloidal' for a {n}-link arm "
+                        f"('cartesian_line' needs two links), got 'cartesian_line'")
+    if tr.kind == "joint_cycloidal" and len(tr.final_joint_angles_deg) != n:
+        raise CaseError(f"{source}: {where}.final_joint_angles_deg: expected {n} angles, "
+                        f"got {len(tr.final_joint_angles_deg)}")
 
 

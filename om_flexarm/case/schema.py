@@ -119,7 +119,21 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("lower_m", "float", "m", 0.005, "lower bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
         Key("upper_m", "float", "m", 0.2, "upper bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
     ),
+    "actuators": (
+        Key("peak_torque_Nm", "floats", "N m", [], "peak |torque| limit of each joint, from the base (0: no "
+            "limit; empty: no limits); a time-dependent constraint in every task", lo=0, hi=1e9),
+        Key("rms_torque_Nm", "floats", "N m", [], "RMS torque limit of each joint over each task (0: no "
+            "limit; empty: no limits)", lo=0, hi=1e9),
+    ),
 }
+# [[tasks]]: a duty cycle of several moves; each task is a trajectory (the keys of [trajectory]) with a
+# name and a payload carried at the end effector.  Without [[tasks]] the case has one task, [trajectory].
+SCHEMA["tasks"] = (
+    Key("name", "str", "", REQUIRED, "task name (a letter, then letters, digits or '_'), used in paths "
+        "and reports"),
+    Key("payload_kg", "float", "kg", 0.0, "payload added to the last link's tip mass during the task", lo=0,
+        hi=1e6),
+) + SCHEMA["trajectory"]
 
 
 def check_value(key: Key, value, where: str):
@@ -190,7 +204,9 @@ def case_reference_markdown() -> str:
              "Any key can be overridden on the command line with `--set table.key=value`; link keys with",
              "`--set links.K.key=value` (K = 1 for the link at the base) or `links.*.key=value` for all links.",
              ""]
-    titles = {"": "Top level", "links": "`[[links]]` (one table per link, from the base)"}
+    titles = {"": "Top level", "links": "`[[links]]` (one table per link, from the base)",
+              "tasks": "`[[tasks]]` (optional: several tasks in one design; each also takes every "
+                       "`[trajectory]` key)"}
     for table, keys in SCHEMA.items():
         lines += [f"## {titles.get(table, f'`[{table}]`')}", "",
                   "| key | unit | default | allowed | meaning |", "| --- | --- | --- | --- | --- |"]

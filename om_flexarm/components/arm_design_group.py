@@ -6,6 +6,11 @@
                                    -> histories (ConstraintHistories: g >= 0)
                                    -> aggregate (the ``aggregation``'s component; none for 'all')
 
+A case with several tasks (``[[tasks]]``) gets one such chain (simulation -> recovery -> histories ->
+aggregate, a :class:`TaskChain`) per task, side by side in the ParallelGroup ``tasks`` (the multipoint
+pattern): ``tasks.<name>.simulation``, ...; the design and the weight are shared and every task has its
+own equivalent constraints.  A single task keeps the chain at the top of the group.
+
 ``aggregation`` names an entry of :data:`om_flexarm.components.aggregations.AGGREGATIONS` (the one registry
 of equivalent constraints).  With ``declare_problem=True`` (default) the group declares its own design
 variables (the diameters in mm, scaled by the initial design), its objective (the weight, scaled so that
@@ -50,6 +55,53 @@ def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
     return float(np.linalg.norm(ref_mm**2 * grad) / first_step_mm)
 
 
+def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bool) -> None:
+    """Add the chain simulation -> recovery -> histories -> aggregate of a single-task ``case`` to ``group``;
+    its inputs ``simulation.D`` (m) and ``recovery.c`` are connected by the caller.  ``opts`` holds the
+    simulation's ``fd_step``, ``fd_form``, ``fd_step_calc`` and ``on_failure``."""
+    n_t = case.simulation.n_time_points
+    group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
+                                                    fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"]))
+    group.add_subsystem("recovery", ResponseRecovery(case=case))
+    act = case.actuators
+    hist = group.add_subsystem("histories", ConstraintHistories(
+        n_time_points=n_t, stress_labels=case.stress_labels,
+        allowable_stress_Pa=float(case.constraints.allowable_stress_Pa),
+        max_deviation_m=float(case.constraints.max_deviation_m),
+        peak_torque_Nm=tuple(act.peak_torque_Nm), rms_torque_Nm=tuple(act.rms_torque_Nm)))
+    for name in ("theta", "nodal_displacements", "failed"):
+        group.connect(f"simulation.{name}", f"recovery.{name}")
+    group.connect("recovery.stress", "histories.stress")
+    group.connect("recovery.deviation", "histories.deviation")
+    if act.limited("peak") or act.limited("rms"):
+        group.connect("simulation.torque", "histories.torque")
+    component = agg.make(len(hist.labels), n_t, settings)
+    if component is not None:
+        group.add_subsystem("aggregate", component)
+        group.connect("histories.g", "aggregate.g")
+    if declare:
+        agg.add_constraint(group, n_t, settings)
+        if act.limited("rms"):
+            group.add_constraint("histories.g_rms", lower=0.0)
+
+
+class TaskChain(om.Group):
+    """One task's chain (simulation -> recovery -> histories -> aggregate) in a multi-task design."""
+
+    def initialize(self):
+        self.options.declare("case", types=Case, desc="the single-task case of this task (Case.for_task)")
+        self.options.declare("aggregation", values=tuple(AGGREGATIONS), desc="equivalent constraints")
+        self.options.declare("settings", types=dict, desc="aggregation settings (aggregation_settings)")
+        self.options.declare("simulation_options", types=dict,
+                             desc="fd_step, fd_form, fd_step_calc and on_failure of the simulation")
+        self.options.declare("declare_problem", types=bool, default=True, desc="declare the task's constraints")
+
+    def setup(self):
+        o = self.options
+        add_task_chain(self, o["case"], o["simulation_options"], aggregation(o["aggregation"]), o["settings"],
+                       o["declare_problem"])
+
+
 class ArmDesignGroup(om.Group):
     """Design variables, weight, simulated response, recovered stresses and deviation, constraint histories
     and their aggregation over time."""
@@ -81,6 +133,28 @@ class ArmDesignGroup(om.Group):
         return aggregation(self.options["aggregation"])
 
     @property
+    def task_prefixes(self) -> tuple[str, ...]:
+        """Path of each task's chain relative to this group: ('',) for one task, ('tasks.<name>.', ...)."""
+        case = self.options["case"]
+        if not case.is_multi_task:
+            return ("",)
+        return tuple(f"tasks.{t.name}." for t in case.task_list)
+
+    @property
+    def task_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.options["case"].task_list)
+
+    def task_subsystems(self, name: str) -> list:
+        """The subsystem ``name`` ('simulation', 'aggregate', ...) of every task's chain, in task order."""
+        out = []
+        for prefix in self.task_prefixes:
+            system = self
+            for part in (prefix + name).split("."):
+                system = getattr(system, part)
+            out.append(system)
+        return out
+
+    @property
     def settings(self) -> dict:
         """The aggregation settings in force (rho included)."""
         return aggregation_settings(self.options["aggregation_options"], rho=float(self.options["ks_rho"]))
@@ -91,35 +165,29 @@ class ArmDesignGroup(om.Group):
         if not (np.isfinite(opts["fd_step"]) and opts["fd_step"] > 0):
             raise ValueError(f"fd_step: expected a positive finite step, got {opts['fd_step']!r}")
         agg, settings = self.aggregation, self.settings
-        n_t = case.simulation.n_time_points
         design = self.add_subsystem("design", om.IndepVarComp())
         design.add_output("D", val=case.initial_diameters_m * 1e3, units="mm",
                           desc="outer diameters of the design segments (" + ", ".join(case.design_labels) + ")")
         self.add_subsystem("geometry", SectionGeometry(case=case))
-        self.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
-                                                       fd_step_calc=opts["fd_step_calc"],
-                                                       on_failure=opts["on_failure"]))
-        self.add_subsystem("recovery", ResponseRecovery(case=case))
-        hist = self.add_subsystem("histories", ConstraintHistories(
-            n_time_points=n_t, stress_labels=case.stress_labels,
-            allowable_stress_Pa=float(case.constraints.allowable_stress_Pa),
-            max_deviation_m=float(case.constraints.max_deviation_m)))
-        self.connect("design.D", ["geometry.D", "simulation.D"])
-        self.connect("geometry.c", "recovery.c")
-        for name in ("theta", "nodal_displacements", "failed"):
-            self.connect(f"simulation.{name}", f"recovery.{name}")
-        self.connect("recovery.stress", "histories.stress")
-        self.connect("recovery.deviation", "histories.deviation")
-        component = agg.make(len(hist.labels), n_t, settings)
-        if component is not None:
-            self.add_subsystem("aggregate", component)
-            self.connect("histories.g", "aggregate.g")
+        if case.is_multi_task:
+            tasks = self.add_subsystem("tasks", om.ParallelGroup())
+            for k, task in enumerate(case.task_list):
+                tasks.add_subsystem(task.name, TaskChain(
+                    case=case.for_task(k), aggregation=opts["aggregation"], settings=settings,
+                    simulation_options={k_: opts[k_] for k_ in ("fd_step", "fd_form", "fd_step_calc", "on_failure")},
+                    declare_problem=opts["declare_problem"]))
+                self.connect("design.D", f"tasks.{task.name}.simulation.D")
+                self.connect("geometry.c", f"tasks.{task.name}.recovery.c")
+        else:
+            add_task_chain(self, case.for_task(0), opts, agg, settings, opts["declare_problem"])
+            self.connect("design.D", "simulation.D")
+            self.connect("geometry.c", "recovery.c")
+        self.connect("design.D", "geometry.D")
         if opts["declare_problem"]:
             d0_mm = case.initial_diameters_m * 1e3
             self.add_design_var("design.D", lower=case.design.lower_m * 1e3, upper=case.design.upper_m * 1e3,
                                 ref=d0_mm, units="mm")
             self.add_objective("geometry.weight", ref=objective_ref(case, opts["first_step_mm"]), units="N")
-            agg.add_constraint(self, n_t, settings)
         if opts["derivatives"] == "fd-totals":
             self.approx_totals(method="fd", step=opts["fd_step"], form=opts["fd_form"],
                                step_calc=opts["fd_step_calc"])

@@ -2,15 +2,19 @@
 
 Rows of ``g`` (shape ``(2 n_s + 1, N_t)``, time along the last axis as ``om.KSComp`` expects):
 ``1 - sigma/sigma_allow`` for every stress point, then ``1 + sigma/sigma_allow``, then
-``1 - delta/delta_max`` (:func:`om_flexarm.constraints.constraint_histories`).  The map is linear; its
-partials are constant and declared once.
+``1 - delta/delta_max`` (:func:`om_flexarm.constraints.constraint_histories`), then, for the joints with a
+peak-torque limit, ``1 - tau/tau_max`` and ``1 + tau/tau_max`` (actuator limits).  The map is linear;
+its partials are constant and declared once.  Joints with an RMS-torque limit get ``g_rms = 1 -
+rms(tau)/rms_max`` (one value per joint over the task, constrained as it is).
 """
 from __future__ import annotations
 
 import numpy as np
 import openmdao.api as om
 
-from ..constraints.histories import constraint_histories, constraint_labels
+from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
+                                    torque_labels)
+from ..constraints.violation_integral import trapezoid_weights
 
 
 class ConstraintHistories(om.ExplicitComponent):
@@ -21,20 +25,34 @@ class ConstraintHistories(om.ExplicitComponent):
         self.options.declare("stress_labels", types=tuple, desc="labels of the stress points (n_s)")
         self.options.declare("allowable_stress_Pa", types=float, desc="allowable |stress| sigma_allow (Pa)")
         self.options.declare("max_deviation_m", types=float, desc="allowable end-effector deviation (m)")
+        self.options.declare("peak_torque_Nm", types=tuple, default=(),
+                             desc="peak |torque| limit of each joint (N m; 0: none; (): no limits)")
+        self.options.declare("rms_torque_Nm", types=tuple, default=(),
+                             desc="RMS torque limit of each joint over the task (N m; 0: none; (): no limits)")
+
+    @property
+    def peak_joints(self) -> tuple[int, ...]:
+        return tuple(j for j, v in enumerate(self.options["peak_torque_Nm"]) if v > 0)
+
+    @property
+    def rms_joints(self) -> tuple[int, ...]:
+        return tuple(j for j, v in enumerate(self.options["rms_torque_Nm"]) if v > 0)
 
     @property
     def labels(self) -> tuple[str, ...]:
         """Row labels of the output ``g``."""
-        return constraint_labels(self.options["stress_labels"])
+        return constraint_labels(self.options["stress_labels"]) + torque_labels(self.peak_joints)
 
     def setup(self):
         n_t, n_s = self.options["n_time_points"], len(self.options["stress_labels"])
         sa, dm = self.options["allowable_stress_Pa"], self.options["max_deviation_m"]
         self.add_input("stress", shape=(n_t, n_s), units="Pa", desc="fibre stress history at every stress point")
         self.add_input("deviation", shape=n_t, units="m", desc="end-effector deviation history")
-        self.add_output("g", shape=(2 * n_s + 1, n_t), units=None,
-                        desc="normalised constraint histories (rows: upper stress, lower stress, deviation; "
-                             "feasible when >= 0)")
+        peak, rms = self.peak_joints, self.rms_joints
+        n_joints = max(len(self.options["peak_torque_Nm"]), len(self.options["rms_torque_Nm"]))
+        self.add_output("g", shape=(2 * n_s + 1 + 2 * len(peak), n_t), units=None,
+                        desc="normalised constraint histories (rows: upper stress, lower stress, deviation, "
+                             "peak torques; feasible when >= 0)")
         time, point = np.meshgrid(np.arange(n_t), np.arange(n_s), indexing="ij")
         stress_col = (time * n_s + point).ravel()
         upper_row = (point * n_t + time).ravel()
@@ -44,7 +62,37 @@ class ConstraintHistories(om.ExplicitComponent):
         self.declare_partials("g", "stress", rows=rows, cols=cols, val=vals)
         self.declare_partials("g", "deviation", rows=2 * n_s * n_t + np.arange(n_t), cols=np.arange(n_t),
                               val=-1.0 / dm)
+        if peak or rms:
+            self.add_input("torque", shape=(n_t, n_joints), units="N*m", desc="joint torque histories")
+        if peak:
+            limits = np.asarray([self.options["peak_torque_Nm"][j] for j in peak])
+            time, k = np.meshgrid(np.arange(n_t), np.arange(len(peak)), indexing="ij")
+            col = (time * n_joints + np.asarray(peak)[k]).ravel()
+            row = ((2 * n_s + 1 + k) * n_t + time).ravel()
+            val = (-1.0 / limits[k]).ravel()
+            self.declare_partials("g", "torque", rows=np.concatenate([row, row + len(peak) * n_t]),
+                                  cols=np.concatenate([col, col]), val=np.concatenate([val, -val]))
+        if rms:
+            self.add_output("g_rms", shape=len(rms), units=None,
+                            desc="1 - RMS torque / limit of each RMS-limited joint (feasible when >= 0)")
+            self.declare_partials("g_rms", "torque", rows=np.repeat(np.arange(len(rms)), n_t),
+                                  cols=(np.arange(n_t)[None, :] * n_joints + np.asarray(rms)[:, None]).ravel())
 
     def compute(self, inputs, outputs):
-        outputs["g"] = constraint_histories(inputs["stress"], inputs["deviation"],
-                                            self.options["allowable_stress_Pa"], self.options["max_deviation_m"])
+        g = constraint_histories(inputs["stress"], inputs["deviation"],
+                                 self.options["allowable_stress_Pa"], self.options["max_deviation_m"])
+        if self.peak_joints:
+            g = np.vstack([g, torque_histories(inputs["torque"], self.peak_joints, self.options["peak_torque_Nm"])])
+        outputs["g"] = g
+        if self.rms_joints:
+            rms = rms_torque(inputs["torque"][:, list(self.rms_joints)])
+            outputs["g_rms"] = 1.0 - rms / np.asarray([self.options["rms_torque_Nm"][j] for j in self.rms_joints])
+
+    def compute_partials(self, inputs, partials):
+        if self.rms_joints:
+            tau = inputs["torque"][:, list(self.rms_joints)]
+            w = trapezoid_weights(len(tau))
+            rms = rms_torque(tau)
+            limits = np.asarray([self.options["rms_torque_Nm"][j] for j in self.rms_joints])
+            safe = np.where(rms > 0, rms, 1.0)
+            partials["g_rms", "torque"] = (-(w[:, None] * tau) / (safe * limits)).T.ravel()

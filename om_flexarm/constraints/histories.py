@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .violation_integral import trapezoid_weights
+
 
 def constraint_labels(stress_labels) -> tuple[str, ...]:
     """Row labels of :func:`constraint_histories`: upper stress limits, lower stress limits, deviation."""
@@ -29,3 +31,20 @@ def constraint_histories(stress_Pa, deviation_m, allowable_stress_Pa: float, max
 def all_points(g):
     """Every time point of every constraint, flattened row by row."""
     return np.atleast_2d(g).ravel()
+
+
+def torque_labels(joints) -> tuple[str, ...]:
+    """Row labels of :func:`torque_histories` for the limited ``joints`` (0-based)."""
+    return (tuple(f"joint {j + 1} tau<=+peak" for j in joints) + tuple(f"joint {j + 1} tau>=-peak" for j in joints))
+
+
+def torque_histories(torque_Nm, joints, peak_torque_Nm):
+    """Normalised peak-torque histories ``1 -/+ tau_j / tau_max_j`` (2 n_j, N_t) of the limited ``joints``."""
+    tau = np.asarray(torque_Nm)[:, list(joints)] / np.asarray([peak_torque_Nm[j] for j in joints])
+    return np.vstack([1.0 - tau.T, 1.0 + tau.T])
+
+
+def rms_torque(torque_Nm):
+    """RMS over the task of each joint's torque (trapezoidal mean on the uniform grid), (n_joints,)."""
+    tau = np.asarray(torque_Nm)
+    return np.sqrt(trapezoid_weights(len(tau)) @ tau**2)

@@ -18,11 +18,16 @@ import openmdao.api as om
 
 
 def ks_error(prob: om.Problem, group) -> float:
-    """KS error ``min g - g_KS`` of the most critical history at the current design (>= 0)."""
-    g = prob.get_val(f"{_prefix(group)}histories.g")
-    g_ks = -np.ravel(prob.get_val(f"{_prefix(group)}aggregate.KS"))
-    j = int(np.argmin(g_ks))
-    return float(g[j].min() - g_ks[j])
+    """KS error ``min g - g_KS`` of the most critical history at the current design (>= 0); with several
+    tasks, that of the most critical history of the most critical task."""
+    worst, error = np.inf, 0.0
+    for task in group.task_prefixes:
+        g = prob.get_val(f"{_prefix(group)}{task}histories.g")
+        g_ks = -np.ravel(prob.get_val(f"{_prefix(group)}{task}aggregate.KS"))
+        j = int(np.argmin(g_ks))
+        if g_ks[j] < worst:
+            worst, error = g_ks[j], float(g[j].min() - g_ks[j])
+    return error
 
 
 def _prefix(group) -> str:
@@ -36,12 +41,12 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
     over the rounds), ``message`` and ``rho_history`` (rho of each round).  ``progress``: a stream to say
     when rho is raised (None: silent).
     """
-    ks = group.aggregate
+    aggregates = group.task_subsystems("aggregate")
     tol, rho_max = settings["adaptive_tol"], settings["adaptive_rho_max"]
     totals = SimpleNamespace(success=False, exit_status="", model_evals=0, deriv_evals=0, nit=0, message="",
                              rho_history=[])
     for round_ in range(settings["adaptive_max_rounds"]):
-        rho = float(ks.options["rho"])
+        rho = float(aggregates[0].options["rho"])
         totals.rho_history.append(rho)
         result = prob.run_driver(reset_iter_counts=round_ == 0)
         scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
@@ -58,5 +63,6 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
         if progress is not None:
             print(f"  ks-adaptive: KS error {error:.2e} > {tol:g} at rho = {rho:g}; SLSQP restarted with "
                   f"rho = {new_rho:g}", file=progress if progress is not True else sys.stdout, flush=True)
-        ks.options["rho"] = new_rho
+        for ks in aggregates:
+            ks.options["rho"] = new_rho
     return totals

@@ -35,7 +35,8 @@ from ..components.arm_design_group import DERIVATIVES, ArmDesignGroup
 from .progress import ProgressReporter
 from .recording import create_recording
 
-DRIVER_INCLUDES = ["recovery.max_deviation", "recovery.max_abs_stress", "simulation.failed"]
+# glob patterns: the single-task paths and those of every task of a multi-task design (tasks.<name>.)
+DRIVER_INCLUDES = ["*recovery.max_deviation", "*recovery.max_abs_stress", "*simulation.failed"]
 
 
 def _positive(name, value):

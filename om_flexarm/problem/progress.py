@@ -76,10 +76,16 @@ class ProgressReporter(CaseRecorder):
         weight, worst, where = float("nan"), float("nan"), "?"
         if model is not None:
             weight = float(model.get_val("geometry.weight", units="N")[0])
-            worst, where = worst_constraint(model.get_val("histories.g"), model.histories.labels,
-                                            model.get_val("simulation.t", units="s"))
-            if model.get_val("simulation.failed")[0] > 0:
-                where = "the simulation FAILED: penalty values"
+            prefixes = getattr(model, "task_prefixes", ("",))
+            worst = np.inf
+            for prefix, name in zip(prefixes, getattr(model, "task_names", ("",))):
+                g_task, w_task = worst_constraint(model.get_val(f"{prefix}histories.g"),
+                                                  model._get_subsystem(f"{prefix}histories").labels,
+                                                  model.get_val(f"{prefix}simulation.t", units="s"))
+                if model.get_val(f"{prefix}simulation.failed")[0] > 0:
+                    g_task, w_task = -np.inf, "the simulation FAILED: penalty values"
+                if g_task < worst:
+                    worst, where = g_task, (f"{name}: {w_task}" if prefix else w_task)
         return (f"  iter {self._iteration:3d}  evals {self._evals:3d}  weight {weight:9.4f} N  "
                 f"worst g {worst:+.5f} ({where})  {time.perf_counter() - self._start:7.1f} s")
 

@@ -53,6 +53,8 @@ class OptimizationResult:
     fine_max_deviation_m: float | None = None
     fine_max_abs_stress_Pa: float | None = None
     rho_history: list = field(default_factory=list)   # ks-adaptive: rho of each SLSQP round
+    critical_task: str = ""                           # the task with the smallest equivalent constraint
+    task_constraint_min: dict = field(default_factory=dict)   # task name -> its smallest equivalent constraint
 
     def to_dict(self) -> dict:
         """A JSON-ready dict: non-finite numbers become None."""
@@ -112,8 +114,8 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     group = design_group(prob)
     p = f"{group.pathname}." if group.pathname else ""
     case, agg, settings = group.options["case"], group.aggregation, group.settings
-    sim = group.simulation
-    sims0, fails0 = sim.n_simulations, sim.n_failures
+    sims = group.task_subsystems("simulation")
+    sims0 = [(s.n_simulations, s.n_failures) for s in sims]
     recorders = _recorder_files(prob)
     if progress is None and any(type(r).__name__ == "ProgressReporter" for r in prob.driver._rec_mgr):
         progress = True
@@ -128,33 +130,47 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     if recorders:
         prob.record(final_case)
     scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
-    values = prob.get_val(f"{p}{agg.output}")
-    g_bar = agg.margins(values, case.simulation.n_time_points, settings)
-    failed = bool(prob.get_val(f"{p}simulation.failed")[0] > 0)
+    names, n_t = group.task_names, case.simulation.n_time_points
+    margins = {name: float(np.min(agg.margins(prob.get_val(f"{p}{task}{agg.output}"), n_t, settings)))
+               for name, task in zip(names, group.task_prefixes)}
+    critical = min(margins, key=margins.get)
+    k_crit = names.index(critical)
+    failed = any(prob.get_val(f"{p}{t}simulation.failed")[0] > 0 for t in group.task_prefixes)
     if failed:
         fine = {"fine_worst_constraint": "not checked: the simulation failed at the final design"}
     else:
         try:
-            fine = fine_grid_check(case, prob.get_val(f"{p}design.D", units="m"))
+            checks = [fine_grid_check(case.for_task(k), prob.get_val(f"{p}design.D", units="m"))
+                      for k in range(len(names))]
+            k_fine = int(np.argmin([c["fine_constraint_min"] for c in checks]))
+            fine = dict(checks[k_fine])
+            if case.is_multi_task:
+                fine["fine_worst_constraint"] = f"{names[k_fine]}: {fine['fine_worst_constraint']}"
+                fine["fine_max_deviation_m"] = max(c["fine_max_deviation_m"] for c in checks)
+                fine["fine_max_abs_stress_Pa"] = max(c["fine_max_abs_stress_Pa"] for c in checks)
         except MODEL_FAILURES as exc:
             fine = {"fine_worst_constraint": f"not checked: the fine-grid simulation failed ({exc})"}
-    response = sim.last_response
+    response = sims[k_crit].last_response
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
-        ks_rho=float(group.aggregate.options["rho"]) if agg.uses_rho else None,
+        ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
         success=bool(result.success) and not failed, exit_status=str(result.exit_status),
         message=str(getattr(result, "message", getattr(scipy_result, "message", ""))),
         weight_N=float(prob.get_val(f"{p}geometry.weight", units="N")[0]),
         diameters_mm=[float(d) for d in prob.get_val(f"{p}design.D", units="mm")],
         iterations=int(getattr(result, "nit", getattr(scipy_result, "nit", -1))),
         model_evaluations=int(result.model_evals),
-        gradient_evaluations=int(result.deriv_evals), simulations=sim.n_simulations - sims0,
-        simulation_failures=sim.n_failures - fails0,
-        max_deviation_m=float(prob.get_val(f"{p}recovery.max_deviation", units="m")[0]),
-        max_abs_stress_Pa=float(prob.get_val(f"{p}recovery.max_abs_stress", units="Pa")[0]),
+        gradient_evaluations=int(result.deriv_evals),
+        simulations=sum(s.n_simulations - n0 for s, (n0, _) in zip(sims, sims0)),
+        simulation_failures=sum(s.n_failures - f0 for s, (_, f0) in zip(sims, sims0)),
+        max_deviation_m=max(float(prob.get_val(f"{p}{t}recovery.max_deviation", units="m")[0])
+                            for t in group.task_prefixes),
+        max_abs_stress_Pa=max(float(prob.get_val(f"{p}{t}recovery.max_abs_stress", units="Pa")[0])
+                              for t in group.task_prefixes),
         critical_stress_point=response.critical_stress_point if response is not None and not failed else "",
-        constraint_min=float(np.min(g_bar)), wall_s=wall, recorder=recorders[0] if recorders else None,
+        constraint_min=min(margins.values()), wall_s=wall, recorder=recorders[0] if recorders else None,
         design_labels=list(case.design_labels), **fine,
-        rho_history=list(getattr(result, "rho_history", [])))
+        rho_history=list(getattr(result, "rho_history", [])),
+        critical_task=critical if case.is_multi_task else "", task_constraint_min=margins if case.is_multi_task else {})
     prob.cleanup()
     return out
