@@ -163,7 +163,7 @@ class WaypointTiming:
             raise ValueError(f"{where}: segment_durations_s: expected {n_seg} positive durations in s (one per "
                              f"segment) or one positive number, got {np.asarray(segment_durations_s).tolist()!r}")
         dwell = _finite_array(dwell_s, "dwell_s", where)
-        if dwell.ndim == 0:
+        if dwell.ndim == 0 and dwell >= 0.0:
             dwell = np.concatenate([[0.0], np.full(n_seg - 1, float(dwell)), [0.0]])
         if dwell.shape != (n_waypoints,) or np.any(dwell < 0.0):
             raise ValueError(f"{where}: dwell_s: expected one non-negative number (rest at every interior "
