@@ -300,6 +300,7 @@ class CartesianWaypoints:
     max_condition = 1e4            # cond(J) above this on the path is a singularity
     max_joint_step_rad = 0.05      # joint motion between continuation nodes
     min_nodes_per_segment = 64
+    max_steps_per_segment = 20000  # continuation attempts (accepted or halved) before giving up
 
     def __init__(self, kinematics, initial_rad, waypoints_m, segment_durations_s, dwell_s=0.0,
                  blend: str = "cycloidal"):
@@ -423,7 +424,14 @@ class CartesianWaypoints:
             h_max = T / self.min_nodes_per_segment
             h, tc, thd, thdd = h_max, t0, zero, zero
             t_end = t0 + T
+            attempts = 0
             while tc < t_end:
+                attempts += 1
+                if attempts > self.max_steps_per_segment:
+                    _, cond = self._conditioning(theta)
+                    raise self._singular(k + 1, tc, self.end_effector(np.array(tc))[0], theta,
+                                         f"the inverse kinematics needs more than {self.max_steps_per_segment} "
+                                         f"steps, condition number of J {cond:.3g}")
                 tn = min(tc + h, t_end)
                 if t_end - tn < 1e-3 * h_max:
                     tn = t_end
