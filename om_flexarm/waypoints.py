@@ -236,21 +236,35 @@ class PlanarChain:
     def n_joints(self) -> int:
         return len(self.lengths_m)
 
+    def _angles(self, theta):
+        """Absolute link angles phi_i = theta_1 + ... + theta_i, as a list of arrays (one per link)."""
+        theta = np.asarray(theta, dtype=float)
+        phi = [theta[..., 0]]
+        for j in range(1, theta.shape[-1]):
+            phi.append(phi[-1] + theta[..., j])
+        return phi
+
     def position(self, theta):
-        return forward_kinematics(self.lengths_m, theta)[..., -1, :]
+        """End-effector position (the last point of :func:`~om_flexarm.trajectory.forward_kinematics`)."""
+        x = y = 0.0
+        for length, phi in zip(self.lengths_m, self._angles(theta)):
+            x, y = x + length * np.cos(phi), y + length * np.sin(phi)
+        return np.stack([x, y], axis=-1)
 
     def jacobian(self, theta):
-        phi = np.cumsum(np.asarray(theta, dtype=float), axis=-1)
-        L = np.asarray(self.lengths_m, dtype=float)
-        jx = np.cumsum((-L * np.sin(phi))[..., ::-1], axis=-1)[..., ::-1]
-        jy = np.cumsum((L * np.cos(phi))[..., ::-1], axis=-1)[..., ::-1]
-        return np.stack([jx, jy], axis=-2)
+        """d position / d theta, (..., 2, n): column j sums the links from j outwards."""
+        cols_x, cols_y, jx, jy = [], [], 0.0, 0.0
+        for length, phi in reversed(list(zip(self.lengths_m, self._angles(theta)))):
+            jx, jy = jx - length * np.sin(phi), jy + length * np.cos(phi)
+            cols_x.append(jx), cols_y.append(jy)
+        return np.stack([np.stack(cols_x[::-1], axis=-1), np.stack(cols_y[::-1], axis=-1)], axis=-2)
 
     def velocity_product(self, theta, theta_dot):
-        phi = np.cumsum(np.asarray(theta, dtype=float), axis=-1)
-        w2 = np.cumsum(np.asarray(theta_dot, dtype=float), axis=-1) ** 2
-        L = np.asarray(self.lengths_m, dtype=float)
-        return -np.stack([np.sum(L * w2 * np.cos(phi), axis=-1), np.sum(L * w2 * np.sin(phi), axis=-1)], axis=-1)
+        """Jdot theta_dot = -sum_i l_i omega_i^2 (cos phi_i, sin phi_i), omega_i the absolute link rates."""
+        x = y = 0.0
+        for length, phi, omega in zip(self.lengths_m, self._angles(theta), self._angles(theta_dot)):
+            x, y = x - length * omega**2 * np.cos(phi), y - length * omega**2 * np.sin(phi)
+        return np.stack([x, y], axis=-1)
 
     @property
     def _reach(self):
@@ -283,6 +297,11 @@ class KinematicsFunctions:
 
 
 def _solve(J, b):
+    """Solve J x = b over leading axes (explicitly for 2 x 2, the planar arm: ~3 times faster)."""
+    if J.shape[-2:] == (2, 2):
+        a, c, d, e = J[..., 0, 0], J[..., 0, 1], J[..., 1, 0], J[..., 1, 1]
+        det = a * e - c * d
+        return np.stack([(e * b[..., 0] - c * b[..., 1]) / det, (a * b[..., 1] - d * b[..., 0]) / det], axis=-1)
     return np.linalg.solve(J, b[..., None])[..., 0]
 
 

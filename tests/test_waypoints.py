@@ -185,6 +185,20 @@ def test_cartesian_ik_matches_every_path_point(blend):
     assert elapsed < 2.0     # ~0.03 s on one core
 
 
+def test_planar_chain_kinematics_against_finite_differences():
+    """Four links: position = forward_kinematics, Jacobian and Jdot theta_dot by central differences."""
+    from om_flexarm.trajectory import forward_kinematics
+    chain = PlanarChain((0.3, 0.5, 0.2, 0.4))
+    rng = np.random.default_rng(3)
+    th, thd = rng.normal(size=(200, 4)), rng.normal(size=(200, 4))
+    assert np.max(np.abs(chain.position(th) - forward_kinematics(chain.lengths_m, th)[:, -1])) <= 1e-15
+    h = 1e-6
+    J_fd = np.stack([(chain.position(th + h * e) - chain.position(th - h * e)) / (2 * h) for e in np.eye(4)], -1)
+    assert np.max(np.abs(chain.jacobian(th) - J_fd)) <= 1e-8
+    jdot = (chain.jacobian(th + h * thd) - chain.jacobian(th - h * thd)) / (2 * h)
+    assert np.max(np.abs(np.einsum("tij,tj->ti", jdot, thd) - chain.velocity_product(th, thd))) <= 1e-8
+
+
 def spatial_arm(h=0.3, a2=0.5, a3=0.4):
     """A 3-joint spatial arm (base yaw, shoulder and elbow pitch), written out."""
     def parts(q):
@@ -372,3 +386,28 @@ def test_missing_keys_of_a_task_are_named():
     with pytest.raises(TaskError, match=r"^tasks\.line\.displacement_m: expected a list of 2 numbers"):
         trajectory_from_task({"name": "line", "kind": "cartesian_line", "displacement_m": [0.6], "duration_s": 1.0},
                              L, TH0)
+
+
+# ------------------------------------------------------------------------------ in the simulation
+def test_simulation_of_the_paper_case_is_unchanged_and_a_waypoint_task_runs():
+    import om_flexarm as fa
+    from om_flexarm.simulate import simulate_arm
+
+    case = fa.load_case("cases/two_link_deploy.toml")
+    lengths = [link.length_m for link in case.links]
+    theta0 = np.radians(case.trajectory.initial_joint_angles_deg)
+    ref = simulate_arm(case.arm(), case.make_trajectory(), case.simulation)
+    line = trajectory_from_task({"name": "deploy", "kind": "cartesian_line", "displacement_m": [0.6, 0.6],
+                                 "duration_s": 0.5}, lengths, theta0)
+    got = simulate_arm(case.arm(), line, case.simulation)
+    for name in ("theta_rad", "deviation_m", "stress_Pa", "torques_Nm"):
+        a, b = getattr(got, name), getattr(ref, name)
+        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, np.max(np.abs(b))), name
+    pick = trajectory_from_task({"name": "pick", "kind": "cartesian_waypoints", "waypoints_m": WP_M,
+                                 "segment_durations_s": [0.4, 0.3, 0.35], "dwell_s": [0.05, 0.1, 0.0, 0.2]},
+                                lengths, theta0)
+    resp = simulate_arm(case.arm(), pick, case.simulation)
+    r, _, _ = path_ref(resp.t_s, np.vstack([fk2(theta0), WP_M]), [0.4, 0.3, 0.35], [0.05, 0.1, 0.0, 0.2])
+    assert resp.t_s[-1] == pytest.approx(pick.duration_s + case.simulation.settle_time_s)
+    assert np.max(np.abs(resp.rigid_end_effector_m - r)) <= 1e-10
+    assert np.all(np.isfinite(resp.deviation_m)) and np.max(resp.deviation_m) > 0.0
