@@ -91,7 +91,7 @@ from typing import Callable
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from .trajectory import TWO_PI, UnreachablePathError, forward_kinematics
+from .trajectory import TWO_PI, UnreachablePathError
 
 BLENDS = ("cycloidal", "quintic")
 
@@ -209,6 +209,7 @@ class JointWaypoints:
         if w.ndim != 2 or w.shape[0] < 2 or w.shape[1] < 1:
             raise ValueError(f"{where}: waypoints_rad: expected at least 2 waypoints of n_joints angles each "
                              f"(shape (n_waypoints >= 2, n_joints)), got shape {w.shape}")
+        w.flags.writeable = False
         self.waypoints_rad = w
         self.timing = WaypointTiming.build(w.shape[0], segment_durations_s, dwell_s, blend, where)
         self.duration_s = self.timing.duration_s
@@ -216,6 +217,10 @@ class JointWaypoints:
     @property
     def n_joints(self) -> int:
         return self.waypoints_rad.shape[1]
+
+    @property
+    def initial_rad(self) -> np.ndarray:
+        return self.waypoints_rad[0]
 
     def joint_motion(self, t):
         k, s, sd, sdd = (np.asarray(a)[..., None] for a in self.timing.locate(t))
@@ -332,7 +337,8 @@ class CartesianWaypoints:
                              f"inverse kinematics), got {kin.n_joints} joints for a {kin.task_dim}-dimensional task")
         th0 = _finite_array(initial_rad, "initial_rad", where)
         if th0.shape != (kin.n_joints,):
-            raise ValueError(f"{where}: initial_rad: expected {kin.n_joints} joint angles in rad, got shape {th0.shape}")
+            raise ValueError(f"{where}: initial_rad: expected {kin.n_joints} joint angles in rad, "
+                             f"got shape {th0.shape}")
         w = _finite_array(waypoints_m, "waypoints_m", where)
         if w.ndim != 2 or w.shape[0] < 2 or w.shape[1] != kin.task_dim:
             raise ValueError(f"{where}: waypoints_m: expected at least 2 waypoints of {kin.task_dim} coordinates "
@@ -347,6 +353,7 @@ class CartesianWaypoints:
                              f"{_fmt(start)} m, got {_fmt(w[0])} m ({gap:.3g} m away)")
         w = w.copy()
         w[0] = start
+        w.flags.writeable = th0.flags.writeable = False
         self.waypoints_m = w
         self._check_reach()
         self._continuation()
@@ -474,7 +481,7 @@ class CartesianWaypoints:
                 thd, thdd = self._rates(theta, v, a)
                 nodes_t.append(tc), nodes_th.append(theta), nodes_thd.append(thd)
                 h = min(2.0 * step, h_max)
-        if timing.duration_s > nodes_t[-1]:               # final dwell
+        if timing.duration_s > nodes_t[-1] + 1e-12 * timing.duration_s:    # final dwell
             nodes_t.append(timing.duration_s), nodes_th.append(theta), nodes_thd.append(zero)
         self.nodes_t = np.array(nodes_t)
         self._guess = CubicHermiteSpline(self.nodes_t, np.array(nodes_th), np.array(nodes_thd), axis=0)
@@ -674,6 +681,9 @@ def trajectory_from_task(table: dict, link_lengths_m, initial_joint_angles_rad, 
         if theta0.shape != (kin.n_joints,):
             raise TaskError(f"{where}: initial_joint_angles_rad: expected {kin.n_joints} angles, got {theta0.shape}")
     kind, blend, dwell = task["kind"], task["blend"], task["dwell_s"]
+    if kind != "joint_waypoints" and kin.n_joints != kin.task_dim:
+        raise TaskError(f"{where}.kind: {kind!r} needs as many joints as task coordinates ({kin.task_dim}), "
+                        f"the arm has {kin.n_joints}; use 'joint_waypoints'")
     try:
         if kind == "joint_waypoints":
             points = np.vstack([theta0, np.radians(task["waypoints_deg"])])

@@ -170,7 +170,8 @@ def test_cartesian_ik_matches_every_path_point(blend):
     assert np.max(np.abs(jv - v)) <= 1e-10
     h = 1e-5
     ends = np.concatenate([[0.05, 0.55, 0.85], arrivals])                 # segment starts and arrivals
-    t, theta_dot, theta_ddot = (x[np.min(np.abs(t[:, None] - ends), axis=1) > 2 * h] for x in (t, theta_dot, theta_ddot))
+    away = np.min(np.abs(t[:, None] - ends), axis=1) > 2 * h
+    t, theta_dot, theta_ddot = t[away], theta_dot[away], theta_ddot[away]
     fd = (traj.joint_motion(t + h)[1] - traj.joint_motion(t - h)[1]) / (2 * h)
     assert np.max(np.abs(fd - theta_ddot)) <= 1e-6 * np.max(np.abs(theta_ddot))
     fd = (traj.joint_motion(t + h)[0] - traj.joint_motion(t - h)[0]) / (2 * h)
@@ -378,6 +379,15 @@ def test_bad_task_tables_name_the_key(change, key):
         trajectory_from_task(table, L, TH0)
     msg = one_line(info)
     assert msg.startswith(f"tasks.{'move.' if key != 'name' else ''}{key}: "), msg
+
+
+def test_cartesian_task_on_an_arm_of_other_joint_count_names_the_kind():
+    with pytest.raises(TaskError, match=r"^tasks\.line\.kind: 'cartesian_line' needs as many joints"):
+        trajectory_from_task({"name": "line", "kind": "cartesian_line", "displacement_m": [0.1, 0.1], "duration_s": 1},
+                             (0.4, 0.4, 0.4), [0.1, 0.2, 0.3])
+    traj = trajectory_from_task({"name": "j", "kind": "joint_waypoints", "waypoints_deg": [[10, 20, 30]],
+                                 "segment_durations_s": 1.0}, (0.4, 0.4, 0.4), [0.0, 0.0, 0.0])
+    assert np.allclose(traj.joint_motion(1.0)[0], np.radians([10, 20, 30]))
 
 
 def test_missing_keys_of_a_task_are_named():
