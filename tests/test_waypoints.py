@@ -421,3 +421,19 @@ def test_simulation_of_the_paper_case_is_unchanged_and_a_waypoint_task_runs():
     assert resp.t_s[-1] == pytest.approx(pick.duration_s + case.simulation.settle_time_s)
     assert np.max(np.abs(resp.rigid_end_effector_m - r)) <= 1e-10
     assert np.all(np.isfinite(resp.deviation_m)) and np.max(resp.deviation_m) > 0.0
+
+
+def test_the_proposed_case_file_tasks_parse_and_build():
+    """The [[tasks]] example of the module docstring is valid TOML and every task in it builds."""
+    import tomllib
+
+    import om_flexarm.waypoints as wp
+
+    doc = wp.__doc__
+    block = doc[doc.index("case never repeats"):].split("::\n", 1)[1].split("\n:func:")[0]
+    tasks = tomllib.loads(block.replace("\n    ", "\n"))["tasks"]
+    assert [t["kind"] for t in tasks] == ["cartesian_line", "cartesian_waypoints", "joint_waypoints"]
+    built = [trajectory_from_task(t, L, TH0) for t in tasks]
+    assert built[0].duration_s == 0.5 and built[1].duration_s == pytest.approx(1.0)
+    assert built[2].duration_s == pytest.approx(0.9)
+    assert validate_task(tasks[0], 2)["payload_kg"] == 1.0
