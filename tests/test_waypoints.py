@@ -8,9 +8,24 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from om_flexarm.trajectory import CartesianLineCycloidal, UnreachablePathError
-from om_flexarm.waypoints import (CartesianWaypoints, JointWaypoints, KinematicsFunctions, PlanarChain, TaskError,
-                                  WaypointPathError, trajectory_from_task, validate_task)
+from om_flexarm.model.trajectory import CartesianLineCycloidal, UnreachablePathError
+from pathlib import Path
+
+import om_flexarm as fa
+from om_flexarm.model.integration import simulate_arm
+from om_flexarm.model.waypoints import (CartesianWaypoints, JointWaypoints, KinematicsFunctions, PlanarChain,
+                                        WaypointPathError)
+
+PAPER = (Path(__file__).resolve().parent.parent / "cases" / "two_link_deploy.toml").read_text()
+
+
+def case_with(trajectory_toml: str, tmp_path, name="case.toml"):
+    """The paper's case with its [trajectory] table replaced by ``trajectory_toml`` (tables of TOML)."""
+    head, rest = PAPER.split("[trajectory]", 1)
+    tail = rest[rest.index("[model]"):]
+    path = tmp_path / name
+    path.write_text(head + trajectory_toml + "\n" + tail)
+    return fa.load_case(path)
 
 L = (0.6, 0.6)
 TH0 = np.radians([120.0, -150.0])     # the paper's initial pose
@@ -51,11 +66,21 @@ def test_one_segment_cartesian_is_the_paper_line():
     for got, want in zip(traj.joint_motion(0.3141), ref.joint_motion(0.3141)):      # scalar t
         assert got.shape == (2,)
         assert np.max(np.abs(got - want)) <= 1e-12
-    # the same line from a case-file task table
-    task = trajectory_from_task({"name": "deploy", "kind": "cartesian_line", "displacement_m": [0.6, 0.6],
-                                 "duration_s": 0.5, "payload_kg": 1.0}, L, TH0)
-    for got, want in zip(task.joint_motion(t), ref.joint_motion(t)):
-        assert np.max(np.abs(got - want)) <= 1e-12
+
+def test_one_segment_cartesian_waypoints_in_a_case_file_is_the_paper_case(tmp_path):
+    """The paper's line written as a one-segment cartesian_waypoints table simulates as the paper's case."""
+    paper = fa.load_case(Path(__file__).resolve().parent.parent / "cases" / "two_link_deploy.toml")
+    start = fk2(TH0)
+    case = case_with(f"""[trajectory]
+kind = "cartesian_waypoints"
+initial_joint_angles_deg = [120.0, -150.0]
+waypoints_m = [[{float(start[0] + 0.6)!r}, {float(start[1] + 0.6)!r}]]
+segment_durations_s = [0.5]
+""", tmp_path)
+    ref, got = fa.simulate(paper), fa.simulate(case)
+    for name in ("theta_rad", "deviation_m", "stress_Pa", "torques_Nm"):
+        a, b = getattr(got, name), getattr(ref, name)
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), name
 
 
 # --------------------------------------------------------------------------------- joint space
@@ -188,7 +213,7 @@ def test_cartesian_ik_matches_every_path_point(blend):
 
 def test_planar_chain_kinematics_against_finite_differences():
     """Four links: position = forward_kinematics, Jacobian and Jdot theta_dot by central differences."""
-    from om_flexarm.trajectory import forward_kinematics
+    from om_flexarm.model.trajectory import forward_kinematics
     chain = PlanarChain((0.3, 0.5, 0.2, 0.4))
     rng = np.random.default_rng(3)
     th, thd = rng.normal(size=(200, 4)), rng.normal(size=(200, 4))
@@ -304,11 +329,17 @@ def test_singular_paths_fail_naming_segment_and_time():
         CartesianWaypoints(L, TH0, [start, -start + [2e-6, -2e-6]], [0.5])
 
 
-def test_errors_in_a_task_name_the_task():
-    with pytest.raises(WaypointPathError) as info:
-        trajectory_from_task({"name": "reach", "kind": "cartesian_waypoints", "waypoints_m": [[0.9, 0.6], [1.5, 0.3]],
-                              "segment_durations_s": [0.5, 0.4]}, L, TH0)
-    assert one_line(info).startswith("tasks.reach: cartesian waypoints: waypoint 2 at (1.5, 0.3) m is out of reach")
+def test_errors_in_a_task_name_the_task(tmp_path):
+    with pytest.raises(fa.CaseError) as info:
+        case_with("""[[tasks]]
+name = "reach"
+kind = "cartesian_waypoints"
+initial_joint_angles_deg = [120.0, -150.0]
+waypoints_m = [[0.9, 0.6], [1.5, 0.3]]
+segment_durations_s = [0.5, 0.4]
+""", tmp_path)
+    msg = one_line(info)
+    assert "tasks.1 (reach): cartesian waypoints: waypoint 2 at (1.5, 0.3) m is out of reach" in msg, msg
 
 
 # ---------------------------------------------------------------------------------- bad input
@@ -336,104 +367,87 @@ def test_bad_input_is_a_one_line_value_error_naming_the_field(build, field):
     assert not isinstance(info.value, UnreachablePathError)
 
 
-# --------------------------------------------------------------------------------- task tables
-def test_tasks_of_every_kind():
-    jt = trajectory_from_task({"name": "return", "kind": "joint_waypoints", "initial_joint_angles_deg": [60, -30],
-                               "waypoints_deg": [[90, -90], [120, -150]], "segment_durations_s": 0.4,
-                               "dwell_s": 0.1, "blend": "quintic"}, L, TH0)
+# ---------------------------------------------------------------------------- case-file tables
+def test_tasks_of_every_kind_from_a_case_file(tmp_path):
+    case = case_with(f"""[[tasks]]
+name = "back"
+kind = "joint_waypoints"
+initial_joint_angles_deg = [60.0, -30.0]
+waypoints_deg = [[90.0, -90.0], [120.0, -150.0]]
+segment_durations_s = [0.4]
+dwell_s = [0.1]
+blend = "quintic"
+
+[[tasks]]
+name = "pick"
+kind = "cartesian_waypoints"
+initial_joint_angles_deg = [120.0, -150.0]
+waypoints_m = {[list(map(float, p)) for p in WP_M]}
+segment_durations_s = [0.4, 0.3, 0.35]
+dwell_s = [0.05, 0.1, 0.0, 0.2]
+payload_kg = 0.5
+
+[[tasks]]
+name = "line"
+kind = "cartesian_line"
+initial_joint_angles_deg = [120.0, -150.0]
+displacement_m = [0.1, 0.0]
+duration_s = 1.0
+""", tmp_path)
+    jt, ct, lt = (case.for_task(k).make_trajectory() for k in range(3))
     assert isinstance(jt, JointWaypoints) and jt.duration_s == pytest.approx(0.9)
     assert np.allclose(jt.joint_motion(0.0)[0], np.radians([60, -30]))
     assert np.allclose(jt.joint_motion(0.4)[0], np.radians([90, -90]))
     assert np.allclose(jt.joint_motion(1.0)[0], np.radians([120, -150]))
-    ct = trajectory_from_task({"name": "pick", "kind": "cartesian_waypoints", "waypoints_m": WP_M,
-                               "segment_durations_s": [0.4, 0.3, 0.35], "dwell_s": [0.05, 0.1, 0.0, 0.2],
-                               "payload_kg": 0.5}, L, TH0)
     assert isinstance(ct, CartesianWaypoints) and ct.duration_s == pytest.approx(1.4)
     assert np.allclose(fk2(ct.joint_motion(ct.duration_s)[0]), WP_M[-1], atol=1e-12)
-    task = validate_task({"name": "pick", "kind": "cartesian_line", "displacement_m": [0.1, 0], "duration_s": 1},
-                         n_joints=2)
-    assert task["payload_kg"] == 0.0 and task["dwell_s"] == 0.0 and task["blend"] == "cycloidal"
+    assert lt.duration_s == 1.0
+    assert case.for_task("pick").links[-1].tip_mass_kg == pytest.approx(1.5)   # 1 kg effector + 0.5 payload
+    assert case.for_task(0).time_grid_s[-1] == pytest.approx(0.9)
+
+
+BASE_TASK = """[[tasks]]
+name = "move"
+kind = "joint_waypoints"
+initial_joint_angles_deg = [120.0, -150.0]
+waypoints_deg = [[90.0, -90.0], [60.0, -30.0]]
+segment_durations_s = [0.4, 0.3]
+"""
 
 
 @pytest.mark.parametrize("change, key", [
-    ({"kind": "spline"}, "kind"),
-    ({"name": ""}, "name"),
-    ({"waypoints_deg": [[90, -90, 0]]}, "waypoints_deg"),
-    ({"waypoints_deg": []}, "waypoints_deg"),
-    ({"segment_durations_s": [0.4]}, "segment_durations_s"),
-    ({"segment_durations_s": [0.4, -0.1]}, "segment_durations_s"),
-    ({"dwell_s": [0.1, 0.1]}, "dwell_s"),
-    ({"dwell_s": -1}, "dwell_s"),
-    ({"blend": "cubic"}, "blend"),
-    ({"payload_kg": -1.0}, "payload_kg"),
-    ({"payload_kg": True}, "payload_kg"),
-    ({"initial_joint_angles_deg": [1.0]}, "initial_joint_angles_deg"),
-    ({"waypoints_m": [[0.1, 0.2]]}, "waypoints_m"),          # a key of another kind
-    ({"segment_durations_s": None}, "segment_durations_s"),
+    ('kind = "spline"', "kind"),
+    ('name = "2x"', "name"),
+    ("waypoints_deg = [[90.0, -90.0, 0.0]]", "waypoints_deg"),
+    ("waypoints_deg = []", "waypoints_deg"),
+    ("segment_durations_s = [0.4, 0.3, 0.2]", "segment_durations_s"),
+    ("segment_durations_s = [0.4, -0.1]", "segment_durations_s"),
+    ("dwell_s = [0.1, 0.1]", "dwell_s"),
+    ("dwell_s = [-1.0]", "dwell_s"),
+    ('blend = "cubic"', "blend"),
+    ("payload_kg = -1.0", "payload_kg"),
+    ("payload_kg = true", "payload_kg"),
+    ("initial_joint_angles_deg = [1.0]", "initial_joint_angles_deg"),
+    ("duration_s = 2.0", "duration_s"),
+    ("waypoints_deg = [[1.0, 2.0], [3.0]]", "waypoints_deg"),
 ])
-def test_bad_task_tables_name_the_key(change, key):
-    table = {"name": "move", "kind": "joint_waypoints", "waypoints_deg": [[90, -90], [60, -30]],
-             "segment_durations_s": [0.4, 0.3]}
-    table.update(change)
-    with pytest.raises(TaskError) as info:
-        trajectory_from_task(table, L, TH0)
+def test_bad_task_tables_name_the_key(change, key, tmp_path):
+    key_name = change.split(" = ")[0]
+    lines = [line for line in BASE_TASK.splitlines() if not line.startswith(key_name + " ")]
+    with pytest.raises(fa.CaseError) as info:
+        case_with("\n".join(lines + [change]) + "\n", tmp_path)
     msg = one_line(info)
-    assert msg.startswith(f"tasks.{'move.' if key != 'name' else ''}{key}: "), msg
-
-
-def test_cartesian_task_on_an_arm_of_other_joint_count_names_the_kind():
-    with pytest.raises(TaskError, match=r"^tasks\.line\.kind: 'cartesian_line' needs as many joints"):
-        trajectory_from_task({"name": "line", "kind": "cartesian_line", "displacement_m": [0.1, 0.1], "duration_s": 1},
-                             (0.4, 0.4, 0.4), [0.1, 0.2, 0.3])
-    traj = trajectory_from_task({"name": "j", "kind": "joint_waypoints", "waypoints_deg": [[10, 20, 30]],
-                                 "segment_durations_s": 1.0}, (0.4, 0.4, 0.4), [0.0, 0.0, 0.0])
-    assert np.allclose(traj.joint_motion(1.0)[0], np.radians([10, 20, 30]))
-
-
-def test_missing_keys_of_a_task_are_named():
-    with pytest.raises(TaskError, match=r"^tasks\.line\.duration_s: missing key"):
-        trajectory_from_task({"name": "line", "kind": "cartesian_line", "displacement_m": [0.6, 0.6]}, L, TH0)
-    with pytest.raises(TaskError, match=r"^tasks\.line\.displacement_m: expected a list of 2 numbers"):
-        trajectory_from_task({"name": "line", "kind": "cartesian_line", "displacement_m": [0.6], "duration_s": 1.0},
-                             L, TH0)
+    assert f"tasks.1.{key}: " in msg, msg
 
 
 # ------------------------------------------------------------------------------ in the simulation
-def test_simulation_of_the_paper_case_is_unchanged_and_a_waypoint_task_runs():
-    import om_flexarm as fa
-    from om_flexarm.simulate import simulate_arm
-
-    case = fa.load_case("cases/two_link_deploy.toml")
-    lengths = [link.length_m for link in case.links]
+def test_a_waypoint_task_runs_on_the_rigid_path(tmp_path):
+    case = fa.load_case(Path(__file__).resolve().parent.parent / "cases" / "two_link_deploy.toml")
     theta0 = np.radians(case.trajectory.initial_joint_angles_deg)
-    ref = simulate_arm(case.arm(), case.make_trajectory(), case.simulation)
-    line = trajectory_from_task({"name": "deploy", "kind": "cartesian_line", "displacement_m": [0.6, 0.6],
-                                 "duration_s": 0.5}, lengths, theta0)
-    got = simulate_arm(case.arm(), line, case.simulation)
-    for name in ("theta_rad", "deviation_m", "stress_Pa", "torques_Nm"):
-        a, b = getattr(got, name), getattr(ref, name)
-        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, np.max(np.abs(b))), name
-    pick = trajectory_from_task({"name": "pick", "kind": "cartesian_waypoints", "waypoints_m": WP_M,
-                                 "segment_durations_s": [0.4, 0.3, 0.35], "dwell_s": [0.05, 0.1, 0.0, 0.2]},
-                                lengths, theta0)
+    pick = CartesianWaypoints(L, theta0, np.vstack([fk2(theta0), WP_M]), [0.4, 0.3, 0.35],
+                              [0.05, 0.1, 0.0, 0.2])
     resp = simulate_arm(case.arm(), pick, case.simulation)
     r, _, _ = path_ref(resp.t_s, np.vstack([fk2(theta0), WP_M]), [0.4, 0.3, 0.35], [0.05, 0.1, 0.0, 0.2])
     assert resp.t_s[-1] == pytest.approx(pick.duration_s + case.simulation.settle_time_s)
     assert np.max(np.abs(resp.rigid_end_effector_m - r)) <= 1e-10
     assert np.all(np.isfinite(resp.deviation_m)) and np.max(resp.deviation_m) > 0.0
-
-
-def test_the_proposed_case_file_tasks_parse_and_build():
-    """The [[tasks]] example of the module docstring is valid TOML and every task in it builds."""
-    import tomllib
-
-    import om_flexarm.waypoints as wp
-
-    doc = wp.__doc__
-    block = doc[doc.index("case never repeats"):].split("::\n", 1)[1].split("\n:func:")[0]
-    tasks = tomllib.loads(block.replace("\n    ", "\n"))["tasks"]
-    assert [t["kind"] for t in tasks] == ["cartesian_line", "cartesian_waypoints", "joint_waypoints"]
-    built = [trajectory_from_task(t, L, TH0) for t in tasks]
-    assert built[0].duration_s == 0.5 and built[1].duration_s == pytest.approx(1.0)
-    assert built[2].duration_s == pytest.approx(0.9)
-    assert validate_task(tasks[0], 2)["payload_kg"] == 1.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -20,7 +21,8 @@ from ..model.arm import Arm, Link
 from ..model.integration import SimulationOptions
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
-from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError
+from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
+from ..model.waypoints import CartesianWaypoints, JointWaypoints
 from .schema import SCHEMA, CaseError, check_table
 
 
@@ -46,6 +48,11 @@ class TrajectoryCase:
     initial_joint_angles_deg: tuple[float, ...]
     displacement_m: tuple[float, ...]
     final_joint_angles_deg: tuple[float, ...]
+    waypoints_deg: tuple[tuple[float, ...], ...] = ()
+    waypoints_m: tuple[tuple[float, ...], ...] = ()
+    segment_durations_s: tuple[float, ...] = ()
+    dwell_s: tuple[float, ...] = ()
+    blend: str = "cycloidal"
 
 
 @dataclass(frozen=True)
@@ -139,6 +146,16 @@ class Case:
                      for i in range(len(link.outer_diameters_m)))
 
     @property
+    def duration_s(self) -> float:
+        """Duration T of the case's (first) task's motion, s."""
+        return float(self.make_trajectory().duration_s)
+
+    @property
+    def time_grid_s(self) -> np.ndarray:
+        """The uniform output grid on [0, T + settle] (N_t points), s."""
+        return np.linspace(0.0, self.duration_s + self.simulation.settle_time_s, self.simulation.n_time_points)
+
+    @property
     def stress_labels(self) -> tuple[str, ...]:
         """Labels of the stress points, in the order of ``Response.stress_Pa`` (no model is built)."""
         return tuple(p.label for k, link in enumerate(self.links) for p in stress_points_of(k + 1, link.n_elements))
@@ -176,12 +193,27 @@ class Case:
         return Arm(tuple(links), m.gravity_m_s2, m.geometric_stiffening, m.rayleigh_alpha_1_s, m.rayleigh_beta_s)
 
     def make_trajectory(self):
-        tr = self.trajectory
-        theta0 = tuple(math.radians(a) for a in tr.initial_joint_angles_deg)
-        if tr.kind == "cartesian_line":
-            return CartesianLineCycloidal(tuple(link.length_m for link in self.links), theta0,
-                                          tuple(tr.displacement_m), tr.duration_s)
+        """The trajectory of the case's (first) task; built once per trajectory and arm geometry."""
+        return trajectory_of(self.trajectory, tuple(link.length_m for link in self.links))
+
+
+@lru_cache(maxsize=64)
+def trajectory_of(tr: TrajectoryCase, lengths_m: tuple[float, ...]):
+    """The joint motion of a validated trajectory table (the inverse kinematics of the Cartesian kinds is
+    solved once per table and arm: this is cached)."""
+    theta0 = tuple(math.radians(a) for a in tr.initial_joint_angles_deg)
+    if tr.kind == "cartesian_line":
+        return CartesianLineCycloidal(lengths_m, theta0, tuple(tr.displacement_m), tr.duration_s)
+    if tr.kind == "joint_cycloidal":
         return JointCycloidal(theta0, tuple(math.radians(a) for a in tr.final_joint_angles_deg), tr.duration_s)
+    durations = tr.segment_durations_s[0] if len(tr.segment_durations_s) == 1 else list(tr.segment_durations_s)
+    dwell = (tr.dwell_s[0] if len(tr.dwell_s) == 1 else list(tr.dwell_s)) if tr.dwell_s else 0.0
+    if tr.kind == "joint_waypoints":
+        points = np.radians(np.vstack([tr.initial_joint_angles_deg, tr.waypoints_deg]))
+        return JointWaypoints(points, durations, dwell, tr.blend)
+    start = forward_kinematics(lengths_m, theta0)[-1]
+    return CartesianWaypoints(lengths_m, np.asarray(theta0), np.vstack([start, tr.waypoints_m]), durations, dwell,
+                              tr.blend)
 
 
 def case_from_dict(data: dict, source: str = "<case>") -> Case:
@@ -274,6 +306,30 @@ def _tasks(data: dict, n_links: int, source: str) -> tuple[TaskCase, ...]:
 
 
 def _check_trajectory(tr: TrajectoryCase, n: int, source: str, where: str) -> None:
+    def fail(key, expected, got):
+        raise CaseError(f"{source}: {where}.{key}: expected {expected}, got {got}")
+
+    if tr.kind in ("cartesian_line", "joint_cycloidal") and not tr.duration_s > 0:
+        fail("duration_s", f"a duration > 0 s for kind {tr.kind!r}", "none")
+    if tr.kind in ("joint_waypoints", "cartesian_waypoints"):
+        points = tr.waypoints_deg if tr.kind == "joint_waypoints" else tr.waypoints_m
+        key = "waypoints_deg" if tr.kind == "joint_waypoints" else "waypoints_m"
+        width = n if tr.kind == "joint_waypoints" else 2
+        if not points:
+            fail(key, f"one or more waypoints for kind {tr.kind!r}", "none")
+        if len(points[0]) != width:
+            fail(key, f"{width} values per waypoint", f"{len(points[0])}")
+        if tr.kind == "cartesian_waypoints" and n != 2:
+            fail("kind", f"'joint_waypoints' for a {n}-link arm ('cartesian_waypoints' needs two links in the "
+                 "plane)", "'cartesian_waypoints'")
+        if len(tr.segment_durations_s) not in (1, len(points)):
+            fail("segment_durations_s", f"1 or {len(points)} durations (one per segment)",
+                 f"{len(tr.segment_durations_s)}")
+        if len(tr.dwell_s) not in (0, 1, len(points) + 1):
+            fail("dwell_s", f"1 value (every interior waypoint) or {len(points) + 1} (start to end)",
+                 f"{len(tr.dwell_s)}")
+        if tr.duration_s:
+            fail("duration_s", f"no value for kind {tr.kind!r} (its segments and dwells give it)", f"{tr.duration_s:g}")
     if len(tr.initial_joint_angles_deg) != n:
         raise CaseError(f"{source}: {where}.initial_joint_angles_deg: expected {n} angles (one per link), "
                         f"got {len(tr.initial_joint_angles_deg)}")

@@ -36,7 +36,7 @@ class Key:
 
     def expectation(self) -> str:
         parts = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
-                 "floats": "a list of numbers"}[self.type]
+                 "floats": "a list of numbers", "matrix": "a list of lists of numbers, all of one length"}[self.type]
         if self.length:
             parts = f"a list of {self.length} numbers"
         if self.choices:
@@ -74,15 +74,29 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
     ),
     "trajectory": (
         Key("kind", "str", "", "cartesian_line", "'cartesian_line': straight end-effector line, two-link "
-            "arms; 'joint_cycloidal': every joint cycloidal from initial to final angle",
-            choices=("cartesian_line", "joint_cycloidal")),
-        Key("duration_s", "float", "s", REQUIRED, "duration T of the motion", lo=0, lo_open=True, hi=1e4),
+            "arms; 'joint_cycloidal': every joint cycloidal from initial to final angle; 'joint_waypoints': "
+            "joint-space via points; 'cartesian_waypoints': straight end-effector segments through via points "
+            "(rigid inverse kinematics)",
+            choices=("cartesian_line", "joint_cycloidal", "joint_waypoints", "cartesian_waypoints")),
+        Key("duration_s", "float", "s", 0.0, "duration T of the motion (required by cartesian_line and "
+            "joint_cycloidal; the waypoint kinds take it from their segments and dwells)", lo=0, lo_open=True,
+            hi=1e4),
         Key("initial_joint_angles_deg", "floats", "deg", REQUIRED, "initial relative joint angles "
             "(the elbow branch follows from them)", lo=-1e4, hi=1e4),
         Key("displacement_m", "floats", "m", [0.0, 0.0], "total end-effector displacement "
             "[Delta X, Delta Y] (cartesian_line)", length=2, lo=-1e4, hi=1e4),
         Key("final_joint_angles_deg", "floats", "deg", [], "final relative joint angles "
             "(joint_cycloidal)", lo=-1e4, hi=1e4),
+        Key("waypoints_deg", "matrix", "deg", [], "joint_waypoints: the joint-angle targets after the start, "
+            "one list of relative angles per waypoint", lo=-1e4, hi=1e4),
+        Key("waypoints_m", "matrix", "m", [], "cartesian_waypoints: the end-effector targets [X, Y] after the "
+            "start, one per waypoint", lo=-1e4, hi=1e4),
+        Key("segment_durations_s", "floats", "s", [], "waypoint kinds: duration of each segment (one value "
+            "for all, or one per segment)", lo=0, lo_open=True, hi=1e4),
+        Key("dwell_s", "floats", "s", [], "waypoint kinds: rest at each interior waypoint (one value), or at "
+            "every waypoint from the start to the end (one value each); none by default", lo=0, hi=1e4),
+        Key("blend", "str", "", "cycloidal", "waypoint kinds: the point-to-point profile of each segment "
+            "(zero velocity and acceleration at both ends)", choices=("cycloidal", "quintic")),
     ),
     "model": (
         Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0], "gravity vector in the plane of motion "
@@ -159,6 +173,15 @@ def check_value(key: Key, value, where: str):
         if key.choices and value not in key.choices:
             fail()
         return value
+    elif key.type == "matrix":
+        def number(v):
+            return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+        if (not isinstance(value, list) or any(not isinstance(row, list) or not row or not all(map(number, row))
+                                               for row in value)
+                or len({len(row) for row in value}) > 1):
+            fail()
+        value = tuple(tuple(float(v) for v in row) for row in value)
+        values = [v for row in value for v in row]
     else:  # floats
         if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float))
                                               or not math.isfinite(v) for v in value):

@@ -61,11 +61,10 @@ class ArmSimulation(om.ExplicitComponent):
         probe = case.arm()
         n_t = case.simulation.n_time_points
         n_l, n_u = probe.n_links, case.n_nodal_dofs
-        t_end = case.trajectory.duration_s + case.simulation.settle_time_s
 
         self.add_input("D", val=case.initial_diameters_m, units="m",
                        desc="outer diameter of each design segment (D11, D12, D21, ...)")
-        self.add_output("t", val=np.linspace(0.0, t_end, n_t), units="s", desc="output time grid")
+        self.add_output("t", val=case.time_grid_s, units="s", desc="output time grid")
         self.add_output("theta", shape=(n_t, n_l), units="rad", desc="relative joint angle histories")
         self.add_output("nodal_displacements", shape=(n_t, n_u), units=None,
                         desc="nodal displacements of every link in its own frame, root nodes included: "

@@ -44,7 +44,7 @@ class ResponseRecovery(om.ExplicitComponent):
         self._stress_map = stress_recovery_of(case.links)
         self._ee_kinematics = end_effector_kinematics_of(case.links)
         self._deviation_mode = case.simulation.deviation
-        t = np.linspace(0.0, case.trajectory.duration_s + case.simulation.settle_time_s, n_t)
+        t = case.time_grid_s
         theta_ref = case.make_trajectory().joint_motion(t)[0]
         self._r_rigid = forward_kinematics([link.length_m for link in case.links], theta_ref)[:, -1]
         self.stress_labels = case.stress_labels

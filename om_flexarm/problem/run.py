@@ -17,7 +17,8 @@ import openmdao.api as om
 from ..case import Case
 from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import MODEL_FAILURES
-from ..constraints.histories import constraint_histories, constraint_labels
+from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
+                                    torque_labels)
 from ..model.integration import simulate_arm
 from .adaptive import run_driver_adaptive
 
@@ -81,21 +82,38 @@ def fine_case(case: Case, factor: int = 10) -> Case:
     return dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, n_time_points=n))
 
 
+def response_constraints(case: Case, response) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Every normalised constraint of ``case`` on a response (feasible when >= 0) and its labels: the
+    histories (stresses, deviation, peak torques) and the RMS torques (constant rows)."""
+    g = constraint_histories(response.stress_Pa, response.deviation_m, float(case.constraints.allowable_stress_Pa),
+                             float(case.constraints.max_deviation_m))
+    labels = constraint_labels(case.stress_labels)
+    act = case.actuators
+    if act.limited("peak"):
+        g = np.vstack([g, torque_histories(response.torques_Nm, act.limited("peak"), act.peak_torque_Nm)])
+        labels += torque_labels(act.limited("peak"))
+    rms = act.limited("rms")
+    if rms:
+        margin = 1.0 - rms_torque(response.torques_Nm[:, list(rms)]) / np.asarray([act.rms_torque_Nm[j] for j in rms])
+        g = np.vstack([g, np.repeat(margin[:, None], g.shape[1], axis=1)])
+        labels += tuple(f"joint {j + 1} rms(tau)<=limit" for j in rms)
+    return g, labels
+
+
 def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     """Re-simulate a design on a ``factor`` times finer output grid: the true worst constraint.
 
-    Returns ``fine_n_time_points``, ``fine_constraint_min`` (min over every history and time point of the
-    normalised constraints, feasible when >= 0), ``fine_worst_constraint`` (its label),
-    ``fine_max_deviation_m`` and ``fine_max_abs_stress_Pa``.
+    Returns ``fine_n_time_points``, ``fine_constraint_min`` (min over every constraint and time point,
+    feasible when >= 0), ``fine_worst_constraint`` (its label), ``fine_max_deviation_m`` and
+    ``fine_max_abs_stress_Pa``.
     """
     fine = fine_case(case, factor)
     r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(), fine.simulation)
-    g = constraint_histories(r.stress_Pa, r.deviation_m, float(case.constraints.allowable_stress_Pa),
-                             float(case.constraints.max_deviation_m))
+    g, labels = response_constraints(case, r)
     j, _ = np.unravel_index(np.argmin(g), g.shape)
     return {"fine_n_time_points": int(fine.simulation.n_time_points),
             "fine_constraint_min": float(g.min()),
-            "fine_worst_constraint": constraint_labels(case.stress_labels)[j],
+            "fine_worst_constraint": labels[j],
             "fine_max_deviation_m": float(np.max(r.deviation_m)),
             "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa)))}
 

@@ -46,41 +46,12 @@ workspace or a singularity on it raises :class:`WaypointPathError` (a subclass o
 :class:`~om_flexarm.trajectory.UnreachablePathError`), one line naming the waypoint or segment and the
 time.
 
-Proposed case-file representation of tasks
-------------------------------------------
-A case lists its tasks as an array of tables; every task starts from the case's initial pose
-(``trajectory.initial_joint_angles_deg``) unless it gives its own.  Waypoints in a task table are the
-targets *after* that start: the start is waypoint 0, ``waypoints_*[i - 1]`` is waypoint ``i``, so that a
-case never repeats (and never contradicts) the initial pose::
-
-    [[tasks]]
-    name = "deploy"                      # required, unique; names the task in messages and results
-    kind = "cartesian_line"              # the paper's task: one straight segment
-    displacement_m = [0.6, 0.6]          # [Delta X, Delta Y] (task_dim numbers)
-    duration_s = 0.5
-    payload_kg = 1.0                     # mass at the end effector during this task (default 0)
-
-    [[tasks]]
-    name = "pick_and_place"
-    kind = "cartesian_waypoints"
-    waypoints_m = [[0.8, 0.5], [0.6, 0.8]]      # end-effector targets after the start, task_dim each
-    segment_durations_s = [0.4, 0.3]             # one per segment (or one number for all)
-    dwell_s = [0.0, 0.2, 0.1]                   # optional: one number (interior waypoints) or
-                                                 # len(waypoints) + 1 values (start, ..., end)
-    blend = "cycloidal"                          # optional: "cycloidal" (default) or "quintic"
-    payload_kg = 0.5
-
-    [[tasks]]
-    name = "return"
-    kind = "joint_waypoints"
-    initial_joint_angles_deg = [60.0, -30.0]     # optional: overrides the case's initial pose
-    waypoints_deg = [[90.0, -90.0], [120.0, -150.0]]   # joint targets after the start, n_joints each
-    segment_durations_s = 0.4
-    dwell_s = 0.1
-    blend = "quintic"
-
-:func:`validate_task` checks one such table (one-line :class:`TaskError` naming the task and the key);
-:func:`trajectory_from_task` builds its trajectory.
+In case files
+-------------
+The trajectory table (``[trajectory]`` or each ``[[tasks]]`` table) selects these with ``kind =
+"joint_waypoints"`` or ``"cartesian_waypoints"``; its waypoints are the targets *after* the start pose
+``initial_joint_angles_deg`` (so a case never repeats it), validated by the one case schema
+(:mod:`om_flexarm.case.schema`) and built by :func:`om_flexarm.case.case.trajectory_of`.
 """
 from __future__ import annotations
 
@@ -107,10 +78,6 @@ class WaypointPathError(UnreachablePathError):
                  time_s: float | None):
         super().__init__(message)
         self.reason, self.waypoint, self.segment, self.time_s = reason, waypoint, segment, time_s
-
-
-class TaskError(ValueError):
-    """A task table is malformed; the message is one line naming the task and the key."""
 
 
 # --------------------------------------------------------------------------------------------- blends
@@ -564,138 +531,3 @@ _TASK_KEYS = {
     "cartesian_line": ("displacement_m", "duration_s"),
 }
 _COMMON_KEYS = ("name", "kind", "dwell_s", "blend", "payload_kg", "initial_joint_angles_deg")
-
-
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def _numbers(value, where: str, key: str, n: int | None, unit: str) -> list[float]:
-    if not isinstance(value, (list, tuple)) or not all(_is_number(x) for x in value) or \
-            (n is not None and len(value) != n):
-        count = f"a list of {n} numbers" if n is not None else "a list of numbers"
-        raise TaskError(f"{where}.{key}: expected {count} in {unit}, got {value!r}")
-    return [float(x) for x in value]
-
-
-def _points(value, where: str, key: str, dim: int, unit: str) -> list[list[float]]:
-    if not isinstance(value, (list, tuple)) or not value:
-        raise TaskError(f"{where}.{key}: expected a non-empty list of targets, each {dim} numbers in {unit}, "
-                        f"got {value!r}")
-    out = []
-    for i, p in enumerate(value):
-        if not isinstance(p, (list, tuple)) or len(p) != dim or not all(_is_number(x) for x in p):
-            raise TaskError(f"{where}.{key}: expected target {i + 1} as {dim} numbers in {unit}, got {p!r}")
-        out.append([float(x) for x in p])
-    return out
-
-
-def validate_task(table: dict, n_joints: int, task_dim: int | None = None, where: str = "tasks") -> dict:
-    """Check one task table (see the module docstring) and return it normalised.
-
-    Angles stay in degrees in the returned dict (keys ``*_deg``); missing optional keys get their defaults
-    (``dwell_s = 0``, ``blend = "cycloidal"``, ``payload_kg = 0``, ``initial_joint_angles_deg = None``).
-    ``task_dim`` is the Cartesian task dimension (default: ``n_joints``).
-    """
-    task_dim = n_joints if task_dim is None else task_dim
-    if not isinstance(table, dict):
-        raise TaskError(f"{where}: expected a table, got {table!r}")
-    name = table.get("name")
-    if not isinstance(name, str) or not name:
-        raise TaskError(f"{where}.name: expected a non-empty string, got {name!r}")
-    where = f"{where}.{name}"
-    kind = table.get("kind")
-    if kind not in TASK_KINDS:
-        raise TaskError(f"{where}.kind: expected one of {', '.join(map(repr, TASK_KINDS))}, got {kind!r}")
-    allowed = _COMMON_KEYS + _TASK_KEYS[kind]
-    for key in table:
-        if key not in allowed:
-            raise TaskError(f"{where}.{key}: unknown key for kind {kind!r} (expected one of "
-                            f"{', '.join(sorted(allowed))})")
-    for key in _TASK_KEYS[kind]:
-        if key not in table:
-            raise TaskError(f"{where}.{key}: missing key, required for kind {kind!r}")
-    out = {"name": name, "kind": kind}
-    if kind == "joint_waypoints":
-        out["waypoints_deg"] = _points(table["waypoints_deg"], where, "waypoints_deg", n_joints, "deg")
-        n_targets = len(out["waypoints_deg"])
-    elif kind == "cartesian_waypoints":
-        out["waypoints_m"] = _points(table["waypoints_m"], where, "waypoints_m", task_dim, "m")
-        n_targets = len(out["waypoints_m"])
-    else:
-        out["displacement_m"] = _numbers(table["displacement_m"], where, "displacement_m", task_dim, "m")
-        n_targets = 1
-    if kind == "cartesian_line":
-        T = table["duration_s"]
-        if not _is_number(T) or T <= 0.0:
-            raise TaskError(f"{where}.duration_s: expected a positive number in s, got {T!r}")
-        out["duration_s"] = float(T)
-    else:
-        d = table["segment_durations_s"]
-        if _is_number(d):
-            d = [d] * n_targets
-        if not isinstance(d, (list, tuple)) or len(d) != n_targets or not all(_is_number(x) and x > 0 for x in d):
-            raise TaskError(f"{where}.segment_durations_s: expected {n_targets} positive numbers in s (one per "
-                            f"segment) or one positive number, got {table['segment_durations_s']!r}")
-        out["segment_durations_s"] = [float(x) for x in d]
-    dwell = table.get("dwell_s", 0.0)
-    if _is_number(dwell):
-        ok = dwell >= 0.0
-    else:
-        ok = isinstance(dwell, (list, tuple)) and len(dwell) == n_targets + 1 and \
-            all(_is_number(x) and x >= 0 for x in dwell)
-    if not ok:
-        raise TaskError(f"{where}.dwell_s: expected one non-negative number in s (every interior waypoint) or "
-                        f"{n_targets + 1} (start, each target), got {dwell!r}")
-    out["dwell_s"] = float(dwell) if _is_number(dwell) else [float(x) for x in dwell]
-    blend = table.get("blend", "cycloidal")
-    if blend not in BLENDS:
-        raise TaskError(f"{where}.blend: expected one of {', '.join(map(repr, BLENDS))}, got {blend!r}")
-    out["blend"] = blend
-    payload = table.get("payload_kg", 0.0)
-    if not _is_number(payload) or payload < 0.0:
-        raise TaskError(f"{where}.payload_kg: expected a non-negative number in kg, got {payload!r}")
-    out["payload_kg"] = float(payload)
-    init = table.get("initial_joint_angles_deg")
-    out["initial_joint_angles_deg"] = None if init is None else \
-        _numbers(init, where, "initial_joint_angles_deg", n_joints, "deg")
-    return out
-
-
-def trajectory_from_task(table: dict, link_lengths_m, initial_joint_angles_rad, kinematics=None,
-                         where: str = "tasks"):
-    """Build the trajectory of one task table (validated by :func:`validate_task`).
-
-    ``link_lengths_m`` define the planar chain used for Cartesian tasks unless ``kinematics`` is given;
-    ``initial_joint_angles_rad`` is the start pose unless the task sets ``initial_joint_angles_deg``.
-    Returns a :class:`JointWaypoints` or :class:`CartesianWaypoints`; path errors
-    (:class:`WaypointPathError`) are re-raised as one line prefixed with the task.
-    """
-    kin = PlanarChain(tuple(float(x) for x in link_lengths_m)) if kinematics is None else kinematics
-    task = validate_task(table, kin.n_joints, kin.task_dim, where)
-    where = f"{where}.{task['name']}"
-    if task["initial_joint_angles_deg"] is not None:
-        theta0 = np.radians(task["initial_joint_angles_deg"])
-    else:
-        theta0 = np.asarray(initial_joint_angles_rad, dtype=float)
-        if theta0.shape != (kin.n_joints,):
-            raise TaskError(f"{where}: initial_joint_angles_rad: expected {kin.n_joints} angles, got {theta0.shape}")
-    kind, blend, dwell = task["kind"], task["blend"], task["dwell_s"]
-    if kind != "joint_waypoints" and kin.n_joints != kin.task_dim:
-        raise TaskError(f"{where}.kind: {kind!r} needs as many joints as task coordinates ({kin.task_dim}), "
-                        f"the arm has {kin.n_joints}; use 'joint_waypoints'")
-    try:
-        if kind == "joint_waypoints":
-            points = np.vstack([theta0, np.radians(task["waypoints_deg"])])
-            return JointWaypoints(points, task["segment_durations_s"], dwell, blend)
-        start = np.asarray(kin.position(theta0), dtype=float)
-        if kind == "cartesian_waypoints":
-            points = np.vstack([start, task["waypoints_m"]])
-            durations = task["segment_durations_s"]
-        else:
-            points = np.vstack([start, start + np.asarray(task["displacement_m"])])
-            durations = [task["duration_s"]]
-        return CartesianWaypoints(kin, theta0, points, durations, dwell, blend)
-    except WaypointPathError as exc:
-        err = WaypointPathError(f"{where}: {exc}", exc.reason, exc.waypoint, exc.segment, exc.time_s)
-        raise err from None
