@@ -25,12 +25,15 @@ import openmdao.api as om
 
 from ..case import Case
 from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, aggregation, aggregation_settings
+from ..model.postures import POSTURE_METHODS
 from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
 from .constraint_histories import ConstraintHistories
 from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
 
 DERIVATIVES = ("fd-partials", "fd-totals")
+METHODS = ("dynamic",) + POSTURE_METHODS
+SIMULATION_OPTIONS = ("fd_step", "fd_form", "fd_step_calc", "on_failure", "method")
 
 
 def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
@@ -58,10 +61,11 @@ def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
 def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bool) -> None:
     """Add the chain simulation -> recovery -> histories -> aggregate of a single-task ``case`` to ``group``;
     its inputs ``simulation.D`` (m) and ``recovery.c`` are connected by the caller.  ``opts`` holds the
-    simulation's ``fd_step``, ``fd_form``, ``fd_step_calc`` and ``on_failure``."""
+    simulation's :data:`SIMULATION_OPTIONS`."""
     n_t = case.simulation.n_time_points
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
-                                                    fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"]))
+                                                    fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
+                                                    method=opts["method"]))
     group.add_subsystem("recovery", ResponseRecovery(case=case))
     act = case.actuators
     hist = group.add_subsystem("histories", ConstraintHistories(
@@ -93,7 +97,7 @@ class TaskChain(om.Group):
         self.options.declare("aggregation", values=tuple(AGGREGATIONS), desc="equivalent constraints")
         self.options.declare("settings", types=dict, desc="aggregation settings (aggregation_settings)")
         self.options.declare("simulation_options", types=dict,
-                             desc="fd_step, fd_form, fd_step_calc and on_failure of the simulation")
+                             desc="the simulation's options (SIMULATION_OPTIONS)")
         self.options.declare("declare_problem", types=bool, default=True, desc="declare the task's constraints")
 
     def setup(self):
@@ -124,6 +128,9 @@ class ArmDesignGroup(om.Group):
                              desc="what a failed simulation does (see ArmSimulation)")
         self.options.declare("declare_problem", types=bool, default=True,
                              desc="declare the design variables, objective and constraints")
+        self.options.declare("method", values=METHODS, default="dynamic",
+                             desc="design basis: the dynamic simulation (the paper) or the conventional static "
+                                  "or quasi-static postures (the case's N_t instants over the task)")
         self.options.declare("first_step_mm", types=(int, float), default=1.0,
                              desc="length of SLSQP's first step (objective scaling, objective_ref)")
 
@@ -174,7 +181,7 @@ class ArmDesignGroup(om.Group):
             for k, task in enumerate(case.task_list):
                 tasks.add_subsystem(task.name, TaskChain(
                     case=case.for_task(k), aggregation=opts["aggregation"], settings=settings,
-                    simulation_options={k_: opts[k_] for k_ in ("fd_step", "fd_form", "fd_step_calc", "on_failure")},
+                    simulation_options={k_: opts[k_] for k_ in SIMULATION_OPTIONS},
                     declare_problem=opts["declare_problem"]))
                 self.connect("design.D", f"tasks.{task.name}.simulation.D")
                 self.connect("geometry.c", f"tasks.{task.name}.recovery.c")

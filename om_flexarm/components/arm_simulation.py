@@ -30,6 +30,7 @@ import openmdao.api as om
 
 from ..case import Case
 from ..model.integration import SimulationError, simulate_arm
+from ..model.postures import POSTURE_METHODS, posture_response
 
 # what the model raises at a design it cannot simulate (programming errors are not caught)
 MODEL_FAILURES = (SimulationError, ArithmeticError, np.linalg.LinAlgError, MemoryError)
@@ -47,6 +48,9 @@ class ArmSimulation(om.ExplicitComponent):
         self.options.declare("fd_form", values=FD_FORMS, default="forward", desc="finite-difference form")
         self.options.declare("fd_step_calc", values=FD_STEP_CALCS, default="rel_element",
                              desc="how the finite-difference step is scaled")
+        self.options.declare("method", values=("dynamic",) + POSTURE_METHODS, default="dynamic",
+                             desc="'dynamic': the coupled simulation (the paper); or the conventional static "
+                                  "(or quasi-static) postures at the case's N_t instants (model.postures)")
         self.options.declare("on_failure", values=("penalty", "raise"), default="penalty",
                              desc="what a failed simulation does (see the module docstring)")
         self.options.declare("cache_size", types=int, default=4,
@@ -84,8 +88,12 @@ class ArmSimulation(om.ExplicitComponent):
         self.n_simulations += 1
         try:
             case = self.options["case"]
-            response = simulate_arm(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
-                                    case.simulation)
+            arm = case.arm(np.array(diameters_m, dtype=float))
+            if self.options["method"] == "dynamic":
+                response = simulate_arm(arm, case.make_trajectory(), case.simulation)
+            else:
+                response = posture_response(arm, case.make_trajectory(), case.simulation.n_time_points,
+                                            self.options["method"], case.simulation.deviation)
         except MODEL_FAILURES as exc:
             self.n_failures += 1
             if self.options["on_failure"] == "raise":

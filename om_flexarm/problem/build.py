@@ -24,6 +24,7 @@ records the final design's full histories as the problem case ``'final'``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -31,12 +32,18 @@ import openmdao.api as om
 
 from ..case import Case
 from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, aggregation_settings
-from ..components.arm_design_group import DERIVATIVES, ArmDesignGroup
+from ..components.arm_design_group import DERIVATIVES, METHODS, ArmDesignGroup
 from .progress import ProgressReporter
 from .recording import create_recording
 
 # glob patterns: the single-task paths and those of every task of a multi-task design (tasks.<name>.)
 DRIVER_INCLUDES = ["*recovery.max_deviation", "*recovery.max_abs_stress", "*simulation.failed"]
+
+
+def posture_case(case: Case, n_postures: int) -> Case:
+    """``case`` sampled at ``n_postures`` instants over its task (no settling time): the postures' grid."""
+    sim = dataclasses.replace(case.simulation, n_time_points=n_postures, settle_time_s=0.0)
+    return dataclasses.replace(case, simulation=sim)
 
 
 def _positive(name, value):
@@ -49,7 +56,7 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
                   fd_step: float = 1e-6, fd_form: str = "forward", fd_step_calc: str = "rel_element",
                   tol: float = 1e-6, maxiter: int = 100, first_step_mm: float = 1.0, on_failure: str = "penalty",
                   progress: bool = False, aggregation_options: dict | None = None, name: str | None = None,
-                  overwrite: bool = False) -> om.Problem:
+                  overwrite: bool = False, method: str = "dynamic", n_postures: int = 21) -> om.Problem:
     """The set-up design problem of ``case``; run it with :func:`om_flexarm.run_problem`.
 
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
@@ -59,6 +66,10 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     ``{problem_name}_out`` folder; an existing file is refused
     (:class:`om_flexarm.problem.recording.RecorderExistsError`) unless ``overwrite=True``.
     ``progress``: print one line per SLSQP iteration (:mod:`om_flexarm.problem.progress`).
+    ``method``: ``'dynamic'`` (the paper's coupled simulation, default), or the conventional design basis
+    ``'static-postures'`` / ``'quasi-static-postures'`` at ``n_postures`` instants over the task
+    (:mod:`om_flexarm.model.postures`; the design is then checked dynamically by
+    :func:`om_flexarm.run_problem`'s fine-grid check, which always simulates).
     Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
     """
     if not isinstance(case, Case):
@@ -72,11 +83,18 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     _positive("first_step_mm", first_step_mm)
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method != "dynamic":
+        if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
+            raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")
+        case = posture_case(case, n_postures)
     settings = aggregation_settings(aggregation_options)
     model = ArmDesignGroup(case=case, aggregation=aggregation, ks_rho=float(ks_rho),
                            aggregation_options={k: v for k, v in settings.items() if k != "rho"},
                            derivatives=derivatives, fd_step=float(fd_step), fd_form=fd_form,
-                           fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm))
+                           fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm),
+                           method=method)
     prob = om.Problem(model, name=name, reports=False)
     prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", tol=float(tol), maxiter=maxiter, disp=False)
     if recorder is not None:

@@ -53,6 +53,7 @@ class OptimizationResult:
     fine_worst_constraint: str = ""
     fine_max_deviation_m: float | None = None
     fine_max_abs_stress_Pa: float | None = None
+    fine_active_constraints: dict = field(default_factory=dict)   # label -> margin, active or violated
     rho_history: list = field(default_factory=list)   # ks-adaptive: rho of each SLSQP round
     critical_task: str = ""                           # the task with the smallest equivalent constraint
     task_constraint_min: dict = field(default_factory=dict)   # task name -> its smallest equivalent constraint
@@ -100,20 +101,27 @@ def response_constraints(case: Case, response) -> tuple[np.ndarray, tuple[str, .
     return g, labels
 
 
+ACTIVE_MARGIN = 1e-3   # a constraint with a margin below this is active (or violated) at a design
+
+
 def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     """Re-simulate a design on a ``factor`` times finer output grid: the true worst constraint.
 
     Returns ``fine_n_time_points``, ``fine_constraint_min`` (min over every constraint and time point,
     feasible when >= 0), ``fine_worst_constraint`` (its label), ``fine_max_deviation_m`` and
-    ``fine_max_abs_stress_Pa``.
+    ``fine_max_abs_stress_Pa``, and ``fine_active_constraints``: label -> margin of the (at most 8) most
+    critical constraints whose margin is below :data:`ACTIVE_MARGIN` (active, or violated when < 0).
     """
     fine = fine_case(case, factor)
     r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(), fine.simulation)
     g, labels = response_constraints(case, r)
     j, _ = np.unravel_index(np.argmin(g), g.shape)
+    row_min = g.min(axis=1)
+    active = [k for k in np.argsort(row_min) if row_min[k] < ACTIVE_MARGIN][:8]
     return {"fine_n_time_points": int(fine.simulation.n_time_points),
             "fine_constraint_min": float(g.min()),
             "fine_worst_constraint": labels[j],
+            "fine_active_constraints": {labels[k]: float(row_min[k]) for k in active},
             "fine_max_deviation_m": float(np.max(r.deviation_m)),
             "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa)))}
 
@@ -149,8 +157,12 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
         prob.record(final_case)
     scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
     names, n_t = group.task_names, case.simulation.n_time_points
-    margins = {name: float(np.min(agg.margins(prob.get_val(f"{p}{task}{agg.output}"), n_t, settings)))
-               for name, task in zip(names, group.task_prefixes)}
+    margins = {}
+    for name, task in zip(names, group.task_prefixes):
+        values = [np.min(agg.margins(prob.get_val(f"{p}{task}{agg.output}"), n_t, settings))]
+        if case.actuators.limited("rms"):
+            values.append(np.min(prob.get_val(f"{p}{task}histories.g_rms")))
+        margins[name] = float(min(values))
     critical = min(margins, key=margins.get)
     k_crit = names.index(critical)
     failed = any(prob.get_val(f"{p}{t}simulation.failed")[0] > 0 for t in group.task_prefixes)
@@ -166,14 +178,20 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
                 fine["fine_worst_constraint"] = f"{names[k_fine]}: {fine['fine_worst_constraint']}"
                 fine["fine_max_deviation_m"] = max(c["fine_max_deviation_m"] for c in checks)
                 fine["fine_max_abs_stress_Pa"] = max(c["fine_max_abs_stress_Pa"] for c in checks)
+                fine["fine_active_constraints"] = {f"{n}: {label}": v for n, c in zip(names, checks)
+                                                   for label, v in c["fine_active_constraints"].items()}
         except MODEL_FAILURES as exc:
             fine = {"fine_worst_constraint": f"not checked: the fine-grid simulation failed ({exc})"}
     response = sims[k_crit].last_response
+    message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
+    violated = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_active_constraints", {}).items() if v < 0]
+    if violated:
+        message += "; infeasible at the final design: " + ", ".join(violated)
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
         success=bool(result.success) and not failed, exit_status=str(result.exit_status),
-        message=str(getattr(result, "message", getattr(scipy_result, "message", ""))),
+        message=message,
         weight_N=float(prob.get_val(f"{p}geometry.weight", units="N")[0]),
         diameters_mm=[float(d) for d in prob.get_val(f"{p}design.D", units="mm")],
         iterations=int(getattr(result, "nit", getattr(scipy_result, "nit", -1))),
