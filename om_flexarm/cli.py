@@ -14,6 +14,7 @@ import numpy as np
 from . import simulate
 from .case import CaseError, case_reference_markdown, load_case
 from .components import AGGREGATIONS, DEFAULT_AGGREGATION, DERIVATIVES
+from .components.arm_design_group import METHODS
 from .components.aggregations import aggregation_help
 from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot_runs
 from .model import SimulationError
@@ -90,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"equivalent time-independent constraints, default {DEFAULT_AGGREGATION}; one of "
                         f"{', '.join(AGGREGATIONS)} (each described below)")
     p.add_argument("--rho", type=float, default=50.0, help="KS aggregation factor c (default 50)")
+    p.add_argument("--method", choices=METHODS, default="dynamic",
+                   help="design basis: the coupled dynamic simulation (default, the paper), or the conventional "
+                        "static-postures (gravity and payload) or quasi-static-postures (plus the rigid motion's "
+                        "inertial loads) at --postures instants; the result's fine-grid check always simulates")
+    p.add_argument("--postures", type=int, default=21, help="number of postures of the static methods (default 21)")
     p.add_argument("--record", default=None, metavar="FILE.sql",
                    help="record the run to this SQLite file (an existing file is refused, see --overwrite)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
@@ -148,7 +154,8 @@ def cmd_optimize(args) -> int:
         record = args.record if args.record else str(Path(tmp) / "run.sql")
         prob = build_problem(case, args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
                              recorder=record, tol=args.tol, maxiter=args.maxiter,
-                             progress=not (args.quiet or args.json), overwrite=args.overwrite)
+                             progress=not (args.quiet or args.json), overwrite=args.overwrite,
+                             method=args.method, n_postures=args.postures)
         if args.quiet or args.json:     # OpenMDAO prints 'Optimization FAILED ...' itself; the result says it
             with contextlib.redirect_stdout(io.StringIO()):
                 result = run_problem(prob)
