@@ -28,14 +28,13 @@ def softened_arm(overrides=(), e_factor=1e-2):
 
 
 def kernel_rhs(dyn, tau):
-    packed = kernel.pack(dyn).arrays()
+    arm = kernel.pack(dyn)
     n = dyn.n
-    M, f, out = np.zeros((n, n)), np.zeros(n), np.zeros(2 * n)
-    ws = np.zeros(kernel.workspace_size(n, packed[4].shape[2]))
+    work, out = kernel.workspace(arm, n), np.zeros(2 * n)
     tau = np.asarray(tau, dtype=float)
 
     def rhs(t, x):
-        kernel.torque_rates(x, tau, *packed, M, f, ws, out)
+        kernel.torque_rates(arm, work, x, tau, out)
         return out.copy()
     return rhs
 

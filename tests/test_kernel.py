@@ -31,16 +31,15 @@ def three_link_arm(**kw):
                                                   rayleigh_alpha_1_s=0.3, rayleigh_beta_s=1e-4)])
 def test_compiled_eom_equals_numpy_reference(options):
     dyn = ArmDynamics(three_link_arm(**options))
-    packed = kernel.pack(dyn).arrays()
+    arm = kernel.pack(dyn)
     rng = np.random.default_rng(1)
-    M = np.zeros((dyn.n, dyn.n))
-    f = np.zeros(dyn.n)
-    ws = np.zeros(kernel.workspace_size(dyn.n, packed[4].shape[2]))
+    work = kernel.workspace(arm, dyn.n)
     for _ in range(5):
         th, thd = rng.normal(size=3), rng.normal(size=3) * 3
         q, qd = rng.normal(size=dyn.n_modes) * 0.03, rng.normal(size=dyn.n_modes)
         M_ref, f_ref = dyn.mass_and_forces(th, q, thd, qd)
-        kernel.eom(th, q, thd, qd, *packed, M, f, ws)
+        kernel.eom(arm, th, q, thd, qd, work)
+        M, f = work.M, work.f
         assert np.allclose(M, M_ref, rtol=1e-13, atol=1e-13 * np.abs(M_ref).max())
         assert np.allclose(f, f_ref, rtol=1e-12, atol=1e-12 * np.abs(f_ref).max())
         assert np.all(np.linalg.eigvalsh(M) > 0.0)

@@ -1,4 +1,5 @@
-"""Time integration of the coupled rigid-elastic motion and the recovered response.
+"""Time integration of the coupled rigid-elastic motion (Kane's equations, the paper's eq. 3) and the
+recovered response.
 
 Two ways of driving the arm:
 
@@ -10,7 +11,8 @@ Two ways of driving the arm:
 Integrators: ``rk4`` (the default), a fixed-step classical Runge-Kutta scheme whose step, the largest
 that divides the output interval and is no longer than ``max_step_s``, does not change with the design:
 responses are then smooth functions of the design variables to round-off, which is what
-finite-difference sensitivities need.  It runs inside the compiled kernel (:mod:`om_flexarm.kernel`).
+finite-difference sensitivities need.  It runs inside the compiled kernel
+(:mod:`om_flexarm.model.kernel`), as does ``trapezoidal``.
 SciPy's ``solve_ivp`` methods are available too (``LSODA`` is of the paper's variable-step,
 variable-order predictor-corrector family; ``BDF``, ``Radau``, ``DOP853``, ``RK45``); their adaptive steps
 make responses jitter with the design at the level of the tolerances.
@@ -225,18 +227,17 @@ def _rate_functions(dyn: ArmDynamics, options: SimulationOptions):
     """State-rate functions for the step-by-step integrators: (prescribed(th, thd, thdd, x), torque(x, tau))."""
     nr, nm = dyn.n_links, dyn.n_modes
     if options.kernel == "compiled":
-        packed = kernel.pack(dyn).arrays()
-        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
-        ws = np.zeros(kernel.workspace_size(dyn.n, packed[4].shape[2]))
+        arm = kernel.pack(dyn)
+        work = kernel.workspace(arm, dyn.n)
 
         def prescribed(th, thd, thdd, x):
             out = np.empty_like(x)
-            kernel.prescribed_rates(x, th, thd, thdd, *packed, M, f, ws, out)
+            kernel.prescribed_rates(arm, work, x, th, thd, thdd, out)
             return out
 
         def torque(x, tau):
             out = np.empty_like(x)
-            kernel.torque_rates(x, tau, *packed, M, f, ws, out)
+            kernel.torque_rates(arm, work, x, tau, out)
             return out
     else:
         def prescribed(th, thd, thdd, x):
@@ -252,7 +253,8 @@ def _rate_functions(dyn: ArmDynamics, options: SimulationOptions):
 
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
                        torques=None):
-    """The rk4 integration inside the compiled kernel; prescribed motion sampled at every half step."""
+    """The rk4 or trapezoidal integration inside the compiled kernel; the drive is sampled at every half step
+    (rk4) or every step (trapezoidal)."""
     sub = fixed_substeps(t_grid, options, dyn, trajectory)
     n_out = len(t_grid)
     total = sub * (n_out - 1)
@@ -261,24 +263,27 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
     if options.integrator == "trapezoidal":     # the drive at every step suffices
         t_half = t_half[::2]
     TH, THD, THDD = (np.ascontiguousarray(a, dtype=float) for a in trajectory.joint_motion(t_half))
-    packed = kernel.pack(dyn).arrays()
+    arm = kernel.pack(dyn)
     nr, nm = dyn.n_links, dyn.n_modes
+    # samples of the drive at the output times
+    out_every = sub if options.integrator == "trapezoidal" else 2 * sub
     with np.errstate(all="ignore"):
         if options.driving == "prescribed":
+            drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
             x0 = np.concatenate([eta0, np.zeros(nm)])
-            states = _fixed_step(dyn, True, x0, h, sub, n_out, TH, THD, THDD, np.zeros((1, nr)), packed, options)
-            grid = slice(None, None, sub if options.integrator == "trapezoidal" else 2 * sub)
-            torques = kernel.prescribed_torques(states, TH[grid], THD[grid], THDD[grid], *packed)
-            theta, theta_dot = TH[grid], THD[grid]
+            states = _fixed_step(dyn, arm, drive, True, x0, h, sub, n_out, options)
+            theta, theta_dot = TH[::out_every], THD[::out_every]
+            torques = kernel.prescribed_torques(arm, kernel.Drive(theta, theta_dot, THDD[::out_every], drive.tau),
+                                                states)
             eta, eta_dot = states[:, :nm], states[:, nm:]
         else:
             if torques is None:
-                TAU = kernel.rigid_torque_series(TH, THD, THDD, *packed, nm)
+                TAU = kernel.rigid_torque_series(arm, kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr))))
             else:
                 TAU = np.ascontiguousarray(np.broadcast_to(torques(t_half), (len(t_half), nr)), dtype=float)
             x0 = np.concatenate([theta0, eta0, np.zeros(nr + nm)])
-            states = _fixed_step(dyn, False, x0, h, sub, n_out, TH, THD, THDD, TAU, packed, options)
-            torques = TAU[::sub if options.integrator == "trapezoidal" else 2 * sub]
+            states = _fixed_step(dyn, arm, kernel.Drive(TH, THD, THDD, TAU), False, x0, h, sub, n_out, options)
+            torques = TAU[::out_every]
             theta, eta = states[:, :nr], states[:, nr:nr + nm]
             theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
     calls = 4 * total if options.integrator == "rk4" else (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
@@ -288,14 +293,16 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
 TRAPEZOIDAL_ITERATIONS = 2   # simplified Newton iterations per trapezoidal step (fixed: smooth in the design)
 
 
-def _fixed_step(dyn, prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, packed, options):
+def _fixed_step(dyn: ArmDynamics, arm: kernel.ArmInvariants, drive: kernel.Drive, prescribed: bool, x0, h, sub,
+                n_out, options: SimulationOptions):
+    """States at the output times from the compiled rk4 or trapezoidal integrator."""
     if options.integrator == "rk4":
-        return kernel.rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, *packed)
+        return kernel.rk4(arm, drive, prescribed, x0, h, sub, n_out)
     # stiffness and damping of the integrated coordinates (joint angles, if free, carry none)
     m = x0.size // 2
-    Ksys, Dsys = np.zeros((m, m)), np.zeros((m, m))
-    lo = 0 if prescribed else packed[0].shape[0]
-    Ksys[lo:, lo:] = dyn.K
-    Dsys[lo:, lo:] = dyn.D
-    return kernel.trapezoidal(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, Ksys, Dsys,
-                              TRAPEZOIDAL_ITERATIONS, *packed)
+    stiffness, damping = np.zeros((m, m)), np.zeros((m, m))
+    modes = slice(0 if prescribed else dyn.n_links, m)
+    stiffness[modes, modes] = dyn.K
+    damping[modes, modes] = dyn.D
+    return kernel.trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
+                              TRAPEZOIDAL_ITERATIONS)

@@ -1,10 +1,23 @@
-"""Compiled right-hand side and fixed-step integrator (numba), the fast path of :mod:`om_flexarm.simulate`.
+"""Compiled equations of motion (the paper's eqs. 3-5 and 8-9) and fixed-step integrators (numba).
 
-The equations are exactly those of :meth:`om_flexarm.dynamics.ArmDynamics.mass_and_forces` (the pure
-numpy reference; the tests check that both give the same numbers), written as scalar loops over the
+The fast path of :mod:`om_flexarm.model.integration`.  :func:`eom` assembles exactly the generalised mass
+matrix ``M`` (eqs. 4, 8) and the generalised forces ``f`` (the Coriolis and centrifugal forces ``Q`` of
+eqs. 5, 9, the elastic forces ``F_s`` of eq. 6, damping and gravity) of Kane's equations
+``M y_dot = f + [tau, 0]`` (eq. 3), as :meth:`om_flexarm.model.dynamics.ArmDynamics.mass_and_forces` (the
+pure numpy reference; the tests check that both give the same numbers), written as scalar loops over the
 small per-design invariants so that numba compiles them to allocation-light machine code.  The
 prescribed joint motion does not depend on the state, so it is evaluated for every Runge-Kutta stage time
 up front, vectorised, and the whole integration then runs inside one compiled call.
+
+The compiled functions take three structures (``typing.NamedTuple``, which numba passes in nopython
+mode):
+
+* :class:`ArmInvariants` -- the per-design invariants of every link (the fields of
+  :class:`~om_flexarm.model.invariants.LinkInvariants` under the same names, link index first), the
+  layout of the modal coordinates and gravity; built once per design by :func:`pack`;
+* :class:`Workspace` -- the mass matrix, the force vector and scratch space the right-hand side fills
+  (no allocation per call); :func:`workspace` makes one;
+* :class:`Drive` -- the joint motion (and joint torques) sampled at the integrator's sample times.
 
 Without numba the same functions run as plain Python (slow but identical); ``OM_FLEXARM_NO_NUMBA=1``
 forces that, which is how the tests compare the two.
@@ -12,7 +25,7 @@ forces that, which is how the tests compare the two.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,56 +43,77 @@ except ImportError:  # pragma: no cover - exercised with OM_FLEXARM_NO_NUMBA=1
         return lambda f: f
 
 
-@dataclass(frozen=True)
-class PackedArm:
-    """Invariants of all links in padded arrays (link index first), as the kernel wants them."""
+class ArmInvariants(NamedTuple):
+    """The invariants of all N links of one design, link index first, modal axes zero-padded to the largest
+    modal count ``mm``; the names are those of :class:`~om_flexarm.model.invariants.LinkInvariants` (see
+    its module for the definitions) and :class:`~om_flexarm.model.dynamics.ArmDynamics`."""
 
-    L: np.ndarray
-    mass: np.ndarray
-    sx: np.ndarray
-    I0J: np.ndarray
-    SN: np.ndarray
-    g1: np.ndarray
-    gJr: np.ndarray
-    Mee: np.ndarray
-    MNN: np.ndarray
-    Y: np.ndarray
-    Ntip: np.ndarray
-    ctip: np.ndarray
-    K: np.ndarray
-    D: np.ndarray
-    KG: np.ndarray
-    msize: np.ndarray
-    offset: np.ndarray
-    gravity: np.ndarray
-
-    def arrays(self):
-        return (self.L, self.mass, self.sx, self.I0J, self.SN, self.g1, self.gJr, self.Mee, self.MNN, self.Y,
-                self.Ntip, self.ctip, self.K, self.D, self.KG, self.msize, self.offset, self.gravity)
+    length_m: np.ndarray     # (N,)          undeformed link length
+    m: np.ndarray            # (N,)          mass, tip body included
+    sx: np.ndarray           # (N,)          first moment int x dm
+    I0: np.ndarray           # (N,)          second moment int x^2 dm
+    J_rot: np.ndarray        # (N,)          rotary inertia of the tip body
+    SN: np.ndarray           # (N, 2, mm)    int N dm
+    g1: np.ndarray           # (N, mm)       int x N_x dm
+    gJ: np.ndarray           # (N, mm)       int x N_y dm
+    MNN: np.ndarray          # (N, mm, mm)   int N^T N dm
+    Y: np.ndarray            # (N, mm, mm)   gyroscopic coupling
+    r_psi: np.ndarray        # (N, mm)       tip body rotary inertia times c_tip
+    R_psi: np.ndarray        # (N, mm, mm)   tip body rotary inertia times c_tip c_tip^T
+    N_tip: np.ndarray        # (N, 2, mm)    modal displacement of the tip
+    c_tip: np.ndarray        # (N, mm)       modal slope of the tip
+    K: np.ndarray            # (N, mm, mm)   modal stiffness (eq. 6)
+    KG: np.ndarray           # (N, mm, mm)   centrifugal geometric stiffness per squared rate
+    D: np.ndarray            # (N, mm, mm)   modal Rayleigh damping
+    n_modes: np.ndarray      # (N,) int64    modal coordinates of each link
+    eta_start: np.ndarray    # (N,) int64    index of link k's first modal speed in y = [theta_dot, eta_dot]
+    gravity: np.ndarray      # (2,)          gravity vector in the base frame (m/s^2)
 
 
-def pack(dyn) -> PackedArm:
-    """Pack the invariants of an :class:`~om_flexarm.dynamics.ArmDynamics`."""
+class Workspace(NamedTuple):
+    """What one evaluation of the right-hand side fills: ``M y_dot = f + [tau, 0]`` and its scratch."""
+
+    M: np.ndarray            # (n, n)  generalised mass matrix
+    f: np.ndarray            # (n,)    generalised forces but the joint torques
+    scratch: np.ndarray      # (workspace_size(n, mm),)
+
+
+class Drive(NamedTuple):
+    """The joint drive at the integrator's sample times (one row per sample, one column per joint).
+
+    ``theta``, ``theta_dot``, ``theta_ddot`` are the prescribed joint motion; ``tau`` the applied joint
+    torques when the joints are free (unused, one row, when the motion is prescribed).
+    """
+
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    theta_ddot: np.ndarray
+    tau: np.ndarray
+
+
+def pack(dyn) -> ArmInvariants:
+    """Stack the invariants of an :class:`~om_flexarm.model.dynamics.ArmDynamics` for the kernel."""
     links = dyn.links
     N = len(links)
     mm = max(1, max(inv.n_modes for inv in links))
 
-    def pad(get, shape):
+    def scalars(name):
+        return np.array([float(getattr(inv, name)) for inv in links])
+
+    def padded(name, shape):
         out = np.zeros((N,) + shape)
         for k, inv in enumerate(links):
-            a = np.asarray(get(inv), dtype=float)
+            a = np.asarray(getattr(inv, name), dtype=float)
             out[(k,) + tuple(slice(0, s) for s in a.shape)] = a
         return out
 
-    return PackedArm(
-        L=np.array([inv.length_m for inv in links]), mass=np.array([inv.m for inv in links]),
-        sx=np.array([inv.sx for inv in links]), I0J=np.array([inv.I0 + inv.J_rot for inv in links]),
-        SN=pad(lambda i: i.SN, (2, mm)), g1=pad(lambda i: i.g1, (mm,)), gJr=pad(lambda i: i.gJ + i.r_psi, (mm,)),
-        Mee=pad(lambda i: i.MNN + i.R_psi, (mm, mm)), MNN=pad(lambda i: i.MNN, (mm, mm)),
-        Y=pad(lambda i: i.Y, (mm, mm)), Ntip=pad(lambda i: i.N_tip, (2, mm)), ctip=pad(lambda i: i.c_tip, (mm,)),
-        K=pad(lambda i: i.K, (mm, mm)), D=pad(lambda i: i.D, (mm, mm)), KG=pad(lambda i: i.KG, (mm, mm)),
-        msize=np.array([inv.n_modes for inv in links], dtype=np.int64),
-        offset=np.array([sl.start for sl in dyn.eta_slices], dtype=np.int64),
+    vectors = {name: padded(name, (mm,)) for name in ("g1", "gJ", "r_psi", "c_tip")}
+    matrices = {name: padded(name, (mm, mm)) for name in ("MNN", "Y", "R_psi", "K", "KG", "D")}
+    return ArmInvariants(
+        **{name: scalars(name) for name in ("length_m", "m", "sx", "I0", "J_rot")},
+        SN=padded("SN", (2, mm)), N_tip=padded("N_tip", (2, mm)), **vectors, **matrices,
+        n_modes=np.array([inv.n_modes for inv in links], dtype=np.int64),
+        eta_start=np.array([sl.start for sl in dyn.eta_slices], dtype=np.int64),
         gravity=np.asarray(dyn.gravity, dtype=float))
 
 
@@ -90,15 +124,25 @@ def workspace_size(n, mm):
 
 
 @njit(cache=True)
-def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize, offset,
-        gravity, M, f, ws):
-    """Fill M (n, n) and f (n) so that M y_dot = f + [tau, 0]; eta/etad are the stacked modal vectors.
+def workspace(arm, n):
+    """A :class:`Workspace` for ``n`` generalised speeds of ``arm`` (an :class:`ArmInvariants`)."""
+    return Workspace(np.zeros((n, n)), np.zeros(n), np.zeros(workspace_size(n, arm.SN.shape[2])))
 
-    ``ws`` is scratch space of at least :func:`workspace_size` floats (no allocation per call).
+
+
+@njit(cache=True)
+def eom(arm, theta, eta, theta_dot, eta_dot, work):
+    """Fill ``work.M`` (n, n) and ``work.f`` (n) so that M y_dot = f + [tau, 0] (eq. 3).
+
+    ``arm`` is an :class:`ArmInvariants`; ``eta``, ``eta_dot`` are the stacked modal vectors of all links.
     """
-    N = L.shape[0]
+    M = work.M
+    f = work.f
+    ws = work.scratch
+    N = arm.length_m.shape[0]
     n = M.shape[0]
-    mm = SN.shape[2]
+    mm = arm.SN.shape[2]
+    gravity = arm.gravity
     for i in range(n):
         f[i] = 0.0
         for j in range(n):
@@ -133,46 +177,54 @@ def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
     phi = 0.0
     has_g = gravity[0] != 0.0 or gravity[1] != 0.0
     for k in range(N):
-        mk = msize[k]
-        off = offset[k]
+        mk = arm.n_modes[k]
+        off = arm.eta_start[k]
         e0 = off - N
+        SN = arm.SN[k]
+        g1 = arm.g1[k]
+        MNN = arm.MNN[k]
+        Y = arm.Y[k]
+        K = arm.K[k]
+        KG = arm.KG[k]
+        D = arm.D[k]
+        mass = arm.m[k]
         for i in range(mk):
             q[i] = eta[e0 + i]
-            qd[i] = etad[e0 + i]
+            qd[i] = eta_dot[e0 + i]
         Tom[k] += 1.0
-        om += thd[k]
+        om += theta_dot[k]
         phi += theta[k]
         # polynomials in q
-        f0 = sx[k]
+        f0 = arm.sx[k]
         f1 = 0.0
-        Iom = I0J[k]
+        Iom = arm.I0[k] + arm.J_rot[k]
         for i in range(mk):
-            f0 += SN[k, 0, i] * q[i]
-            f1 += SN[k, 1, i] * q[i]
+            f0 += SN[0, i] * q[i]
+            f1 += SN[1, i] * q[i]
             s = 0.0
             for j in range(mk):
-                s += MNN[k, i, j] * q[j]
+                s += MNN[i, j] * q[j]
             Mq[i] = s
-            Iom += 2.0 * g1[k, i] * q[i] + q[i] * s
+            Iom += 2.0 * g1[i] * q[i] + q[i] * s
         # Mz
-        Mz[0, 0] = mass[k]
+        Mz[0, 0] = mass
         Mz[0, 1] = 0.0
         Mz[1, 0] = 0.0
-        Mz[1, 1] = mass[k]
+        Mz[1, 1] = mass
         Mz[0, 2] = -f1
         Mz[2, 0] = -f1
         Mz[1, 2] = f0
         Mz[2, 1] = f0
         Mz[2, 2] = Iom
         for i in range(mk):
-            Mz[0, 3 + i] = SN[k, 0, i]
-            Mz[3 + i, 0] = SN[k, 0, i]
-            Mz[1, 3 + i] = SN[k, 1, i]
-            Mz[3 + i, 1] = SN[k, 1, i]
-            r = gJr[k, i]
+            Mz[0, 3 + i] = SN[0, i]
+            Mz[3 + i, 0] = SN[0, i]
+            Mz[1, 3 + i] = SN[1, i]
+            Mz[3 + i, 1] = SN[1, i]
+            r = arm.gJ[k, i] + arm.r_psi[k, i]
             for j in range(mk):
-                r += Y[k, i, j] * q[j]
-                Mz[3 + i, 3 + j] = Mee[k, i, j]
+                r += Y[i, j] * q[j]
+                Mz[3 + i, 3 + j] = MNN[i, j] + arm.R_psi[k, i, j]
             Mz[2, 3 + i] = r
             Mz[3 + i, 2] = r
         # M += T^T Mz T with T = [U; E]: U = [Tw; Tom] is dense only in the columns of earlier joints and
@@ -201,33 +253,33 @@ def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
         sq0 = 0.0
         sq1 = 0.0
         for i in range(mk):
-            sq0 += SN[k, 0, i] * qd[i]
-            sq1 += SN[k, 1, i] * qd[i]
-        h0 = om * mass[k] * Jw0 - om * om * f0 - 2.0 * om * sq1
-        h1 = om * mass[k] * Jw1 - om * om * f1 + 2.0 * om * sq0
+            sq0 += SN[0, i] * qd[i]
+            sq1 += SN[1, i] * qd[i]
+        h0 = om * mass * Jw0 - om * om * f0 - 2.0 * om * sq1
+        h1 = om * mass * Jw1 - om * om * f1 + 2.0 * om * sq0
         h2 = om * (w0 * f0 + w1 * f1)
         for i in range(mk):
-            h2 += 2.0 * om * (g1[k, i] + Mq[i]) * qd[i]
+            h2 += 2.0 * om * (g1[i] + Mq[i]) * qd[i]
         force[0] = -(Mz[0, 0] * aw0 + Mz[0, 1] * aw1 + h0)
         force[1] = -(Mz[1, 0] * aw0 + Mz[1, 1] * aw1 + h1)
         force[2] = -(Mz[2, 0] * aw0 + Mz[2, 1] * aw1 + h2)
         for i in range(mk):
-            hi = om * (SN[k, 0, i] * Jw0 + SN[k, 1, i] * Jw1) - om * om * (g1[k, i] + Mq[i])
+            hi = om * (SN[0, i] * Jw0 + SN[1, i] * Jw1) - om * om * (g1[i] + Mq[i])
             el = 0.0
             for j in range(mk):
-                hi += 2.0 * om * Y[k, i, j] * qd[j]
-                el += (K[k, i, j] + om * om * KG[k, i, j]) * q[j] + D[k, i, j] * qd[j]
-            force[3 + i] = -(SN[k, 0, i] * aw0 + SN[k, 1, i] * aw1 + hi) - el
+                hi += 2.0 * om * Y[i, j] * qd[j]
+                el += (K[i, j] + om * om * KG[i, j]) * q[j] + D[i, j] * qd[j]
+            force[3 + i] = -(SN[0, i] * aw0 + SN[1, i] * aw1 + hi) - el
         if has_g:
             c = np.cos(phi)
             s = np.sin(phi)
             gb0 = c * gravity[0] + s * gravity[1]
             gb1 = -s * gravity[0] + c * gravity[1]
-            force[0] += mass[k] * gb0
-            force[1] += mass[k] * gb1
+            force[0] += mass * gb0
+            force[1] += mass * gb1
             force[2] += f0 * gb1 - f1 * gb0
             for i in range(mk):
-                force[3 + i] += SN[k, 0, i] * gb0 + SN[k, 1, i] * gb1
+                force[3 + i] += SN[0, i] * gb0 + SN[1, i] * gb1
         for c in range(n):
             if c <= k or (c >= N and c < off):
                 f[c] += Tw[0, c] * force[0] + Tw[1, c] * force[1] + Tom[c] * force[2]
@@ -236,19 +288,21 @@ def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
         if k + 1 == N:
             break
         # carry the frame to the deformed tip of link k
-        p0 = L[k]
+        N_tip = arm.N_tip[k]
+        c_tip = arm.c_tip[k]
+        p0 = arm.length_m[k]
         p1 = 0.0
         v0 = 0.0
         v1 = 0.0
         cq = 0.0
         cqd = 0.0
         for i in range(mk):
-            p0 += Ntip[k, 0, i] * q[i]
-            p1 += Ntip[k, 1, i] * q[i]
-            v0 += Ntip[k, 0, i] * qd[i]
-            v1 += Ntip[k, 1, i] * qd[i]
-            cq += ctip[k, i] * q[i]
-            cqd += ctip[k, i] * qd[i]
+            p0 += N_tip[0, i] * q[i]
+            p1 += N_tip[1, i] * q[i]
+            v0 += N_tip[0, i] * qd[i]
+            v1 += N_tip[1, i] * qd[i]
+            cq += c_tip[i] * q[i]
+            cqd += c_tip[i] * qd[i]
         Jp0 = -p1
         Jp1 = p0
         s0 = w0 + om * Jp0 + v0
@@ -257,10 +311,10 @@ def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
             Ts[0, c] = Tw[0, c] + Jp0 * Tom[c]
             Ts[1, c] = Tw[1, c] + Jp1 * Tom[c]
         for i in range(mk):
-            Ts[0, off + i] += Ntip[k, 0, i]
-            Ts[1, off + i] += Ntip[k, 1, i]
+            Ts[0, off + i] += N_tip[0, i]
+            Ts[1, off + i] += N_tip[1, i]
         alpha = cq + theta[k + 1]
-        alpha_dot = cqd + thd[k + 1]
+        alpha_dot = cqd + theta_dot[k + 1]
         ca = np.cos(alpha)
         sa = np.sin(alpha)
         # R(-alpha) = [[ca, sa], [-sa, ca]]
@@ -278,7 +332,7 @@ def eom(theta, eta, thd, etad, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
             Tw[0, c] = ca * t0 + sa * t1
             Tw[1, c] = -sa * t0 + ca * t1
         for i in range(mk):
-            Tom[off + i] += ctip[k, i]
+            Tom[off + i] += c_tip[i]
         om += cqd
         phi += cq
     for r_ in range(n):
@@ -321,18 +375,19 @@ def chol_solve(A, b, lo, hi, ws, x):
 
 
 @njit(cache=True)
-def prescribed_rates(x, th, thd, thdd, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize,
-                     offset, gravity, M, f, ws, out):
+def prescribed_rates(arm, work, x, theta, theta_dot, theta_ddot, out):
     """d/dt [eta, eta_dot] for prescribed joints, into ``out`` (the modal accelerations are its second half)."""
-    N = L.shape[0]
+    N = arm.length_m.shape[0]
     nm = x.shape[0] // 2
-    eom(th, x[:nm], thd, x[nm:], L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize, offset,
-        gravity, M, f, ws)
+    eom(arm, theta, x[:nm], theta_dot, x[nm:], work)
+    M = work.M
+    f = work.f
+    ws = work.scratch
     rhs = ws[ws.shape[0] - nm:]
     for i in range(nm):
         s = f[N + i]
         for j in range(N):
-            s -= M[N + i, j] * thdd[j]
+            s -= M[N + i, j] * theta_ddot[j]
         rhs[i] = s
     for i in range(nm):
         out[i] = x[nm + i]
@@ -340,66 +395,63 @@ def prescribed_rates(x, th, thd, thdd, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, 
 
 
 @njit(cache=True)
-def prescribed_joint_torques(x, th, thd, thdd, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-                             msize, offset, gravity, M, f, ws, out):
-    """Joint torques that enforce the prescribed motion at state x."""
-    N = L.shape[0]
+def prescribed_joint_torques(arm, work, x, theta, theta_dot, theta_ddot, out):
+    """Joint torques that enforce the prescribed motion at state x (``out`` receives the state rates)."""
+    N = arm.length_m.shape[0]
     nm = x.shape[0] // 2
-    prescribed_rates(x, th, thd, thdd, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-                     msize, offset, gravity, M, f, ws, out)
-    acc = out[nm:]
+    prescribed_rates(arm, work, x, theta, theta_dot, theta_ddot, out)
+    M = work.M
+    f = work.f
+    eta_ddot = out[nm:]
     tau = np.empty(N)
     for j in range(N):
         s = -f[j]
         for c in range(N):
-            s += M[j, c] * thdd[c]
+            s += M[j, c] * theta_ddot[c]
         for i in range(nm):
-            s += M[j, N + i] * acc[i]
+            s += M[j, N + i] * eta_ddot[i]
         tau[j] = s
     return tau
 
 
 @njit(cache=True)
-def torque_rates(x, tau, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize, offset,
-                 gravity, M, f, ws, out):
+def torque_rates(arm, work, x, tau, out):
     """d/dt [theta, eta, theta_dot, eta_dot] for given joint torques."""
-    N = L.shape[0]
-    n = M.shape[0]
-    eom(x[:N], x[N:n], x[n:n + N], x[n + N:], L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-        msize, offset, gravity, M, f, ws)
+    N = arm.length_m.shape[0]
+    n = work.M.shape[0]
+    eom(arm, x[:N], x[N:n], x[n:n + N], x[n + N:], work)
+    f = work.f
     for j in range(N):
         f[j] += tau[j]
     for i in range(n):
         out[i] = x[n + i]
-    chol_solve(M, f, 0, n, ws, out[n:])
+    chol_solve(work.M, f, 0, n, work.scratch, out[n:])
 
 
 @njit(cache=True)
-def _stage(prescribed, x, a, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-           msize, offset, gravity, M, f, ws, out):
-    """State rates at half-step sample ``a``: prescribed joint motion, or given joint torques."""
+def _stage(arm, work, drive, prescribed, x, a, out):
+    """State rates at drive sample ``a``: prescribed joint motion, or given joint torques."""
     if prescribed:
-        prescribed_rates(x, TH[a], THD[a], THDD[a], L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D,
-                         KG, msize, offset, gravity, M, f, ws, out)
+        prescribed_rates(arm, work, x, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a], out)
     else:
-        torque_rates(x, TAU[a], L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize, offset,
-                     gravity, M, f, ws, out)
+        torque_rates(arm, work, x, drive.tau[a], out)
 
 
 @njit(cache=True)
-def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip,
-        K, D, KG, msize, offset, gravity):
+def _n_speeds(arm, prescribed, n_states):
+    """Generalised speeds n = N + n_modes of a state of ``n_states`` entries."""
+    return arm.length_m.shape[0] + n_states // 2 if prescribed else n_states // 2
+
+
+@njit(cache=True)
+def rk4(arm, drive, prescribed, x0, h, sub, n_out):
     """Classical RK4, ``sub`` steps of size h per output interval.
 
-    The drive is sampled at every half step: joint motion TH, THD, THDD (prescribed, state [eta, eta_dot])
-    or joint torques TAU (state [theta, eta, theta_dot, eta_dot]).
+    ``drive`` (a :class:`Drive`) is sampled at every half step: the joint motion (prescribed, state
+    [eta, eta_dot]) or the joint torques (state [theta, eta, theta_dot, eta_dot]).
     """
-    N = L.shape[0]
     ns = x0.shape[0]
-    n = N + ns // 2 if prescribed else ns // 2
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+    work = workspace(arm, _n_speeds(arm, prescribed, ns))
     out = np.zeros((n_out, ns))
     x = x0.copy()
     out[0] = x
@@ -412,20 +464,16 @@ def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, L, mass, sx, I0J, SN,
     for i in range(1, n_out):
         for j in range(sub):
             a = 2 * step
-            _stage(prescribed, x, a, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K,
-                   D, KG, msize, offset, gravity, M, f, ws, k1)
+            _stage(arm, work, drive, prescribed, x, a, k1)
             for c in range(ns):
                 xs[c] = x[c] + 0.5 * h * k1[c]
-            _stage(prescribed, xs, a + 1, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip,
-                   K, D, KG, msize, offset, gravity, M, f, ws, k2)
+            _stage(arm, work, drive, prescribed, xs, a + 1, k2)
             for c in range(ns):
                 xs[c] = x[c] + 0.5 * h * k2[c]
-            _stage(prescribed, xs, a + 1, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip,
-                   K, D, KG, msize, offset, gravity, M, f, ws, k3)
+            _stage(arm, work, drive, prescribed, xs, a + 1, k3)
             for c in range(ns):
                 xs[c] = x[c] + h * k3[c]
-            _stage(prescribed, xs, a + 2, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip,
-                   K, D, KG, msize, offset, gravity, M, f, ws, k4)
+            _stage(arm, work, drive, prescribed, xs, a + 2, k4)
             for c in range(ns):
                 x[c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
             step += 1
@@ -434,25 +482,21 @@ def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, L, mass, sx, I0J, SN,
 
 
 @njit(cache=True)
-def trapezoidal(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, Ksys, Dsys, n_iter, L, mass, sx, I0J, SN, g1,
-                gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize, offset, gravity):
-    """Implicit trapezoidal rule, ``sub`` steps of size h per output interval, drive sampled at every step.
+def trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping, n_iter):
+    """Implicit trapezoidal rule, ``sub`` steps of size h per output interval, ``drive`` sampled at every step.
 
     Each step solves x1 = x0 + h/2 (f(x0) + f(x1)), x = [q, q_dot], by ``n_iter`` Newton iterations whose
     matrix keeps the stiff linear part exactly: with a = h/2, the correction of the rates solves
     (M + a D + a^2 K) dv = M G_v - a K G_q, M the current mass matrix of the free coordinates (from the
-    last evaluation of f) and Ksys, Dsys their stiffness and damping; dq = G_q + a dv.  A fixed amount of
-    work per step (no convergence test) keeps the response smooth in the design; A-stable and without
+    last evaluation of f) and K = ``stiffness``, D = ``damping`` theirs.  dq = G_q + a dv.  A fixed amount
+    of work per step (no convergence test) keeps the response smooth in the design; A-stable and without
     numerical damping, so the stiff axial modes stay bounded at any step.
     """
-    N = L.shape[0]
     ns = x0.shape[0]
     m = ns // 2
-    n = N + m if prescribed else m
-    lo = N if prescribed else 0
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+    lo = arm.length_m.shape[0] if prescribed else 0     # the free coordinates' first row in M
+    work = workspace(arm, _n_speeds(arm, prescribed, ns))
+    M = work.M
     S = np.zeros((m, m))
     wsS = np.zeros(m * m)
     out = np.zeros((n_out, ns))
@@ -466,22 +510,20 @@ def trapezoidal(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, Ksys, Dsys, n
     dv = np.zeros(m)
     a = 0.5 * h
     step = 0
-    _stage(prescribed, x, 0, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-           msize, offset, gravity, M, f, ws, f0)
+    _stage(arm, work, drive, prescribed, x, 0, f0)
     for i in range(1, n_out):
         for j in range(sub):
             for c in range(ns):
                 x1[c] = x[c] + h * f0[c]
             for it in range(n_iter):
-                _stage(prescribed, x1, step + 1, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
-                       ctip, K, D, KG, msize, offset, gravity, M, f, ws, f1)
+                _stage(arm, work, drive, prescribed, x1, step + 1, f1)
                 for c in range(ns):
                     G[c] = x1[c] - x[c] - a * (f0[c] + f1[c])
                 for r in range(m):
                     s = 0.0
                     for c in range(m):
-                        S[r, c] = M[lo + r, lo + c] + a * Dsys[r, c] + a * a * Ksys[r, c]
-                        s += M[lo + r, lo + c] * G[m + c] - a * Ksys[r, c] * G[c]
+                        S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
+                        s += M[lo + r, lo + c] * G[m + c] - a * stiffness[r, c] * G[c]
                     b[r] = s
                 chol_solve(S, b, 0, m, wsS, dv)
                 for c in range(m):
@@ -489,47 +531,43 @@ def trapezoidal(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, Ksys, Dsys, n
                     x1[c] -= G[c] + a * dv[c]
             for c in range(ns):
                 x[c] = x1[c]
-            _stage(prescribed, x, step + 1, TH, THD, THDD, TAU, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip,
-                   ctip, K, D, KG, msize, offset, gravity, M, f, ws, f0)
+            _stage(arm, work, drive, prescribed, x, step + 1, f0)
             step += 1
         out[i] = x
     return out
 
 
 @njit(cache=True)
-def prescribed_torques(states, TH, THD, THDD, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG,
-                       msize, offset, gravity):
-    """Joint torques along a prescribed-motion solution (one row per output time)."""
-    N = L.shape[0]
-    n = N + states.shape[1] // 2
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+def prescribed_torques(arm, drive, states):
+    """Joint torques along a prescribed-motion solution; ``drive`` holds one row per row of ``states``."""
+    N = arm.length_m.shape[0]
+    work = workspace(arm, _n_speeds(arm, True, states.shape[1]))
     out = np.zeros(states.shape[1])
     tau = np.zeros((states.shape[0], N))
     for i in range(states.shape[0]):
-        tau[i] = prescribed_joint_torques(states[i], TH[i], THD[i], THDD[i], L, mass, sx, I0J, SN, g1, gJr, Mee,
-                                          MNN, Y, Ntip, ctip, K, D, KG, msize, offset, gravity, M, f, ws, out)
+        tau[i] = prescribed_joint_torques(arm, work, states[i], drive.theta[i], drive.theta_dot[i],
+                                          drive.theta_ddot[i], out)
     return tau
 
 
 @njit(cache=True)
-def rigid_torque_series(TH, THD, THDD, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize,
-                        offset, gravity, n_modes):
-    """Rigid-arm inverse-dynamics torques (modal coordinates held at zero) at each row of TH."""
-    N = L.shape[0]
-    n = N + n_modes
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+def rigid_torque_series(arm, drive):
+    """Rigid-arm inverse-dynamics torques (modal coordinates held at zero) at each sample of ``drive``."""
+    N = arm.length_m.shape[0]
+    n_modes = 0
+    for k in range(N):
+        n_modes += arm.n_modes[k]
+    work = workspace(arm, N + n_modes)
+    M = work.M
+    f = work.f
     zero = np.zeros(n_modes)
-    tau = np.zeros((TH.shape[0], N))
-    for i in range(TH.shape[0]):
-        eom(TH[i], zero, THD[i], zero, L, mass, sx, I0J, SN, g1, gJr, Mee, MNN, Y, Ntip, ctip, K, D, KG, msize,
-            offset, gravity, M, f, ws)
+    theta_ddot = drive.theta_ddot
+    tau = np.zeros((theta_ddot.shape[0], N))
+    for i in range(theta_ddot.shape[0]):
+        eom(arm, drive.theta[i], zero, drive.theta_dot[i], zero, work)
         for j in range(N):
             s = -f[j]
             for c in range(N):
-                s += M[j, c] * THDD[i, c]
+                s += M[j, c] * theta_ddot[i, c]
             tau[i, j] = s
     return tau
