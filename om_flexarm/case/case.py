@@ -34,9 +34,13 @@ class LinkCase:
     outer_diameters_m: tuple[float, ...]
     tip_mass_kg: float
     tip_rotary_inertia_kg_m2: float
-    bending_modes: int
-    axial_modes: int
+    n_bending_modes: int          # case-file key ``bending_modes``
+    n_axial_modes: int            # case-file key ``axial_modes``
     modes_include_attached: bool
+
+
+# case-file keys of a [[links]] table whose quantity is named otherwise in the model (Link, LinkInvariants)
+LINK_KEY_TO_FIELD = {"bending_modes": "n_bending_modes", "axial_modes": "n_axial_modes"}
 
 
 @dataclass(frozen=True)
@@ -127,8 +131,8 @@ class Case:
             per_element = np.repeat(d, link.n_elements // len(d))
             links.append(Link(link.length_m, link.n_elements, link.youngs_modulus_Pa, link.density_kg_m3,
                               Tube(link.wall_ratio).properties(per_element), link.tip_mass_kg,
-                              link.tip_rotary_inertia_kg_m2, link.bending_modes, link.axial_modes,
-                              link.modes_include_attached))
+                              link.tip_rotary_inertia_kg_m2, n_bending_modes=link.n_bending_modes,
+                              n_axial_modes=link.n_axial_modes, modes_include_attached=link.modes_include_attached))
         m = self.model
         return Arm(tuple(links), m.gravity_m_s2, m.geometric_stiffening, m.rayleigh_alpha_1_s, m.rayleigh_beta_s)
 
@@ -151,17 +155,17 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
     for k, raw in enumerate(raw_links):
         where = f"links.{k + 1}"
         values = check_table(raw, SCHEMA["links"], where, source)
-        link = LinkCase(**values)
+        link = LinkCase(**{LINK_KEY_TO_FIELD.get(key, key): value for key, value in values.items()})
         n_d = len(link.outer_diameters_m)
         if n_d == 0 or link.n_elements % n_d:
             raise CaseError(f"{source}: {where}.n_elements: expected a multiple of the number of diameters "
                             f"({n_d}), got {link.n_elements}")
-        if link.bending_modes > 2 * link.n_elements:
+        if link.n_bending_modes > 2 * link.n_elements:
             raise CaseError(f"{source}: {where}.bending_modes: expected at most {2 * link.n_elements} "
-                            f"(2 per element), got {link.bending_modes}")
-        if link.axial_modes > link.n_elements:
+                            f"(2 per element), got {link.n_bending_modes}")
+        if link.n_axial_modes > link.n_elements:
             raise CaseError(f"{source}: {where}.axial_modes: expected at most {link.n_elements} "
-                            f"(1 per element), got {link.axial_modes}")
+                            f"(1 per element), got {link.n_axial_modes}")
         links.append(link)
     sections = {}
     for name in ("trajectory", "model", "simulation", "constraints", "design"):
@@ -192,7 +196,7 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
             if not design.lower_m <= d <= design.upper_m:
                 raise CaseError(f"{source}: links.{k}.outer_diameters_m: expected values within the design bounds "
                                 f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
-    if sum(link.bending_modes + link.axial_modes for link in links) == 0:
+    if sum(link.n_bending_modes + link.n_axial_modes for link in links) == 0:
         raise CaseError(f"{source}: links.*.bending_modes: expected at least one elastic mode in the arm, got none")
     try:
         case.make_trajectory()
