@@ -11,6 +11,7 @@ import om_flexarm as fa
 from om_flexarm.model import kernel
 from om_flexarm.model.arm import Arm, Link
 from om_flexarm.model.dynamics import ArmDynamics
+from om_flexarm.model.invariants import LinkInvariants
 from om_flexarm.model.sections import Tube
 from om_flexarm.model.integration import SimulationOptions, simulate_arm
 from om_flexarm.model.trajectory import JointCycloidal
@@ -43,6 +44,20 @@ def test_compiled_eom_equals_numpy_reference(options):
         assert np.allclose(M, M_ref, rtol=1e-13, atol=1e-13 * np.abs(M_ref).max())
         assert np.allclose(f, f_ref, rtol=1e-12, atol=1e-12 * np.abs(f_ref).max())
         assert np.all(np.linalg.eigvalsh(M) > 0.0)
+
+
+def test_packed_invariants_are_the_link_invariants_by_name():
+    # the kernel's structure holds each link's LinkInvariants under the same names, zero-padded
+    dyn = ArmDynamics(three_link_arm(gravity_m_s2=(0.5, -9.81)))
+    arm = kernel.pack(dyn)
+    layout = {"n_modes", "eta_start", "gravity"}
+    assert set(kernel.ArmInvariants._fields) - layout <= set(LinkInvariants.__dataclass_fields__)
+    for k, (inv, sl) in enumerate(zip(dyn.links, dyn.eta_slices)):
+        assert arm.n_modes[k] == inv.n_modes and arm.eta_start[k] == sl.start
+        for name in set(kernel.ArmInvariants._fields) - layout:
+            value = np.asarray(getattr(inv, name))
+            assert np.array_equal(getattr(arm, name)[k][tuple(slice(0, s) for s in value.shape)], value), name
+    assert np.array_equal(arm.gravity, dyn.gravity)
 
 
 @pytest.mark.parametrize("driving", ["prescribed", "torque"])
