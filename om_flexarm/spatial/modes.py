@@ -1,0 +1,91 @@
+"""Clamped-free modal reduction of one spatial link (the paper's "modal variables", section 2).
+
+A straight link's axial (u), torsion (rx), bending about local y (w, ry) and bending about local z (v, rz)
+DOF are uncoupled in its stiffness and consistent mass matrices, so each family is its own generalised
+eigenproblem, solved with :func:`scipy.linalg.eigh`; the lowest ``n`` modes of each family are kept, in the
+order bending_z, bending_y, axial, torsion (the planar model's selection, two bending_z modes and one
+axial mode, comes out in its order).  Modes are normalised to unit generalised mass on the matrix of the
+eigenproblem and signed so that the tip's family DOF (v, w, u, rx) is positive.
+
+With ``include_attached`` the tip body (mass m, inertia J_c about its centre of mass, offset c from the tip
+node, all in link axes) enters the eigenproblem through its rigid-body mass matrix at the tip node,
+``[[m I, -m c~], [m c~, J_c + m (|c|^2 I - c c^T)]]``, restricted to each family's DOF: the terms of an
+offset body that couple two families are left out of the eigenproblems (the modes remain a Ritz basis; the
+equations of motion keep the body's full inertia).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import eigh
+
+from .fem import RX, RY, RZ, U, V, W
+
+FAMILIES = ("bending_z", "bending_y", "axial", "torsion")
+FAMILY_DOFS = {"bending_z": (V, RZ), "bending_y": (W, RY), "axial": (U,), "torsion": (RX,)}
+FAMILY_TIP_DOF = {"bending_z": V, "bending_y": W, "axial": U, "torsion": RX}
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Mode shapes ``phi`` (n_free, m), circular frequencies (rad/s) and family of each mode."""
+
+    phi: np.ndarray
+    omega_rad_s: np.ndarray
+    kinds: tuple[str, ...]
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return self.omega_rad_s / (2.0 * np.pi)
+
+
+def skew(c) -> np.ndarray:
+    """Cross-product matrix: skew(c) @ b = c x b."""
+    c = np.asarray(c, dtype=float)
+    return np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+
+
+def rigid_body_mass(mass_kg, inertia_kg_m2, offset_m) -> np.ndarray:
+    """6x6 mass matrix of a rigid body for the [translation, small rotation] of a point it is fixed to."""
+    c = np.asarray(offset_m, dtype=float)
+    C = skew(c)
+    J = np.asarray(inertia_kg_m2, dtype=float) + mass_kg * (c @ c * np.eye(3) - np.outer(c, c))
+    return np.block([[mass_kg * np.eye(3), -mass_kg * C], [mass_kg * C, J]])
+
+
+def clamped_free_modes(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np.zeros((3, 3)),
+                       tip_offset_m=np.zeros(3), include_attached=False) -> Modes:
+    """Lowest modes of each family for free-DOF matrices ``K``, ``M`` (node order u, v, w, rx, ry, rz).
+
+    ``counts`` maps family names (:data:`FAMILIES`) to numbers of modes; missing families count zero.
+    """
+    unknown = set(counts) - set(FAMILIES)
+    if unknown:
+        raise ValueError(f"modes: unknown families {sorted(unknown)}, expected some of {FAMILIES}")
+    n_free = K.shape[0]
+    n_el = n_free // 6
+    M = np.array(M, dtype=float)
+    if include_attached:
+        M[-6:, -6:] += rigid_body_mass(tip_mass_kg, tip_inertia_kg_m2, tip_offset_m)
+    shapes, omegas, kinds = [], [], []
+    for fam in FAMILIES:
+        count = int(counts.get(fam, 0))
+        per_node = FAMILY_DOFS[fam]
+        available = len(per_node) * n_el
+        if count < 0 or count > available:
+            raise ValueError(f"modes: {n_el} elements have {available} {fam} modes, asked for {count}")
+        if count == 0:
+            continue
+        dofs = np.sort(np.concatenate([np.arange(d, n_free, 6) for d in per_node]))
+        lam, vec = eigh(K[np.ix_(dofs, dofs)], M[np.ix_(dofs, dofs)], subset_by_index=[0, count - 1])
+        full = np.zeros((n_free, count))
+        full[dofs] = vec
+        sign = np.sign(full[n_free - 6 + FAMILY_TIP_DOF[fam]])
+        sign[sign == 0] = 1.0
+        shapes.append(full * sign)
+        omegas.append(np.sqrt(np.maximum(lam, 0.0)))
+        kinds.extend([fam] * count)
+    if not shapes:
+        return Modes(np.zeros((n_free, 0)), np.zeros(0), ())
+    return Modes(np.hstack(shapes), np.concatenate(omegas), tuple(kinds))
