@@ -1,0 +1,153 @@
+"""Per-design invariants of one spatial link: the paper's time-invariant arrays P and R (eq. 8) in 3-D.
+
+A point of link k at undeformed abscissa x has link-frame position ``p = p0 + N(x) eta`` with
+``p0 = (x, 0, 0)`` and ``N = S(x) phi`` (3 x m) the modal shape matrix (``S`` the element shape functions
+``phi^{ki}`` of eq. 7 scattered to the link's free DOF, ``phi`` the modes).  The paper's
+``P^{ki}_{zs} = int rho phi_zs dV`` and ``R^{ki}_{zusv} = int rho phi_zs phi_uv dV``, contracted with the
+modes once per design, are
+
+========  =====================================  =========================================
+symbol    definition                             paper
+========  =====================================  =========================================
+m         int dm                                 sum_i m^{ki}
+sx, I0    int x dm, int x^2 dm                   rigid moments (P, R with the rigid shape)
+SN        int N dm                   (3, m)      P^{ki} with the modes
+XN        int x N dm                 (3, m)      R^{ki} with the rigid shape and the modes
+NN        int N_ai N_bj dm     (3, m, 3, m)      R^{ki} with the modes (a, b the p, r = 1..3 of eq. 7)
+MNN       sum_a NN[a, :, a, :]       (m, m)      its trace: the modal mass of the translations
+Ipt, tI,  int rho I_p dx, int rho I_p t dx,      the polar mass inertia of the sections about the
+TT        int rho I_p t t^T dx                   link axis, t(x) = twist per mode
+========  =====================================  =========================================
+
+plus the tip node's translation ``N_tip`` (3, m) and rotations ``C_tip`` (3, m), the tip body's 6x6 mass
+matrix ``Mb`` in tip-frame axes, and the modal stiffness ``K`` (eq. 6), geometric stiffness ``KG``, Rayleigh
+damping ``D`` and the stress-recovery matrices.  The equations of motion touch only these arrays.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fem
+from .arm import Link
+from .modes import Modes, clamped_free_modes, rigid_body_mass
+
+
+@dataclass(frozen=True)
+class StressPoint:
+    """A stress sampling point: a section ring point at a node, evaluated in an adjacent element."""
+
+    link: int      # 1-based
+    element: int   # 1-based within the link
+    node: int      # 0-based within the link (0 = joint)
+    point: str     # section point label ("top", "bottom", ...)
+
+    @property
+    def label(self) -> str:
+        return f"L{self.link}E{self.element}N{self.node}-{self.point}"
+
+
+@dataclass(frozen=True, eq=False)
+class LinkInvariants:
+    length_m: float
+    modes: Modes
+    m: float
+    sx: float
+    I0: float
+    SN: np.ndarray
+    XN: np.ndarray
+    NN: np.ndarray
+    MNN: np.ndarray
+    Ipt: float
+    tI: np.ndarray
+    TT: np.ndarray
+    N_tip: np.ndarray
+    C_tip: np.ndarray
+    tip_mass: float
+    tip_offset: np.ndarray
+    Mb: np.ndarray
+    K: np.ndarray
+    KG: np.ndarray
+    D: np.ndarray
+    sigma: np.ndarray            # (n_el * 2 * n_ring, m): normal stress at the ring points
+    tau: np.ndarray              # (n_el * 2, m): torsional shear stress (largest over the section)
+    n_ring: int
+    stress_points: tuple
+
+    @property
+    def n_modes(self) -> int:
+        return self.modes.phi.shape[1]
+
+
+def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, tip_x_m, x):
+    """Axial force per unit squared normal rate (N s^2): P(x) = int_x^L rho A s ds + m_tip x_tip."""
+    nodes = mesh.node_x
+    mu = np.asarray(mass_per_length, dtype=float)
+    seg = mu * 0.5 * (nodes[1:] ** 2 - nodes[:-1] ** 2)
+    beyond = np.concatenate([np.cumsum(seg[::-1])[::-1][1:], [0.0]])
+    e = np.minimum((x // mesh.element_length).astype(int), mesh.n_elements - 1)
+    return mu[e] * 0.5 * (nodes[e + 1] ** 2 - x**2) + beyond[e] + tip_mass_kg * tip_x_m
+
+
+def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray):
+    """Matrices mapping the modal coordinates to stresses at both nodes of every element (own shape functions):
+    ``sigma = E (u' - y v'' - z w'')`` at every ring point (y, z) and ``tau = G r_t rx'``."""
+    sec = link.section_arrays
+    n_el, l = mesh.n_elements, mesh.element_length
+    _, _, dS, ddS, dT = fem.shape_functions(np.array([0.0, 1.0]), np.full(n_el, l))
+    E, G = link.youngs_modulus_Pa, link.shear_modulus_Pa
+    # (n_el, 2 ends, n_ring, 12)
+    rows = E * (dS[:, :, None, 0, :] - sec.py[:, None, :, None] * ddS[:, :, None, 1, :]
+                - sec.pz[:, None, :, None] * ddS[:, :, None, 2, :])
+    trows = G * sec.r_t[:, None, None] * dT                                  # (n_el, 2, 12)
+    n_ring = sec.py.shape[1]
+    cols = mesh.element_dofs() + 6
+    full = np.zeros((n_el, 2, n_ring, mesh.n_free + 6))
+    full[np.arange(n_el)[:, None, None, None], np.arange(2)[None, :, None, None],
+         np.arange(n_ring)[None, None, :, None], cols[:, None, None, :]] = rows
+    tfull = np.zeros((n_el, 2, mesh.n_free + 6))
+    tfull[np.arange(n_el)[:, None, None], np.arange(2)[None, :, None], cols[:, None, :]] = trows
+    return (full.reshape(-1, mesh.n_free + 6)[:, 6:] @ phi, tfull.reshape(-1, mesh.n_free + 6)[:, 6:] @ phi,
+            n_ring)
+
+
+def stress_points_of(link_number: int, link: Link) -> tuple:
+    labels = link.sections[0].point_labels
+    return tuple(StressPoint(link_number, e + 1, e + end, p)
+                 for e in range(link.n_elements) for end in range(2) for p in labels)
+
+
+def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool = False,
+                    rayleigh_alpha_1_s: float = 0.0, rayleigh_beta_s: float = 0.0) -> LinkInvariants:
+    """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points."""
+    mesh = fem.LinkMesh(link.length_m, link.n_elements)
+    sec = link.section_arrays
+    rho = link.density_kg_m3
+    K, M = fem.link_matrices(mesh, link.youngs_modulus_Pa, link.shear_modulus_Pa, rho, sec)
+    tip = link.tip
+    modes = clamped_free_modes(K, M, link.mode_counts, tip.mass_kg, tip.inertia_kg_m2, tip.offset_m,
+                               link.modes_include_attached)
+    phi = modes.phi
+    q = fem.link_quadrature(mesh, rho, sec)
+    N = q.S @ phi                                                   # (n_p, 3, m)
+    tw = q.T @ phi                                                  # (n_p, m)
+    NN = np.einsum("p,pai,pbj->aibj", q.w, N, N)
+    sel = fem.node_selector(mesh, -1)
+    N_tip, C_tip = sel[:3] @ phi, sel[3:] @ phi
+    MNN = np.einsum("aiaj->ij", NN)
+    Kmod = phi.T @ K @ phi
+    if geometric_stiffening:
+        P = centrifugal_axial_force(mesh, rho * sec.A, tip.mass_kg, link.length_m + tip.offset_m[0], q.x)
+        KG = phi.T @ fem.geometric_stiffness(q, P) @ phi
+    else:
+        KG = np.zeros_like(Kmod)
+    D = rayleigh_alpha_1_s * (MNN + tip.mass_kg * N_tip.T @ N_tip) + rayleigh_beta_s * Kmod
+    sigma, tau, n_ring = stress_recovery(link, mesh, phi)
+    return LinkInvariants(
+        length_m=float(link.length_m), modes=modes, m=float(q.w.sum()), sx=float(q.w @ q.x),
+        I0=float(q.w @ q.x**2), SN=np.einsum("p,pam->am", q.w, N), XN=np.einsum("p,p,pam->am", q.w, q.x, N),
+        NN=NN, MNN=MNN, Ipt=float(q.wp.sum()), tI=q.wp @ tw, TT=np.einsum("p,pi,pj->ij", q.wp, tw, tw),
+        N_tip=N_tip, C_tip=C_tip, tip_mass=float(tip.mass_kg), tip_offset=np.array(tip.offset_m),
+        Mb=rigid_body_mass(tip.mass_kg, tip.inertia_kg_m2, tip.offset_m), K=Kmod, KG=KG, D=D,
+        sigma=sigma, tau=tau, n_ring=n_ring, stress_points=stress_points_of(link_number, link))

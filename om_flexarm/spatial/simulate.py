@@ -1,0 +1,201 @@
+"""Time integration of the spatial equations of motion (eq. 3) and the recovered response.
+
+Driving, as the planar model:
+
+* ``prescribed`` (default): the joints follow ``motion`` exactly; the state is ``[eta, eta_dot]`` with
+  ``M_ff eta_ddot = f_f - M_fr theta_ddot`` and the joint torques ``tau = M_rr theta_ddot + M_rf eta_ddot
+  - f_r`` are recovered;
+* ``torque``: given joint torques (by default the rigid arm's inverse-dynamics torques along ``motion``,
+  open loop); the state is ``[theta, eta, theta_dot, eta_dot]``.
+
+Integrators: ``rk4``, classical Runge-Kutta with a fixed number of equal steps per output interval, the
+fewest with step <= ``max_step_s`` (raised for a design only if its highest coupled frequency would make
+the step unstable, omega h > 2.5), so that responses are smooth in the design; or any
+:func:`scipy.integrate.solve_ivp` method.  ``motion`` is any object with ``duration_s`` and
+``joint_motion(t) -> (theta, theta_dot, theta_ddot)`` (arrays (n_joints,) for a scalar t, (len(t),
+n_joints) for an array); after ``duration_s`` the joints hold their final pose.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import eigh
+
+from .arm import Arm
+from .dynamics import SpatialDynamics
+from .recovery import SpatialResponse, recover
+
+SCIPY_METHODS = ("LSODA", "BDF", "Radau", "DOP853", "RK45", "RK23")
+RK4_STABILITY = 2.5
+
+
+class SimulationError(RuntimeError):
+    """The time integration failed or produced a non-finite response."""
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    n_time_points: int = 201
+    settle_time_s: float = 0.0
+    driving: str = "prescribed"            # "prescribed" | "torque"
+    integrator: str = "rk4"                # "rk4" | a solve_ivp method
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step_s: float = 1e-4
+    initial_state: str = "static"          # "static" | "undeformed"
+    deviation: str = "position"            # "position" | "displacement"
+
+    def __post_init__(self):
+        if self.driving not in ("prescribed", "torque"):
+            raise ValueError(f"simulation.driving: expected 'prescribed' or 'torque', got {self.driving!r}")
+        if self.integrator not in ("rk4",) + SCIPY_METHODS:
+            raise ValueError(f"simulation.integrator: expected 'rk4' or one of {SCIPY_METHODS}, "
+                             f"got {self.integrator!r}")
+        if self.initial_state not in ("static", "undeformed"):
+            raise ValueError(f"simulation.initial_state: expected 'static' or 'undeformed', got {self.initial_state!r}")
+        if self.deviation not in ("position", "displacement"):
+            raise ValueError(f"simulation.deviation: expected 'position' or 'displacement', got {self.deviation!r}")
+        if not self.max_step_s > 0.0:
+            raise ValueError(f"simulation.max_step_s: expected > 0, got {self.max_step_s!r}")
+        if int(self.n_time_points) != self.n_time_points or self.n_time_points < 2:
+            raise ValueError(f"simulation.n_time_points: expected an integer >= 2, got {self.n_time_points!r}")
+
+
+@dataclass(frozen=True)
+class JointFunctions:
+    """Joint motion given by callables of time (each returns (n_joints,) or (len(t), n_joints))."""
+
+    theta: Callable
+    theta_dot: Callable
+    theta_ddot: Callable
+    duration_s: float
+
+    def joint_motion(self, t):
+        return (np.asarray(self.theta(t), dtype=float), np.asarray(self.theta_dot(t), dtype=float),
+                np.asarray(self.theta_ddot(t), dtype=float))
+
+
+def rk4_fixed(fun, t_grid, x0, steps_per_interval):
+    """Classical RK4 with ``steps_per_interval`` equal steps between consecutive output times."""
+    out = np.empty((len(t_grid), len(x0)))
+    out[0] = x = np.asarray(x0, dtype=float)
+    for i in range(1, len(t_grid)):
+        t0 = t_grid[i - 1]
+        h = (t_grid[i] - t0) / steps_per_interval
+        for j in range(steps_per_interval):
+            t = t0 + j * h
+            k1 = fun(t, x)
+            k2 = fun(t + 0.5 * h, x + 0.5 * h * k1)
+            k3 = fun(t + 0.5 * h, x + 0.5 * h * k2)
+            k4 = fun(t + h, x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        out[i] = x
+    return out
+
+
+def highest_frequency(dyn: SpatialDynamics, motion) -> float:
+    """Largest circular frequency (rad/s) of K x = omega^2 M_ff(theta) x at the start, middle and end poses
+    (with geometric stiffening: at the largest squared normal rate of each rigid link frame)."""
+    if dyn.n_modes == 0:
+        return 0.0
+    nr, zero = dyn.n_links, np.zeros(dyn.n_modes)
+    stiffness = dyn.K.copy()
+    if dyn.arm.geometric_stiffening:
+        ts = np.linspace(0.0, motion.duration_s, 51)
+        th, thd, _ = motion.joint_motion(ts)
+        rates = np.array([dyn.rigid_link_rates(th[i], thd[i]) for i in range(len(ts))])   # (51, N, 3)
+        normal = np.max(rates[..., 1] ** 2 + rates[..., 2] ** 2, axis=0)
+        for k, (inv, sl) in enumerate(zip(dyn.links, dyn.eta_slices)):
+            e = dyn._local(sl)
+            stiffness[e, e] += normal[k] * inv.KG
+    highest = 0.0
+    for t in (0.0, 0.5 * motion.duration_s, motion.duration_s):
+        theta = np.asarray(motion.joint_motion(t)[0], dtype=float)
+        M, _ = dyn.mass_and_forces(theta, zero, np.zeros(nr), zero)
+        lam = eigh(stiffness, M[nr:, nr:], eigvals_only=True)
+        highest = max(highest, float(np.sqrt(max(lam[-1], 0.0))))
+    return highest
+
+
+def fixed_substeps(t_grid, options: SimulationOptions, dyn=None, motion=None) -> int:
+    interval = (t_grid[-1] - t_grid[0]) / (len(t_grid) - 1)
+    sub = max(1, math.ceil(interval / options.max_step_s - 1e-9))
+    if dyn is not None:
+        sub = max(sub, math.ceil(interval * highest_frequency(dyn, motion) / RK4_STABILITY))
+    return sub
+
+
+def integrate(fun, t_grid, x0, options: SimulationOptions, dyn=None, motion=None):
+    if options.integrator == "rk4":
+        with np.errstate(over="raise", invalid="raise"):
+            try:
+                states = rk4_fixed(fun, t_grid, x0, fixed_substeps(t_grid, options, dyn, motion))
+            except (FloatingPointError, np.linalg.LinAlgError) as exc:
+                raise SimulationError(f"rk4 integration failed: {exc}") from exc
+    else:
+        sol = solve_ivp(fun, (t_grid[0], t_grid[-1]), x0, method=options.integrator, t_eval=t_grid,
+                        rtol=options.rtol, atol=options.atol)
+        if not sol.success:
+            raise SimulationError(f"{options.integrator} integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        states = sol.y.T
+    if not np.all(np.isfinite(states)):
+        raise SimulationError("the integrated response is not finite")
+    return states
+
+
+def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = SimulationOptions(),
+             torques=None, initial_eta=None, initial_eta_dot=None) -> SpatialResponse:
+    """Simulate ``arm`` (or its prebuilt :class:`SpatialDynamics`) performing ``motion``.
+
+    With ``driving='torque'``, ``torques(t) -> (n_joints,)`` (N m) are applied (default: the rigid arm's
+    inverse-dynamics torques along ``motion``); ``motion`` then sets the initial pose and rates and the
+    rigid reference path.  ``initial_eta`` / ``initial_eta_dot`` override the initial modal state.
+    """
+    start = time.perf_counter()
+    dyn = arm if isinstance(arm, SpatialDynamics) else SpatialDynamics(arm)
+    t_grid = np.linspace(0.0, motion.duration_s + options.settle_time_s, int(options.n_time_points))
+    nr, nm = dyn.n_links, dyn.n_modes
+    calls = [0]
+    theta0, theta_dot0, _ = (np.asarray(a, dtype=float) for a in motion.joint_motion(0.0))
+    if initial_eta is not None:
+        eta0 = np.asarray(initial_eta, dtype=float)
+    else:
+        eta0 = dyn.static_deflection(theta0) if options.initial_state == "static" else np.zeros(nm)
+    etad0 = np.zeros(nm) if initial_eta_dot is None else np.asarray(initial_eta_dot, dtype=float)
+    if options.driving == "prescribed":
+        def rhs(t, x):
+            calls[0] += 1
+            th, thd, thdd = motion.joint_motion(t)
+            qdd, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
+            return np.concatenate([x[nm:], qdd])
+
+        states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
+        theta, theta_dot, theta_ddot = motion.joint_motion(t_grid)
+        eta, eta_dot = states[:, :nm], states[:, nm:]
+        tau = np.array([dyn.accelerations_prescribed(theta[i], theta_dot[i], theta_ddot[i], eta[i], eta_dot[i])[1]
+                        for i in range(len(t_grid))])
+    else:
+        def applied(t):
+            if torques is not None:
+                return np.asarray(torques(t), dtype=float)
+            return dyn.rigid_torques(*motion.joint_motion(t))
+
+        def rhs(t, x):
+            calls[0] += 1
+            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
+            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, applied(t))
+            return np.concatenate([thd, qd, thdd, qdd])
+
+        x0 = np.concatenate([theta0, eta0, theta_dot0, etad0])
+        states = integrate(rhs, t_grid, x0, options, dyn, motion)
+        theta, eta = states[:, :nr], states[:, nr:nr + nm]
+        theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+        tau = np.array([applied(t) for t in t_grid])
+    reference_theta = np.asarray(motion.joint_motion(t_grid)[0], dtype=float)
+    return recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
+                   rhs_evaluations=calls[0], wall_s=time.perf_counter() - start)

@@ -1,0 +1,39 @@
+"""The paper's planar case through the spatial model against the planar model (fa.simulate), and its
+invariance under a rotation of the whole plane (base orientation and gravity rotated together)."""
+import numpy as np
+import pytest
+
+import om_flexarm as fa
+from om_flexarm.spatial.dynamics import axis_rotation
+from om_flexarm.spatial.simulate import simulate
+
+import spatial_paper_case as pc
+
+MCC = [0.054266, 0.044150, 0.037552, 0.026315]   # Table 1, most-critical-constraint optimum
+
+
+@pytest.mark.parametrize("name, design", [("two_link_deploy.toml", None),
+                                          ("two_link_deploy_horizontal.toml", MCC)])
+def test_planar_case_reproduced(name, design):
+    data = pc.read(name)
+    planar = fa.simulate(fa.load_case(pc.CASES / name), design)
+    r = simulate(pc.spatial_arm(data, design), pc.motion(data), pc.options(data))
+    assert np.allclose(r.t_s, planar.t_s, rtol=0, atol=1e-15)
+    dev = np.max(np.abs(r.deviation_m - planar.deviation_m)) / np.max(planar.deviation_m)
+    index = {label: i for i, label in enumerate(r.stress_labels)}
+    cols = [index[label] for label in planar.stress_labels]      # top and bottom points of every node
+    sig = np.max(np.abs(r.stress_Pa[:, cols] - planar.stress_Pa)) / np.max(np.abs(planar.stress_Pa))
+    assert dev < 1e-8 and sig < 1e-8, (dev, sig)
+    assert np.allclose(r.end_effector_m[:, :2], planar.end_effector_m, rtol=0, atol=1e-12)
+    assert np.all(r.end_effector_m[:, 2] == 0.0)
+
+
+def test_rotated_plane_gives_the_same_deviation():
+    data = pc.read("two_link_deploy.toml")
+    m, opts = pc.motion(data), pc.options(data)
+    Q = axis_rotation(np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]), 1.1)
+    flat = simulate(pc.spatial_arm(data), m, opts)
+    turned = simulate(pc.spatial_arm(data, base_rotation=Q, base_position=np.array([0.2, -0.1, 0.4])), m, opts)
+    assert np.max(np.abs(turned.deviation_m - flat.deviation_m)) / np.max(flat.deviation_m) < 1e-9
+    assert np.allclose(turned.deviation_vector_m, flat.deviation_vector_m @ Q.T, rtol=0, atol=1e-12)
+    assert np.allclose(turned.stress_Pa, flat.stress_Pa, rtol=0, atol=1e-9 * np.abs(flat.stress_Pa).max())
