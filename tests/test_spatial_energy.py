@@ -4,11 +4,11 @@ Every mode family, joint axes that are not parallel, a joint offset with a fixed
 tip bodies with full inertia tensors and offsets: a missing or inconsistent velocity-product term in any
 of them breaks the balance (independent number: the energy at t = 0)."""
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from om_flexarm.spatial import arm as sa
 from om_flexarm.spatial import sections as ss
 from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.spatial.simulate import JointFunctions, SimulationOptions, simulate
 
 
 def _unit(v):
@@ -26,20 +26,15 @@ def test_torque_free_motion_with_gravity_conserves_energy():
                  gravity_m_s2=[0.0, 0.0, -9.81])
     dyn = SpatialDynamics(arm)
     nr, nm = dyn.n_links, dyn.n_modes
-
-    def split(x):
-        return x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
-
-    def rhs(t, x):
-        th, q, thd, qd = split(x)
-        thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, np.zeros(nr))
-        return np.concatenate([thd, qd, thdd, qdd])
-
     rng = np.random.default_rng(3)
-    x0 = np.concatenate([[0.3, 0.8], 2e-3 * rng.normal(size=nm), [3.0, -4.0], 0.1 * rng.normal(size=nm)])
-    sol = solve_ivp(rhs, (0.0, 0.1), x0, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=np.linspace(0, 0.1, 11))
-    assert sol.success
-    energy = np.array([dyn.energy(*split(x)) for x in sol.y.T])
-    kinetic0 = 0.5 * x0[nr + nm:] @ dyn.mass_and_forces(*split(x0))[0] @ x0[nr + nm:]
-    assert kinetic0 > 0.5 and np.ptp(sol.y[:nr], axis=1).min() > 0.2      # a large 3-D motion
+    th0, thd0 = np.array([0.3, 0.8]), np.array([3.0, -4.0])
+    q0, qd0 = 2e-3 * rng.normal(size=nm), 0.1 * rng.normal(size=nm)
+    start = JointFunctions(lambda t: th0, lambda t: thd0, lambda t: 0 * th0, 0.1)   # initial pose and rates
+    opts = SimulationOptions(n_time_points=11, driving="torque", integrator="DOP853", rtol=1e-11, atol=1e-13)
+    r = simulate(dyn, start, opts, torques=lambda t: np.zeros(nr), initial_eta=q0, initial_eta_dot=qd0)
+    energy = np.array([dyn.energy(r.theta_rad[i], r.eta[i], r.theta_dot_rad_s[i], r.eta_dot[i])
+                       for i in range(len(r.t_s))])
+    kinetic0 = 0.5 * np.r_[thd0, qd0] @ dyn.mass_and_forces(th0, q0, thd0, qd0)[0] @ np.r_[thd0, qd0]
+    assert kinetic0 > 0.5 and np.ptp(r.theta_rad, axis=0).min() > 0.2      # a large 3-D motion
+    assert np.max(np.abs(r.eta[:, :nm])) > 1e-3                              # and a large elastic one
     assert np.max(np.abs(energy - energy[0])) / abs(energy[0]) < 1e-6

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
+from . import kernel as _kernel
 from .arm import Arm
 from .dynamics import SpatialDynamics
 from .recovery import SpatialResponse, recover
@@ -49,8 +50,11 @@ class SimulationOptions:
     max_step_s: float = 1e-4
     initial_state: str = "static"          # "static" | "undeformed"
     deviation: str = "position"            # "position" | "displacement"
+    kernel: str = "compiled"               # "compiled" (numba; numpy if numba is missing) | "numpy"
 
     def __post_init__(self):
+        if self.kernel not in ("compiled", "numpy"):
+            raise ValueError(f"simulation.kernel: expected 'compiled' or 'numpy', got {self.kernel!r}")
         if self.driving not in ("prescribed", "torque"):
             raise ValueError(f"simulation.driving: expected 'prescribed' or 'torque', got {self.driving!r}")
         if self.integrator not in ("rk4",) + SCIPY_METHODS:
@@ -167,7 +171,43 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     else:
         eta0 = dyn.static_deflection(theta0) if options.initial_state == "static" else np.zeros(nm)
     etad0 = np.zeros(nm) if initial_eta_dot is None else np.asarray(initial_eta_dot, dtype=float)
-    if options.driving == "prescribed":
+    compiled = options.kernel == "compiled" and _kernel.available()
+    if compiled and options.integrator == "rk4":
+        theta, theta_dot, eta, eta_dot, tau, calls[0] = _simulate_compiled(
+            dyn, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques)
+    elif compiled:
+        packed = _kernel.pack(dyn).arrays()
+        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
+        if options.driving == "prescribed":
+            def rhs(t, x):
+                calls[0] += 1
+                out = np.empty_like(x)
+                _kernel.prescribed_rates(x, *motion.joint_motion(t), *packed, M, f, out)
+                return out
+
+            states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
+            theta, theta_dot, theta_ddot = (np.ascontiguousarray(a, dtype=float) for a in motion.joint_motion(t_grid))
+            eta, eta_dot = states[:, :nm], states[:, nm:]
+            tau = _kernel.prescribed_torque_series(np.ascontiguousarray(states), theta, theta_dot, theta_ddot,
+                                                   *packed, dyn.n)
+        else:
+            def applied(t):
+                if torques is not None:
+                    return np.asarray(torques(t), dtype=float)
+                th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in motion.joint_motion(t))
+                return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
+
+            def rhs(t, x):
+                calls[0] += 1
+                out = np.empty_like(x)
+                _kernel.torque_rates(x, applied(t), *packed, M, f, out)
+                return out
+
+            states = integrate(rhs, t_grid, np.concatenate([theta0, eta0, theta_dot0, etad0]), options, dyn, motion)
+            theta, eta = states[:, :nr], states[:, nr:nr + nm]
+            theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+            tau = np.array([applied(t) for t in t_grid])
+    elif options.driving == "prescribed":
         def rhs(t, x):
             calls[0] += 1
             th, thd, thdd = motion.joint_motion(t)
@@ -196,6 +236,44 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
         theta, eta = states[:, :nr], states[:, nr:nr + nm]
         theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
         tau = np.array([applied(t) for t in t_grid])
-    reference_theta = np.asarray(motion.joint_motion(t_grid)[0], dtype=float)
+    if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(theta))):
+        raise SimulationError("the integrated response is not finite")
+    reference_theta = np.broadcast_to(np.asarray(motion.joint_motion(t_grid)[0], dtype=float), theta.shape)
     return recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
                    rhs_evaluations=calls[0], wall_s=time.perf_counter() - start)
+
+
+def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques):
+    """rk4 inside the compiled kernel, the drive sampled at every half step (as the planar kernel)."""
+    sub = fixed_substeps(t_grid, options, dyn, motion)
+    n_out = len(t_grid)
+    total = sub * (n_out - 1)
+    h = (t_grid[-1] - t_grid[0]) / total
+    t_half = np.linspace(t_grid[0], t_grid[-1], 2 * total + 1)
+    TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_half), dyn.n_links)), dtype=float)
+                     for a in motion.joint_motion(t_half))
+    packed = _kernel.pack(dyn).arrays()
+    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    grid = slice(None, None, 2 * sub)
+    with np.errstate(all="ignore"):
+        if options.driving == "prescribed":
+            x0 = np.concatenate([eta0, etad0])
+            states = _kernel.rk4(True, x0, h, sub, n_out, TH, THD, THDD, np.zeros((1, nr)), *packed, n)
+            theta, theta_dot = TH[grid], THD[grid]
+            tau = _kernel.prescribed_torque_series(states, TH[grid], THD[grid], THDD[grid], *packed, n)
+            eta, eta_dot = states[:, :nm], states[:, nm:]
+        else:
+            if torques is None:
+                TAU = _kernel.rigid_torque_series(TH, THD, THDD, *packed, n, nm)
+            else:
+                TAU = np.ascontiguousarray(np.broadcast_to(np.asarray(torques(t_half), dtype=float),
+                                                           (len(t_half), nr)))
+            x0 = np.concatenate([theta0, eta0, theta_dot0, etad0])
+            states = _kernel.rk4(False, x0, h, sub, n_out, TH, THD, THDD, TAU, *packed, n)
+            tau = TAU[grid]
+            theta, eta = states[:, :nr], states[:, nr:nr + nm]
+            theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+    if not np.all(np.isfinite(states)):
+        raise SimulationError("rk4 integration failed: the response is not finite (step too large, or the motion "
+                              "diverged)")
+    return theta, theta_dot, eta, eta_dot, tau, 4 * total

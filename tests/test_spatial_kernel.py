@@ -1,0 +1,66 @@
+"""The compiled kernel against the numpy reference equations of motion (same model, two codes)."""
+import numpy as np
+import pytest
+
+from om_flexarm.spatial import arm as sa
+from om_flexarm.spatial import kernel
+from om_flexarm.spatial import sections as ss
+from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.spatial.simulate import JointFunctions, SimulationOptions, simulate
+
+pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not installed")
+
+
+def _unit(v):
+    return np.asarray(v, float) / np.linalg.norm(v)
+
+
+def spatial_arm(stiffening=False):
+    E, G = 5.0e9, 2.0e9
+    tip1 = sa.TipBody(0.4, np.diag([1e-3, 2e-3, 1.5e-3]), [0.01, -0.02, 0.015])
+    tip2 = sa.TipBody(0.3, [[2e-3, 1e-4, 0.0], [1e-4, 1e-3, 2e-4], [0.0, 2e-4, 1.5e-3]], [0.02, 0.01, -0.01])
+    l1 = sa.Link(0.5, (ss.CircularTube(0.03), ss.CircularTube(0.025)), E, G, 2700.0, tip1, 2, 1, 1, 1)
+    l2 = sa.Link(0.4, (ss.RectangularTube(0.02, 0.03, 0.002),) * 3, E, G, 2700.0, tip2, 1, 2, 0, 1)
+    l3 = sa.Link(0.3, (ss.CircularTube(0.02),) * 2, E, G, 2700.0, sa.TipBody(0.2), 1, 1, 1, 0)
+    joints = (sa.Joint([0, 0, 1]), sa.Joint(_unit([0, 1, 0.3]), [0.01, 0.0, 0.02], axis_rotation(_unit([1, 1, 0]), 0.3)),
+              sa.Joint([0, 1, 0]))
+    return sa.Arm((l1, l2, l3), joints, base_position_m=[0.1, 0.2, 0.3],
+                  base_rotation=axis_rotation(_unit([0.2, 0.5, 1.0]), 0.7), gravity_m_s2=[0.0, 0.0, -9.81],
+                  geometric_stiffening=stiffening, rayleigh_alpha_1_s=0.5, rayleigh_beta_s=1e-5)
+
+
+@pytest.mark.parametrize("stiffening", [False, True])
+def test_mass_and_forces_match_the_reference(stiffening):
+    dyn = SpatialDynamics(spatial_arm(stiffening))
+    packed = kernel.pack(dyn).arrays()
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        th, thd = rng.normal(size=3), 2 * rng.normal(size=3)
+        q, qd = 1e-2 * rng.normal(size=dyn.n_modes), rng.normal(size=dyn.n_modes)
+        M0, f0 = dyn.mass_and_forces(th, q, thd, qd)
+        M1, f1 = np.zeros_like(M0), np.zeros_like(f0)
+        kernel.eom(th, q, thd, qd, *packed, M1, f1)
+        assert np.max(np.abs(M1 - M0)) <= 1e-13 * np.max(np.abs(M0))
+        assert np.max(np.abs(f1 - f0)) <= 1e-13 * np.max(np.abs(f0))
+        thdd = rng.normal(size=3)
+        out = np.empty(2 * dyn.n_modes)
+        tau = kernel.prescribed_rates(np.concatenate([q, qd]), th, thd, thdd, *packed, M1, f1, out)
+        qdd, tau0 = dyn.accelerations_prescribed(th, thd, thdd, q, qd)
+        assert np.allclose(out[dyn.n_modes:], qdd, rtol=1e-10, atol=1e-10 * np.abs(qdd).max())
+        assert np.allclose(tau, tau0, rtol=1e-10, atol=1e-10 * np.abs(tau0).max())
+
+
+def test_compiled_and_numpy_simulations_agree():
+    arm = spatial_arm()
+    motion = JointFunctions(lambda t: np.stack([0.3 * np.sin(5 * np.asarray(t)), 0.2 + 0 * np.asarray(t),
+                                                 -0.4 * np.asarray(t)], -1),
+                            lambda t: np.stack([1.5 * np.cos(5 * np.asarray(t)), 0 * np.asarray(t),
+                                                -0.4 + 0 * np.asarray(t)], -1),
+                            lambda t: np.stack([-7.5 * np.sin(5 * np.asarray(t)), 0 * np.asarray(t),
+                                                0 * np.asarray(t)], -1), 0.02)
+    for driving in ("prescribed", "torque"):
+        opts = SimulationOptions(n_time_points=5, driving=driving, max_step_s=1e-4)
+        a = simulate(arm, motion, opts)
+        b = simulate(arm, motion, SimulationOptions(n_time_points=5, driving=driving, max_step_s=1e-4, kernel="numpy"))
+        assert np.max(np.abs(a.deviation_m - b.deviation_m)) <= 1e-9 * np.max(b.deviation_m)
+        assert np.allclose(a.torques_Nm, b.torques_Nm, rtol=1e-9, atol=1e-9 * np.abs(b.torques_Nm).max())
