@@ -23,7 +23,8 @@ def test_planar_case_reproduced(name, design):
     index = {label: i for i, label in enumerate(r.stress_labels)}
     cols = [index[label] for label in planar.stress_labels]      # top and bottom points of every node
     sig = np.max(np.abs(r.stress_Pa[:, cols] - planar.stress_Pa)) / np.max(np.abs(planar.stress_Pa))
-    assert dev < 1e-8 and sig < 1e-8, (dev, sig)
+    tq = np.max(np.abs(r.torques_Nm - planar.torques_Nm)) / np.max(np.abs(planar.torques_Nm))
+    assert dev < 1e-8 and sig < 1e-8 and tq < 1e-8, (dev, sig, tq)     # achieved ~2e-13, 1e-14, 5e-15
     assert np.allclose(r.end_effector_m[:, :2], planar.end_effector_m, rtol=0, atol=1e-12)
     assert np.all(r.end_effector_m[:, 2] == 0.0)
 
