@@ -21,7 +21,8 @@ def test_torque_free_motion_with_gravity_conserves_energy():
     tip2 = sa.TipBody(0.3, [[2e-3, 1e-4, 0.0], [1e-4, 1e-3, 2e-4], [0.0, 2e-4, 1.5e-3]], [0.02, 0.01, -0.01])
     l1 = sa.Link(0.5, (ss.CircularTube(0.03),) * 2, E, G, 2700.0, tip1, 1, 1, 1, 1)
     l2 = sa.Link(0.4, (ss.RectangularTube(0.02, 0.03, 0.002),) * 2, E, G, 2700.0, tip2, 1, 1, 1, 1)
-    joints = (sa.Joint([0, 0, 1]), sa.Joint(_unit([0, 1, 0.3]), [0.01, 0.0, 0.02], axis_rotation(_unit([1, 1, 0]), 0.3)))
+    joints = (sa.Joint([0, 0, 1]), sa.Joint(_unit([0, 1, 0.3]), [0.01, 0.0, 0.02],
+                                               axis_rotation(_unit([1, 1, 0]), 0.3)))
     arm = sa.Arm((l1, l2), joints, base_rotation=axis_rotation(_unit([0.2, 0.5, 1.0]), 0.7),
                  gravity_m_s2=[0.0, 0.0, -9.81])
     dyn = SpatialDynamics(arm)

@@ -22,7 +22,8 @@ def spatial_arm(stiffening=False):
     l1 = sa.Link(0.5, (ss.CircularTube(0.03), ss.CircularTube(0.025)), E, G, 2700.0, tip1, 2, 1, 1, 1)
     l2 = sa.Link(0.4, (ss.RectangularTube(0.02, 0.03, 0.002),) * 3, E, G, 2700.0, tip2, 1, 2, 0, 1)
     l3 = sa.Link(0.3, (ss.CircularTube(0.02),) * 2, E, G, 2700.0, sa.TipBody(0.2), 1, 1, 1, 0)
-    joints = (sa.Joint([0, 0, 1]), sa.Joint(_unit([0, 1, 0.3]), [0.01, 0.0, 0.02], axis_rotation(_unit([1, 1, 0]), 0.3)),
+    joints = (sa.Joint([0, 0, 1]), sa.Joint(_unit([0, 1, 0.3]), [0.01, 0.0, 0.02],
+                                               axis_rotation(_unit([1, 1, 0]), 0.3)),
               sa.Joint([0, 1, 0]))
     return sa.Arm((l1, l2, l3), joints, base_position_m=[0.1, 0.2, 0.3],
                   base_rotation=axis_rotation(_unit([0.2, 0.5, 1.0]), 0.7), gravity_m_s2=[0.0, 0.0, -9.81],

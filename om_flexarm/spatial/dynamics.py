@@ -140,7 +140,7 @@ class SpatialDynamics:
         self.K = np.zeros((self.n_modes, self.n_modes))
         self.D = np.zeros((self.n_modes, self.n_modes))
         for inv, sl in zip(self.links, self.eta_slices):
-            e = self._local(sl)
+            e = self.modal_slice(sl)
             self.K[e, e] = inv.K
             self.D[e, e] = inv.D
         # per-link contractions of R (NN) used by the right-hand side, and constant blocks of Mz
@@ -162,7 +162,8 @@ class SpatialDynamics:
             Mz[6:, 6:] = inv.MNN + inv.TT
             self._Mz0.append(Mz)
 
-    def _local(self, sl):
+    def modal_slice(self, sl):
+        """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""
         return slice(sl.start - self.n_links, sl.stop - self.n_links)
 
     # ------------------------------------------------------------------ equations of motion
@@ -181,7 +182,7 @@ class SpatialDynamics:
             F.rotate_fixed(jt.offset_rotation)
             F.rotate(axis_rotation(jt.axis, theta[k]), jt.axis, theta_dot[k], k, 1.0)
             sl = self.eta_slices[k]
-            q, qd = eta[self._local(sl)], eta_dot[self._local(sl)]
+            q, qd = eta[self.modal_slice(sl)], eta_dot[self.modal_slice(sl)]
             gF = F.R.T @ g
             self._link_terms(inv, k, F, q, qd, gF, M, f)
             # tip frame
@@ -323,7 +324,7 @@ class SpatialDynamics:
             R = R @ jt.offset_rotation @ axis_rotations(jt.axis, theta[..., k])
             out["link_origin"].append(r)
             out["link_rotation"].append(R)
-            q = eta[..., self._local(self.eta_slices[k])]
+            q = eta[..., self.modal_slice(self.eta_slices[k])]
             p_tip = inv.length_m * EX + q @ inv.N_tip.T
             r = r + np.einsum("...ij,...j->...i", R, p_tip)
             psi = q @ inv.C_tip.T
@@ -356,7 +357,7 @@ class SpatialDynamics:
         if self.gravity.any():
             fr = self.frames(theta, eta)
             for k, inv in enumerate(self.links):
-                q = eta[self._local(self.eta_slices[k])]
+                q = eta[self.modal_slice(self.eta_slices[k])]
                 S = inv.sx * EX + inv.SN @ q
                 e -= self.gravity @ (inv.m * fr["link_origin"][k] + fr["link_rotation"][k] @ S)
                 e -= inv.tip_mass * self.gravity @ (fr["tip_origin"][k] + fr["tip_rotation"][k] @ inv.tip_offset)

@@ -58,7 +58,7 @@ def stresses(dyn: SpatialDynamics, eta):
     eta = np.atleast_2d(eta)
     sig, tau = [], []
     for inv, sl in zip(dyn.links, dyn.eta_slices):
-        q = eta[:, dyn._local(sl)]
+        q = eta[:, dyn.modal_slice(sl)]
         sig.append(q @ inv.sigma.T)
         tau.append(np.repeat(np.abs(q @ inv.tau.T), inv.n_ring, axis=1))
     sigma, shear = np.hstack(sig), np.hstack(tau)
@@ -68,7 +68,7 @@ def stresses(dyn: SpatialDynamics, eta):
 def nodal_displacements(dyn: SpatialDynamics, eta) -> tuple:
     out = []
     for inv, sl in zip(dyn.links, dyn.eta_slices):
-        free = eta[:, dyn._local(sl)] @ inv.modes.phi.T
+        free = eta[:, dyn.modal_slice(sl)] @ inv.modes.phi.T
         out.append(np.concatenate([np.zeros((len(eta), 6)), free], axis=1).reshape(len(eta), -1, 6))
     return tuple(out)
 

@@ -115,7 +115,7 @@ def highest_frequency(dyn: SpatialDynamics, motion) -> float:
         rates = np.array([dyn.rigid_link_rates(th[i], thd[i]) for i in range(len(ts))])   # (51, N, 3)
         normal = np.max(rates[..., 1] ** 2 + rates[..., 2] ** 2, axis=0)
         for k, (inv, sl) in enumerate(zip(dyn.links, dyn.eta_slices)):
-            e = dyn._local(sl)
+            e = dyn.modal_slice(sl)
             stiffness[e, e] += normal[k] * inv.KG
     highest = 0.0
     for t in (0.0, 0.5 * motion.duration_s, motion.duration_s):
