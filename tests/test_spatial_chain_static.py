@@ -1,7 +1,6 @@
 """The chained floating frames in 3-D: an L-shaped two-link arm (joint 2 turned by 90 deg about z at the
 tip of link 1) under gravity normal to its plane.  Links nearly massless (rho = 1e-9 kg/m^3), a tip mass m
-at the end of link 2,
-every mode of every family kept (a complete basis per link): the static equilibrium of the dynamics
+at the end of link 2, every mode of every family kept (a complete basis per link): the static equilibrium of the dynamics
 model must give the closed-form tip deflection P a^3 / (3 E I1) + P b^3 / (3 E I2) + P a b^2 / (G J1),
 P = m g: link 2 rides on the deformed tip of link 1, including its twist (torsion) and slope."""
 import numpy as np
