@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from om_flexarm.spatial import arm as sa
 from om_flexarm.spatial import fem
 from om_flexarm.spatial import sections as sx
 
@@ -117,3 +118,29 @@ def test_right_angle_frame_out_of_plane_tip_load():
     d[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
     want = P * a**3 / (3 * E * s1.iy_m4) + P * b**3 / (3 * E * s2.iy_m4) + P * b**2 * a / (G * s1.torsion_constant_m4)
     assert abs(d[-6 + 2] / want - 1) < 1e-10
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: sa.Joint([0, 0, 0]), "joint axis"),
+    (lambda: sa.Joint(offset_rotation=np.diag([1, 1, -1])), "joint offset_rotation"),
+    (lambda: sa.TipBody(-1.0), "tip mass_kg"),
+    (lambda: sa.TipBody(1.0, [[1, 2, 0], [0, 1, 0], [0, 0, 1]]), "tip inertia_kg_m2"),
+    (lambda: sa.TipBody(1.0, np.eye(3), [0, 1]), "tip offset_m"),
+])
+def test_bad_arm_input_names_the_field(make, field):
+    with pytest.raises(ValueError, match=field) as info:
+        make()
+    assert "\n" not in str(info.value)
+
+
+def test_bad_link_and_arm_input():
+    tube = sx.CircularTube(0.05)
+    with pytest.raises(ValueError, match="link length_m"):
+        sa.Link(-0.6, (tube,), E, G, RHO)
+    with pytest.raises(ValueError, match="link n_torsion"):
+        sa.Link(0.6, (tube,), E, G, RHO, n_torsion=-1)
+    link = sa.Link(0.6, (tube, tube), E, G, RHO)
+    with pytest.raises(ValueError, match="arm joints"):
+        sa.Arm((link, link), (sa.Joint(),))
+    with pytest.raises(ValueError, match="arm gravity_m_s2"):
+        sa.Arm((link,), (sa.Joint(),), gravity_m_s2=[0.0, -9.81])
