@@ -73,10 +73,17 @@ def test_bending_with_tip_mass_and_rotary_inertia(family, inertia_index):
     exact = lam**2 * np.sqrt(E * I / (RHO * s.area_m2 * L**4))
     inertia = np.diag([1e-3, 5e-3, 7e-3])
     inertia[inertia_index, inertia_index] = J_tip
-    _, K, M = _link(48, s, L)
-    m = modes.clamped_free_modes(K, M, {family: 3, "axial": 1}, M_tip, inertia, include_attached=True)
-    assert m.kinds == (family,) * 3 + ("axial",)
-    assert np.allclose(m.omega_rad_s[:3], exact, rtol=2e-7, atol=0), m.omega_rad_s[:3] / exact - 1
+    errors = []
+    for n_el in (8, 16):
+        _, K, M = _link(n_el, s, L)
+        m = modes.clamped_free_modes(K, M, {family: 3, "axial": 1}, M_tip, inertia, include_attached=True)
+        assert m.kinds == (family,) * 3 + ("axial",)
+        errors.append(m.omega_rad_s[:3] / exact - 1)
+    errors = np.array(errors)
+    # 16 elements: mode 1 at round-off (~1e-8: the eigenproblem's conditioning), modes 2, 3 at 1e-6, 6e-6
+    assert np.all(np.abs(errors[1]) < np.array([1e-7, 3e-6, 1e-5])), errors
+    # cubic Hermite elements: the error falls as h^4 towards the frequency-equation roots
+    assert np.allclose(errors[0, 1:] / errors[1, 1:], 16.0, rtol=0.03), errors
     # mass-normalised on the eigenproblem's mass matrix
     Mt = M.copy()
     Mt[-6:, -6:] += modes.rigid_body_mass(M_tip, inertia, np.zeros(3))
