@@ -38,4 +38,7 @@ def test_torque_free_motion_with_gravity_conserves_energy():
     kinetic0 = 0.5 * np.r_[thd0, qd0] @ dyn.mass_and_forces(th0, q0, thd0, qd0)[0] @ np.r_[thd0, qd0]
     assert kinetic0 > 0.5 and np.ptp(r.theta_rad, axis=0).min() > 0.2      # a large 3-D motion
     assert np.max(np.abs(r.eta[:, :nm])) > 1e-3                              # and a large elastic one
+    # relative to the total energy (1.5e-11 achieved) and, independent of the potential's zero, to the
+    # initial kinetic energy (3e-10 achieved)
     assert np.max(np.abs(energy - energy[0])) / abs(energy[0]) < 1e-6
+    assert np.max(np.abs(energy - energy[0])) / kinetic0 < 1e-6
