@@ -94,3 +94,19 @@ def test_too_many_modes_is_a_clear_error():
     _, K, M = _link(2, sx.CircularTube(0.05).section(), 0.6)
     with pytest.raises(ValueError, match="torsion"):
         modes.clamped_free_modes(K, M, {"torsion": 3})
+
+
+def test_dynamics_mass_matrix_at_rest_matches_the_eigenproblems():
+    """With ``modes_include_attached`` and a centred tip body of diagonal inertia, the elastic block of the
+    equations of motion at rest is the identity and the modal stiffness is diag(omega^2): the dynamics carries
+    the tip body (through the tip frame's translation and three rotations) exactly as the eigenproblems do."""
+    from om_flexarm.spatial import arm as sa
+    from om_flexarm.spatial.dynamics import SpatialDynamics
+    tip = sa.TipBody(1.3, np.diag([2e-3, 4e-3, 5e-3]))
+    link = sa.Link(0.7, (sx.RectangularTube(0.04, 0.06, 0.003),) * 4, E, G, RHO, tip, 2, 2, 2, 2,
+                   modes_include_attached=True)
+    dyn = SpatialDynamics(sa.Arm((link,), (sa.Joint([0.0, 1.0, 0.0]),)))
+    M, _ = dyn.mass_and_forces(np.array([0.4]), np.zeros(8), np.zeros(1), np.zeros(8))
+    assert np.allclose(M[1:, 1:], np.eye(8), rtol=0, atol=1e-12)
+    omega = dyn.links[0].modes.omega_rad_s
+    assert np.allclose(dyn.K, np.diag(omega**2), rtol=1e-12, atol=1e-9 * omega.max() ** 2)
