@@ -38,3 +38,29 @@ def test_rotated_plane_gives_the_same_deviation():
     assert np.max(np.abs(turned.deviation_m - flat.deviation_m)) / np.max(flat.deviation_m) < 1e-9
     assert np.allclose(turned.deviation_vector_m, flat.deviation_vector_m @ Q.T, rtol=0, atol=1e-12)
     assert np.allclose(turned.stress_Pa, flat.stress_Pa, rtol=0, atol=1e-9 * np.abs(flat.stress_Pa).max())
+
+
+def test_solve_ivp_and_stability_raised_rk4_agree_with_the_default_rk4():
+    """The adaptive DOP853 path (compiled right-hand side) and an rk4 whose requested step (5 ms) is far
+    beyond its stability limit, raised automatically to the stable substep count, against the case's rk4."""
+    import dataclasses
+
+    from om_flexarm.spatial.dynamics import SpatialDynamics
+    from om_flexarm.spatial.simulate import fixed_substeps, highest_frequency
+
+    data = pc.read("two_link_deploy_horizontal.toml")
+    m, opts = pc.motion(data), pc.options(data)
+    dyn = SpatialDynamics(pc.spatial_arm(data))
+    ref = simulate(dyn, m, opts)
+    # the adaptive path on a faster, shorter move (0.1 s; its step count is set by the axial mode)
+    quick = dataclasses.replace(m, displacement_m=(0.1, 0.1), duration_s=0.1)
+    quick_opts = dataclasses.replace(opts, n_time_points=41)
+    rk4 = simulate(dyn, quick, quick_opts)
+    adaptive = simulate(dyn, quick, dataclasses.replace(quick_opts, integrator="DOP853", rtol=1e-9, atol=1e-13))
+    assert np.max(np.abs(adaptive.deviation_m - rk4.deviation_m)) < 1e-6 * np.max(rk4.deviation_m)
+    coarse = dataclasses.replace(opts, max_step_s=5e-3)
+    sub = fixed_substeps(ref.t_s, coarse, dyn, m)
+    interval = ref.t_s[1] - ref.t_s[0]
+    assert sub == int(np.ceil(interval * highest_frequency(dyn, m) / 2.5)) and sub > 1
+    raised = simulate(dyn, m, coarse)
+    assert np.max(np.abs(raised.deviation_m - ref.deviation_m)) < 1e-3 * np.max(ref.deviation_m)
