@@ -132,7 +132,8 @@ class Arm:
 
     ``geometric_stiffening`` adds the centrifugal axial-force stiffness of each link's own rotation
     (rate components normal to the link axis).  Rayleigh damping ``alpha M + beta K`` acts on the modal
-    coordinates, ``M`` the modal translational mass (beam and tip mass point), as in the planar model.
+    coordinates, ``M`` the beam's modal mass (translation and polar inertia) plus the tip mass point (not
+    its rotary inertia), which in a plane is the planar model's choice.
     """
 
     links: tuple

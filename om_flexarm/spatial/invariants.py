@@ -142,12 +142,15 @@ def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool
         KG = phi.T @ fem.geometric_stiffness(q, P) @ phi
     else:
         KG = np.zeros_like(Kmod)
-    D = rayleigh_alpha_1_s * (MNN + tip.mass_kg * N_tip.T @ N_tip) + rayleigh_beta_s * Kmod
+    TT = np.einsum("p,pi,pj->ij", q.wp, tw, tw)
+    # Rayleigh: alpha times the modal mass of the beam (translation and polar inertia, so that torsion modes
+    # are damped too) and the tip mass point, as the planar model (which has no polar term), plus beta K
+    D = rayleigh_alpha_1_s * (MNN + TT + tip.mass_kg * N_tip.T @ N_tip) + rayleigh_beta_s * Kmod
     sigma, tau, n_ring = stress_recovery(link, mesh, phi)
     return LinkInvariants(
         length_m=float(link.length_m), modes=modes, m=float(q.w.sum()), sx=float(q.w @ q.x),
         I0=float(q.w @ q.x**2), SN=np.einsum("p,pam->am", q.w, N), XN=np.einsum("p,p,pam->am", q.w, q.x, N),
-        NN=NN, MNN=MNN, Ipt=float(q.wp.sum()), tI=q.wp @ tw, TT=np.einsum("p,pi,pj->ij", q.wp, tw, tw),
+        NN=NN, MNN=MNN, Ipt=float(q.wp.sum()), tI=q.wp @ tw, TT=TT,
         N_tip=N_tip, C_tip=C_tip, tip_mass=float(tip.mass_kg), tip_offset=np.array(tip.offset_m),
         Mb=rigid_body_mass(tip.mass_kg, tip.inertia_kg_m2, tip.offset_m), K=Kmod, KG=KG, D=D,
         sigma=sigma, tau=tau, n_ring=n_ring, stress_points=stress_points_of(link_number, link))
