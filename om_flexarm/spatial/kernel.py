@@ -151,10 +151,12 @@ def _cross(a, b, out):
 
 
 @njit(cache=True)
-def _accumulate(T, Mz, force, nz, M, f):
-    """M += T^T Mz T, f += T^T force for T (nz, n)."""
+def _accumulate(T, Mz, force, nz, M, f, G):
+    """M += T^T Mz T, f += T^T force for the first nz rows of T (., n); G is scratch (>= nz, n)."""
     n = T.shape[1]
-    G = np.zeros((nz, n))
+    for a in range(nz):
+        for j in range(n):
+            G[a, j] = 0.0
     for a in range(nz):
         for b in range(nz):
             mab = Mz[a, b]
@@ -171,24 +173,89 @@ def _accumulate(T, Mz, force, nz, M, f):
 
 
 @njit(cache=True)
+def _take(ws, offset, size):
+    return ws[offset:offset + size], offset + size
+
+
+@njit(cache=True)
+def workspace_size(n, mm):
+    """Length of the scratch array of :func:`eom` for n generalised speeds and mm modes per link at most."""
+    nz = 6 + mm
+    return 9 * (n + 2) + 3 * nz * n + nz * nz + 2 * 9 * mm + 6 * 9 + 3 * nz + 30 * 3 + 12 * n + 64
+
+
+@njit(cache=True)
 def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D, KG,
-        base, gravity, stiffening, M, f):
-    """Mass matrix M (n, n) and forces f (n,) of ``M y_dot = f + [tau; 0]`` (in place)."""
+        base, gravity, stiffening, M, f, ws):
+    """Mass matrix M (n, n) and forces f (n,) of ``M y_dot = f + [tau; 0]`` (in place); ``ws`` is scratch of
+    length :func:`workspace_size` (no allocation here)."""
     N = ints.shape[0]
     n = M.shape[0]
+    mm = SN.shape[2]
+    nzm = 6 + mm
     M[:, :] = 0.0
     f[:] = 0.0
-    Fv = np.zeros((3, n + 2))
-    Fo = np.zeros((3, n + 2))
-    Rg = base.copy()
-    R = np.zeros((3, 3))
-    tmp = np.zeros((3, n + 2))
-    tmp3 = np.zeros((3, 3))
-    g = np.zeros(3)
-    c3 = np.zeros(3)
-    d3 = np.zeros(3)
-    e3 = np.zeros(3)
-    axes = np.eye(3)
+    o = 0
+    a_, o = _take(ws, o, 3 * (n + 2))
+    Fv = a_.reshape((3, n + 2))
+    a_, o = _take(ws, o, 3 * (n + 2))
+    Fo = a_.reshape((3, n + 2))
+    a_, o = _take(ws, o, 3 * (n + 2))
+    tmp = a_.reshape((3, n + 2))
+    a_, o = _take(ws, o, 9)
+    Rg = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    R = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    tmp3 = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    axes = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    P2 = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    A = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    O2 = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9)
+    W = a_.reshape((3, 3))
+    a_, o = _take(ws, o, 9 * mm)
+    U = a_.reshape((3, mm, 3))
+    a_, o = _take(ws, o, 9 * mm)
+    Vd = a_.reshape((3, mm, 3))
+    a_, o = _take(ws, o, nzm * nzm)
+    Mz = a_.reshape((nzm, nzm))
+    a_, o = _take(ws, o, nzm * n)
+    T = a_.reshape((nzm, n))
+    a_, o = _take(ws, o, nzm * n)
+    G = a_.reshape((nzm, n))
+    a_, o = _take(ws, o, 6 * n)
+    Tb = a_.reshape((6, n))
+    h, o = _take(ws, o, nzm)
+    force, o = _take(ws, o, nzm)
+    g, o = _take(ws, o, 3)
+    c3, o = _take(ws, o, 3)
+    d3, o = _take(ws, o, 3)
+    e3, o = _take(ws, o, 3)
+    v, o = _take(ws, o, 3)
+    om, o = _take(ws, o, 3)
+    av, o = _take(ws, o, 3)
+    ao, o = _take(ws, o, 3)
+    S, o = _take(ws, o, 3)
+    SNqd, o = _take(ws, o, 3)
+    XNq, o = _take(ws, o, 3)
+    XNqd, o = _take(ws, o, 3)
+    wxw, o = _take(ws, o, 3)
+    Jom, o = _take(ws, o, 3)
+    p, o = _take(ws, o, 3)
+    pd, o = _take(ws, o, 3)
+    hb, o = _take(ws, o, 6)
+    fb, o = _take(ws, o, 6)
+    Fv[:, :] = 0.0
+    Fo[:, :] = 0.0
+    for i in range(3):
+        for j in range(3):
+            Rg[i, j] = base[i, j]
+            axes[i, j] = 1.0 if i == j else 0.0
     for k in range(N):
         mk, off = ints[k, 0], ints[k, 1]
         eo = off - N
@@ -206,14 +273,8 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
         # ---------------- link body
         m, sx, I0, Ipt = scal[k, 1], scal[k, 2], scal[k, 3], scal[k, 4]
-        v = Fv[:, n].copy()
-        om = Fo[:, n].copy()
-        av = Fv[:, n + 1].copy()
-        ao = Fo[:, n + 1].copy()
-        S = np.zeros(3)
-        SNqd = np.zeros(3)
-        XNq = np.zeros(3)
-        XNqd = np.zeros(3)
+        for a in range(3):
+            v[a], om[a], av[a], ao[a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
         for a in range(3):
             s_ = 0.0
             sd_ = 0.0
@@ -226,8 +287,7 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
                 xd_ += XN[k, a, i] * qd[i]
             S[a], SNqd[a], XNq[a], XNqd[a] = s_, sd_, x_, xd_
         S[0] += sx
-        U = np.zeros((3, mk, 3))       # U[a,i,b] = sum_j NN[a,i,b,j] q_j
-        Vd = np.zeros((3, mk, 3))
+        # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot
         for a in range(3):
             for i in range(mk):
                 for b in range(3):
@@ -239,8 +299,6 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
                         sv += w * qd[j]
                     U[a, i, b] = su
                     Vd[a, i, b] = sv
-        P2 = np.zeros((3, 3))
-        A = np.zeros((3, 3))
         for a in range(3):
             for b in range(3):
                 sp = 0.0
@@ -257,7 +315,9 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             A[0, a] += XNqd[a]
         tr = P2[0, 0] + P2[1, 1] + P2[2, 2]
         nz = 6 + mk
-        Mz = np.zeros((nz, nz))
+        for a in range(nz):
+            for b in range(nz):
+                Mz[a, b] = 0.0
         for a in range(3):
             Mz[a, a] = m
             for b in range(3):
@@ -285,16 +345,13 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             for i in range(mk):
                 Mz[6 + i, 6 + j] = Mee[k, i, j]
         # velocity products
-        wxw = np.zeros(3)
         _cross(om, v, wxw)
-        Jom = np.zeros(3)
         for a in range(3):
             Jom[a] = Mz[3 + a, 3] * om[0] + Mz[3 + a, 4] * om[1] + Mz[3 + a, 5] * om[2]
         Jom[0] -= Ipt * om[0]                                   # the beam's own inertia about the origin
         Hx = Ipt * om[0]
         for i in range(mk):
             Hx += tI[k, i] * qd[i]
-        h = np.zeros(nz)
         _cross(om, S, c3)
         _cross(om, c3, d3)
         _cross(om, SNqd, e3)
@@ -309,11 +366,10 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
         h[4] += Hx * om[2]
         h[5] -= Hx * om[1]
         oo = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
-        O2 = np.zeros((3, 3))
-        W = np.zeros((3, 3))
         for a in range(3):
             for b in range(3):
                 O2[a, b] = om[a] * om[b]
+                W[a, b] = 0.0
             O2[a, a] -= oo
         W[0, 1], W[0, 2], W[1, 0], W[1, 2], W[2, 0], W[2, 1] = -om[2], om[1], om[2], -om[0], -om[1], om[0]
         for i in range(mk):
@@ -323,7 +379,6 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
                 for b in range(3):
                     s_ += O2[a, b] * U[a, i, b] + 2.0 * W[a, b] * Vd[a, i, b]
             h[6 + i] = s_
-        force = np.zeros(nz)
         for a in range(nz):
             s_ = -h[a]
             for b in range(3):
@@ -341,17 +396,16 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             for j in range(mk):
                 s_ -= (K[k, i, j] + stiff_rate * KG[k, i, j]) * q[j] + D[k, i, j] * qd[j]
             force[6 + i] += s_
-        T = np.zeros((nz, n))
         for a in range(3):
             for j in range(n):
                 T[a, j] = Fv[a, j]
                 T[3 + a, j] = Fo[a, j]
         for i in range(mk):
+            for j in range(n):
+                T[6 + i, j] = 0.0
             T[6 + i, off + i] = 1.0
-        _accumulate(T, Mz, force, nz, M, f)
+        _accumulate(T, Mz, force, nz, M, f, G)
         # ---------------- tip frame: deformed tip node position and rotations z, y, x
-        p = np.zeros(3)
-        pd = np.zeros(3)
         for a in range(3):
             s_ = 0.0
             sd_ = 0.0
@@ -385,10 +439,9 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             c = vec3[k, 0]
             for i in range(3):
                 g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
-            v = Fv[:, n].copy()
-            om = Fo[:, n].copy()
+            for a in range(3):
+                v[a], om[a] = Fv[a, n], Fo[a, n]
             _cross(om, v, wxw)
-            hb = np.zeros(6)
             _cross(om, c, c3)
             _cross(om, c3, d3)
             for a in range(3):
@@ -398,7 +451,6 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
                 Jom[a] = Mb[k, 3 + a, 3] * om[0] + Mb[k, 3 + a, 4] * om[1] + Mb[k, 3 + a, 5] * om[2]
             _cross(om, Jom, d3)
             _cross(c, g, e3)
-            fb = np.zeros(6)
             for a in range(3):
                 hb[3 + a] = mt * c3[a] + d3[a]
             for a in range(6):
@@ -409,12 +461,11 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             for a in range(3):
                 fb[a] += mt * g[a]
                 fb[3 + a] += mt * e3[a]
-            Tb = np.zeros((6, n))
             for a in range(3):
                 for j in range(n):
                     Tb[a, j] = Fv[a, j]
                     Tb[3 + a, j] = Fo[a, j]
-            _accumulate(Tb, Mb[k], fb, 6, M, f)
+            _accumulate(Tb, Mb[k], fb, 6, M, f, G)
 
 
 @njit(cache=True)
@@ -449,12 +500,12 @@ def _solve_spd(A, b):
 
 @njit(cache=True)
 def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb,
-                     K, D, KG, base, gravity, stiffening, M, f, out):
-    """d/dt [eta, eta_dot] for prescribed joint motion; returns the joint torques too (in f[:N])."""
+                     K, D, KG, base, gravity, stiffening, M, f, ws, out):
+    """d/dt [eta, eta_dot] for prescribed joint motion (into ``out``); returns the joint torques."""
     N = ints.shape[0]
     nm = x.size // 2
     eom(th, x[:nm], thd, x[nm:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D,
-        KG, base, gravity, stiffening, M, f)
+        KG, base, gravity, stiffening, M, f, ws)
     rhs = f[N:].copy()
     for i in range(nm):
         for j in range(N):
@@ -476,11 +527,12 @@ def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, N
 
 @njit(cache=True)
 def torque_rates(x, tau, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D, KG, base,
-                 gravity, stiffening, M, f, out):
+                 gravity, stiffening, M, f, ws, out):
+    """d/dt [theta, eta, theta_dot, eta_dot] for applied joint torques ``tau`` (into ``out``)."""
     N = ints.shape[0]
     n = M.shape[0]
     eom(x[:N], x[N:n], x[n:n + N], x[n + N:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip,
-        Mb, K, D, KG, base, gravity, stiffening, M, f)
+        Mb, K, D, KG, base, gravity, stiffening, M, f, ws)
     rhs = f.copy()
     for i in range(N):
         rhs[i] += tau[i]
@@ -499,6 +551,7 @@ def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, ints, scal, vec3, rot
     out[0] = x
     M = np.zeros((n, n))
     f = np.zeros(n)
+    ws = np.zeros(workspace_size(n, SN.shape[2]))
     k1 = np.empty_like(x)
     k2 = np.empty_like(x)
     k3 = np.empty_like(x)
@@ -517,10 +570,10 @@ def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, ints, scal, vec3, rot
                     xs, a, kk = x + h * k3, 2 * step + 2, k4
                 if prescribed:
                     prescribed_rates(xs, TH[a], THD[a], THDD[a], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe,
-                                     Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, kk)
+                                     Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, ws, kk)
                 else:
                     torque_rates(xs, TAU[a], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip,
-                                 Mb, K, D, KG, base, gravity, stiffening, M, f, kk)
+                                 Mb, K, D, KG, base, gravity, stiffening, M, f, ws, kk)
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             step += 1
         out[i] = x
@@ -536,9 +589,10 @@ def rigid_torque_series(TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, N
     M = np.zeros((n, n))
     f = np.zeros(n)
     zero = np.zeros(nm)
+    ws = np.zeros(workspace_size(n, SN.shape[2]))
     for s in range(TH.shape[0]):
         eom(TH[s], zero, THD[s], zero, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K,
-            D, KG, base, gravity, stiffening, M, f)
+            D, KG, base, gravity, stiffening, M, f, ws)
         for i in range(N):
             acc = -f[i]
             for j in range(N):
@@ -555,7 +609,8 @@ def prescribed_torque_series(states, TH, THD, THDD, ints, scal, vec3, rots, tipr
     M = np.zeros((n, n))
     f = np.zeros(n)
     rate = np.zeros(states.shape[1])
+    ws = np.zeros(workspace_size(n, SN.shape[2]))
     for s in range(states.shape[0]):
         out[s] = prescribed_rates(states[s], TH[s], THD[s], THDD[s], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe,
-                                  Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, rate)
+                                  Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, ws, rate)
     return out

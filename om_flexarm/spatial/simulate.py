@@ -178,11 +178,12 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     elif compiled:
         packed = _kernel.pack(dyn).arrays()
         M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
+        ws = np.zeros(_kernel.workspace_size(dyn.n, packed[5].shape[2]))
         if options.driving == "prescribed":
             def rhs(t, x):
                 calls[0] += 1
                 out = np.empty_like(x)
-                _kernel.prescribed_rates(x, *motion.joint_motion(t), *packed, M, f, out)
+                _kernel.prescribed_rates(x, *motion.joint_motion(t), *packed, M, f, ws, out)
                 return out
 
             states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
@@ -200,7 +201,7 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
             def rhs(t, x):
                 calls[0] += 1
                 out = np.empty_like(x)
-                _kernel.torque_rates(x, applied(t), *packed, M, f, out)
+                _kernel.torque_rates(x, applied(t), *packed, M, f, ws, out)
                 return out
 
             states = integrate(rhs, t_grid, np.concatenate([theta0, eta0, theta_dot0, etad0]), options, dyn, motion)
