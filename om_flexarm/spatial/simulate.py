@@ -84,6 +84,28 @@ class JointFunctions:
                 np.asarray(self.theta_ddot(t), dtype=float))
 
 
+@dataclass(frozen=True)
+class JointCycloidal:
+    """Every joint moves from its initial to its final angle (rad) on the cycloidal profile
+    ``s = t/T - sin(2 pi t/T) / (2 pi)`` (the paper's time law), then holds."""
+
+    initial_rad: tuple
+    final_rad: tuple
+    duration_s: float
+
+    def joint_motion(self, t):
+        t = np.asarray(t, dtype=float)
+        tau = np.clip(t / self.duration_s, 0.0, 1.0)[..., None]
+        moving = ((t >= 0.0) & (t <= self.duration_s))[..., None]
+        two_pi = 2.0 * np.pi
+        s = tau - np.sin(two_pi * tau) / two_pi
+        sd = np.where(moving, (1.0 - np.cos(two_pi * tau)) / self.duration_s, 0.0)
+        sdd = np.where(moving, two_pi * np.sin(two_pi * tau) / self.duration_s**2, 0.0)
+        th0 = np.asarray(self.initial_rad, dtype=float)
+        dth = np.asarray(self.final_rad, dtype=float) - th0
+        return th0 + s * dth, sd * dth, sdd * dth
+
+
 def rk4_fixed(fun, t_grid, x0, steps_per_interval):
     """Classical RK4 with ``steps_per_interval`` equal steps between consecutive output times."""
     out = np.empty((len(t_grid), len(x0)))
