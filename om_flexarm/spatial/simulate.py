@@ -197,65 +197,28 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     if compiled and options.integrator == "rk4":
         theta, theta_dot, eta, eta_dot, tau, calls[0] = _simulate_compiled(
             dyn, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques)
-    elif compiled:
-        packed = _kernel.pack(dyn).arrays()
-        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
-        ws = np.zeros(_kernel.workspace_size(dyn.n, packed[5].shape[2]))
-        if options.driving == "prescribed":
-            def rhs(t, x):
-                calls[0] += 1
-                out = np.empty_like(x)
-                _kernel.prescribed_rates(x, *motion.joint_motion(t), *packed, M, f, ws, out)
-                return out
-
-            states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
-            theta, theta_dot, theta_ddot = (np.ascontiguousarray(a, dtype=float) for a in motion.joint_motion(t_grid))
-            eta, eta_dot = states[:, :nm], states[:, nm:]
-            tau = _kernel.prescribed_torque_series(np.ascontiguousarray(states), theta, theta_dot, theta_ddot,
-                                                   *packed, dyn.n)
-        else:
-            def applied(t):
-                if torques is not None:
-                    return np.asarray(torques(t), dtype=float)
-                th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in motion.joint_motion(t))
-                return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
-
-            def rhs(t, x):
-                calls[0] += 1
-                out = np.empty_like(x)
-                _kernel.torque_rates(x, applied(t), *packed, M, f, ws, out)
-                return out
-
-            states = integrate(rhs, t_grid, np.concatenate([theta0, eta0, theta_dot0, etad0]), options, dyn, motion)
-            theta, eta = states[:, :nr], states[:, nr:nr + nm]
-            theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
-            tau = np.array([applied(t) for t in t_grid])
     elif options.driving == "prescribed":
+        rates, _, torque_series, _ = _rate_functions(dyn, compiled)
+
         def rhs(t, x):
             calls[0] += 1
-            th, thd, thdd = motion.joint_motion(t)
-            qdd, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
-            return np.concatenate([x[nm:], qdd])
+            return rates(*motion.joint_motion(t), x)
 
         states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
-        theta, theta_dot, theta_ddot = motion.joint_motion(t_grid)
+        theta, theta_dot, theta_ddot = (np.ascontiguousarray(a, dtype=float) for a in motion.joint_motion(t_grid))
         eta, eta_dot = states[:, :nm], states[:, nm:]
-        tau = np.array([dyn.accelerations_prescribed(theta[i], theta_dot[i], theta_ddot[i], eta[i], eta_dot[i])[1]
-                        for i in range(len(t_grid))])
+        tau = torque_series(np.ascontiguousarray(states), theta, theta_dot, theta_ddot)
     else:
+        _, rates, _, rigid = _rate_functions(dyn, compiled)
+
         def applied(t):
-            if torques is not None:
-                return np.asarray(torques(t), dtype=float)
-            return dyn.rigid_torques(*motion.joint_motion(t))
+            return np.asarray(torques(t) if torques is not None else rigid(*motion.joint_motion(t)), dtype=float)
 
         def rhs(t, x):
             calls[0] += 1
-            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
-            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, applied(t))
-            return np.concatenate([thd, qd, thdd, qdd])
+            return rates(x, applied(t))
 
-        x0 = np.concatenate([theta0, eta0, theta_dot0, etad0])
-        states = integrate(rhs, t_grid, x0, options, dyn, motion)
+        states = integrate(rhs, t_grid, np.concatenate([theta0, eta0, theta_dot0, etad0]), options, dyn, motion)
         theta, eta = states[:, :nr], states[:, nr:nr + nm]
         theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
         tau = np.array([applied(t) for t in t_grid])
@@ -264,6 +227,50 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     reference_theta = np.broadcast_to(np.asarray(motion.joint_motion(t_grid)[0], dtype=float), theta.shape)
     return recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
                    rhs_evaluations=calls[0], wall_s=time.perf_counter() - start)
+
+
+def _rate_functions(dyn: SpatialDynamics, compiled: bool):
+    """State rates and torques for the step-by-step integrators, compiled or numpy:
+    ``prescribed(theta, theta_dot, theta_ddot, x)``, ``torque(x, tau)``,
+    ``prescribed_torques(states, TH, THD, THDD)`` and ``rigid_torques(theta, theta_dot, theta_ddot)``."""
+    nr, nm = dyn.n_links, dyn.n_modes
+    if compiled:
+        packed = _kernel.pack(dyn).arrays()
+        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
+        ws = np.zeros(_kernel.workspace_size(dyn.n, packed[5].shape[2]))
+
+        def prescribed(th, thd, thdd, x):
+            out = np.empty_like(x)
+            _kernel.prescribed_rates(x, th, thd, thdd, *packed, M, f, ws, out)
+            return out
+
+        def torque(x, tau):
+            out = np.empty_like(x)
+            _kernel.torque_rates(x, tau, *packed, M, f, ws, out)
+            return out
+
+        def prescribed_torques(states, TH, THD, THDD):
+            return _kernel.prescribed_torque_series(states, TH, THD, THDD, *packed, dyn.n)
+
+        def rigid_torques(th, thd, thdd):
+            th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (th, thd, thdd))
+            return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
+    else:
+        def prescribed(th, thd, thdd, x):
+            qdd, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
+            return np.concatenate([x[nm:], qdd])
+
+        def torque(x, tau):
+            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
+            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, tau)
+            return np.concatenate([thd, qd, thdd, qdd])
+
+        def prescribed_torques(states, TH, THD, THDD):
+            return np.array([dyn.accelerations_prescribed(TH[i], THD[i], THDD[i], x[:nm], x[nm:])[1]
+                             for i, x in enumerate(states)])
+
+        rigid_torques = dyn.rigid_torques
+    return prescribed, torque, prescribed_torques, rigid_torques
 
 
 def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques):
