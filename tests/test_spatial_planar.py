@@ -1,5 +1,7 @@
 """The paper's planar case through the spatial model against the planar model (fa.simulate), and its
 invariance under a rotation of the whole plane (base orientation and gravity rotated together)."""
+import tomllib
+
 import numpy as np
 import pytest
 
@@ -64,3 +66,38 @@ def test_solve_ivp_and_stability_raised_rk4_agree_with_the_default_rk4():
     assert sub == int(np.ceil(interval * highest_frequency(dyn, m) / 2.5)) and sub > 1
     raised = simulate(dyn, m, coarse)
     assert np.max(np.abs(raised.deviation_m - ref.deviation_m)) < 1e-3 * np.max(ref.deviation_m)
+
+
+VARIANTS = {
+    "stiffening": {"geometric_stiffening = false": "geometric_stiffening = true"},
+    "rayleigh": {"rayleigh_alpha_1_s = 0.0": "rayleigh_alpha_1_s = 3.0",
+                 "rayleigh_beta_s = 0.0": "rayleigh_beta_s = 2.0e-5"},
+    "torque_driving": {'driving = "prescribed"': 'driving = "torque"'},
+    "tip_inertia_attached": {"tip_rotary_inertia_kg_m2 = 0.0": "tip_rotary_inertia_kg_m2 = 0.004",
+                             "modes_include_attached = false": "modes_include_attached = true"},
+    "undeformed_displacement": {'initial_state = "static"': 'initial_state = "undeformed"',
+                                'deviation = "position"': 'deviation = "displacement"'},
+}
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_planar_model_options_reproduced(variant, tmp_path):
+    """The planar model's options (a modified copy of the vertical-plane case file, read by fa.load_case):
+    centrifugal stiffening, Rayleigh damping, open-loop torque driving, tip rotary inertia with attached
+    modes, the undeformed start with the displacement deviation."""
+    text = (pc.CASES / "two_link_deploy.toml").read_text()
+    for old, new in VARIANTS[variant].items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "variant.toml"
+    path.write_text(text)
+    data = tomllib.loads(text)
+    planar = fa.simulate(fa.load_case(path), MCC)
+    r = simulate(pc.spatial_arm(data, MCC), pc.motion(data), pc.options(data))
+    dev = np.max(np.abs(r.deviation_m - planar.deviation_m)) / np.max(planar.deviation_m)
+    index = {label: i for i, label in enumerate(r.stress_labels)}
+    cols = [index[label] for label in planar.stress_labels]
+    sig = np.max(np.abs(r.stress_Pa[:, cols] - planar.stress_Pa)) / np.max(np.abs(planar.stress_Pa))
+    tq = np.max(np.abs(r.torques_Nm - planar.torques_Nm)) / np.max(np.abs(planar.torques_Nm))
+    th = np.max(np.abs(r.theta_rad - planar.theta_rad))
+    assert dev < 1e-8 and sig < 1e-8 and tq < 1e-8 and th < 1e-10, (dev, sig, tq, th)   # achieved <= 6e-12
