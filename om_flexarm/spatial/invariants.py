@@ -79,6 +79,16 @@ class LinkInvariants:
     def n_modes(self) -> int:
         return self.modes.phi.shape[1]
 
+    @property
+    def P(self) -> np.ndarray:
+        """The paper's P^{ki} summed over the link's elements and contracted with the modes: int N dm."""
+        return self.SN
+
+    @property
+    def R(self) -> np.ndarray:
+        """The paper's R^{ki} summed over the elements and contracted with the modes: int N_ai N_bj dm."""
+        return self.NN
+
 
 def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, tip_x_m, x):
     """Axial force per unit squared normal rate (N s^2): P(x) = int_x^L rho A s ds + m_tip x_tip."""
