@@ -178,10 +178,16 @@ def _take(ws, offset, size):
 
 
 @njit(cache=True)
-def workspace_size(n, mm):
-    """Length of the scratch array of :func:`eom` for n generalised speeds and mm modes per link at most."""
+def _eom_size(n, mm):
     nz = 6 + mm
     return 9 * (n + 2) + 3 * nz * n + nz * nz + 2 * 9 * mm + 6 * 9 + 3 * nz + 30 * 3 + 12 * n + 64
+
+
+@njit(cache=True)
+def workspace_size(n, mm):
+    """Length of the scratch array of the kernel's right-hand sides for n generalised speeds and at most mm
+    modes per link (the equations of motion, then the Cholesky solve)."""
+    return _eom_size(n, mm) + n * n + 3 * n
 
 
 @njit(cache=True)
@@ -469,33 +475,39 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
 
 
 @njit(cache=True)
-def _solve_spd(A, b):
-    """Solve A x = b for a symmetric positive definite A (Cholesky, no pivoting)."""
-    n = A.shape[0]
-    L = np.zeros((n, n))
+def _solve_spd(M, lo, b, L, y, x):
+    """Solve A x = b for the symmetric positive definite block A = M[lo:, lo:] (Cholesky into L, no
+    pivoting, no allocation); x is written in place."""
+    n = b.size
     for j in range(n):
-        s = A[j, j]
+        s = M[lo + j, lo + j]
         for p in range(j):
             s -= L[j, p] * L[j, p]
         L[j, j] = np.sqrt(s)
         for i in range(j + 1, n):
-            s = A[i, j]
+            s = M[lo + i, lo + j]
             for p in range(j):
                 s -= L[i, p] * L[j, p]
             L[i, j] = s / L[j, j]
-    y = np.zeros(n)
     for i in range(n):
         s = b[i]
         for p in range(i):
             s -= L[i, p] * y[p]
         y[i] = s / L[i, i]
-    x = np.zeros(n)
     for i in range(n - 1, -1, -1):
         s = y[i]
         for p in range(i + 1, n):
             s -= L[p, i] * x[p]
         x[i] = s / L[i, i]
-    return x
+
+
+@njit(cache=True)
+def _solver_scratch(ws, n, mm, m):
+    """Views of the scratch array after the part eom uses: L (m, m), y, x, rhs (m)."""
+    o = _eom_size(n, mm)
+    L = ws[o:o + m * m].reshape((m, m))
+    o += n * n
+    return L, ws[o:o + m], ws[o + n:o + n + m], ws[o + 2 * n:o + 2 * n + m]
 
 
 @njit(cache=True)
@@ -506,11 +518,13 @@ def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, N
     nm = x.size // 2
     eom(th, x[:nm], thd, x[nm:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D,
         KG, base, gravity, stiffening, M, f, ws)
-    rhs = f[N:].copy()
+    L, y, qdd, rhs = _solver_scratch(ws, M.shape[0], SN.shape[2], nm)
     for i in range(nm):
+        s = f[N + i]
         for j in range(N):
-            rhs[i] -= M[N + i, j] * thdd[j]
-    qdd = _solve_spd(M[N:, N:].copy(), rhs)
+            s -= M[N + i, j] * thdd[j]
+        rhs[i] = s
+    _solve_spd(M, N, rhs, L, y, qdd)
     for i in range(nm):
         out[i] = x[nm + i]
         out[nm + i] = qdd[i]
@@ -533,10 +547,10 @@ def torque_rates(x, tau, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, t
     n = M.shape[0]
     eom(x[:N], x[N:n], x[n:n + N], x[n + N:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip,
         Mb, K, D, KG, base, gravity, stiffening, M, f, ws)
-    rhs = f.copy()
-    for i in range(N):
-        rhs[i] += tau[i]
-    ydot = _solve_spd(M.copy(), rhs)
+    L, y, ydot, rhs = _solver_scratch(ws, n, SN.shape[2], n)
+    for i in range(n):
+        rhs[i] = f[i] + (tau[i] if i < N else 0.0)
+    _solve_spd(M, 0, rhs, L, y, ydot)
     for i in range(n):
         out[i] = x[n + i]
         out[n + i] = ydot[i]
@@ -552,29 +566,34 @@ def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, ints, scal, vec3, rot
     M = np.zeros((n, n))
     f = np.zeros(n)
     ws = np.zeros(workspace_size(n, SN.shape[2]))
-    k1 = np.empty_like(x)
-    k2 = np.empty_like(x)
-    k3 = np.empty_like(x)
-    k4 = np.empty_like(x)
+    m = x.size
+    k1 = np.empty(m)
+    k2 = np.empty(m)
+    k3 = np.empty(m)
+    k4 = np.empty(m)
+    xs = np.empty(m)
     step = 0
     for i in range(1, n_out):
         for _ in range(sub):
             for stage in range(4):
                 if stage == 0:
-                    xs, a, kk = x, 2 * step, k1
+                    a, kk, prev, c = 2 * step, k1, k1, 0.0
                 elif stage == 1:
-                    xs, a, kk = x + 0.5 * h * k1, 2 * step + 1, k2
+                    a, kk, prev, c = 2 * step + 1, k2, k1, 0.5 * h
                 elif stage == 2:
-                    xs, a, kk = x + 0.5 * h * k2, 2 * step + 1, k3
+                    a, kk, prev, c = 2 * step + 1, k3, k2, 0.5 * h
                 else:
-                    xs, a, kk = x + h * k3, 2 * step + 2, k4
+                    a, kk, prev, c = 2 * step + 2, k4, k3, h
+                for j in range(m):
+                    xs[j] = x[j] + c * prev[j] if c != 0.0 else x[j]
                 if prescribed:
                     prescribed_rates(xs, TH[a], THD[a], THDD[a], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe,
                                      Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, ws, kk)
                 else:
                     torque_rates(xs, TAU[a], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip,
                                  Mb, K, D, KG, base, gravity, stiffening, M, f, ws, kk)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            for j in range(m):
+                x[j] = x[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
             step += 1
         out[i] = x
     return out
