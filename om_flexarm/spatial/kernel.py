@@ -32,7 +32,8 @@ def available() -> bool:
 class Packed:
     """Padded per-link arrays (N links, mm = largest number of modes of a link)."""
 
-    ints: np.ndarray      # (N, 4): n_modes, first column of eta_k in y, tip body present, unused
+    ints: np.ndarray      # (N, 4): n_modes, first column of eta_k in y, tip body present, joint flags
+    #                       (1: non-zero offset, 2: offset rotation other than the identity)
     scal: np.ndarray      # (N, 8): L, m, sx, I0, Ipt, tip mass, unused, unused
     vec3: np.ndarray      # (N, 6, 3): tip offset, joint axis, joint offset, (unused)
     rots: np.ndarray      # (N, 3, 3): joint offset rotation
@@ -71,7 +72,8 @@ def pack(dyn) -> Packed:
              Ntip=z(3, mm), Ctip=z(3, mm), Mb=z(6, 6), K=z(mm, mm), D=z(mm, mm), KG=z(mm, mm))
     for k, (inv, sl, jt) in enumerate(zip(dyn.links, dyn.eta_slices, dyn.joints)):
         m = inv.n_modes
-        P["ints"][k] = (m, sl.start, int(dyn._has_tip_body[k]), 0)
+        flags = int(np.any(jt.offset_m != 0.0)) + 2 * int(np.any(jt.offset_rotation != np.eye(3)))
+        P["ints"][k] = (m, sl.start, int(dyn._has_tip_body[k]), flags)
         P["scal"][k, :6] = (inv.length_m, inv.m, inv.sx, inv.I0, inv.Ipt, inv.tip_mass)
         P["vec3"][k, 0], P["vec3"][k, 1], P["vec3"][k, 2] = inv.tip_offset, jt.axis, jt.offset_m
         P["rots"][k] = jt.offset_rotation
@@ -266,8 +268,10 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
         mk, off = ints[k, 0], ints[k, 1]
         eo = off - N
         # joint: offset, fixed rotation, revolute rotation
-        _translate(Fv, Fo, vec3[k, 2])
-        _rotate(Fv, Fo, Rg, rots[k], axes[0], 0.0, tmp, tmp3)
+        if ints[k, 3] & 1:
+            _translate(Fv, Fo, vec3[k, 2])
+        if ints[k, 3] & 2:
+            _rotate(Fv, Fo, Rg, rots[k], axes[0], 0.0, tmp, tmp3)
         u = vec3[k, 1]
         _rotation(u[0], u[1], u[2], theta[k], R)
         _rotate(Fv, Fo, Rg, R, u, thd[k], tmp, tmp3)
