@@ -1,15 +1,17 @@
 """The paper's planar case through the spatial model against the planar model (fa.simulate), and its
 invariance under a rotation of the whole plane (base orientation and gravity rotated together)."""
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import om_flexarm as fa
+from om_flexarm.spatial import planar_case as pc
 from om_flexarm.spatial.dynamics import axis_rotation
 from om_flexarm.spatial.simulate import simulate
 
-import spatial_paper_case as pc
+CASES = Path(__file__).parent.parent / "cases"
 
 MCC = [0.054266, 0.044150, 0.037552, 0.026315]   # Table 1, most-critical-constraint optimum
 
@@ -17,8 +19,8 @@ MCC = [0.054266, 0.044150, 0.037552, 0.026315]   # Table 1, most-critical-constr
 @pytest.mark.parametrize("name, design", [("two_link_deploy.toml", None),
                                           ("two_link_deploy_horizontal.toml", MCC)])
 def test_planar_case_reproduced(name, design):
-    data = pc.read(name)
-    planar = fa.simulate(fa.load_case(pc.CASES / name), design)
+    data = pc.read(CASES / name)
+    planar = fa.simulate(fa.load_case(CASES / name), design)
     r = simulate(pc.spatial_arm(data, design), pc.motion(data), pc.options(data))
     assert np.allclose(r.t_s, planar.t_s, rtol=0, atol=1e-15)
     dev = np.max(np.abs(r.deviation_m - planar.deviation_m)) / np.max(planar.deviation_m)
@@ -32,7 +34,7 @@ def test_planar_case_reproduced(name, design):
 
 
 def test_rotated_plane_gives_the_same_deviation():
-    data = pc.read("two_link_deploy.toml")
+    data = pc.read(CASES / "two_link_deploy.toml")
     m, opts = pc.motion(data), pc.options(data)
     Q = axis_rotation(np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]), 1.1)
     flat = simulate(pc.spatial_arm(data), m, opts)
@@ -50,7 +52,7 @@ def test_solve_ivp_and_stability_raised_rk4_agree_with_the_default_rk4():
     from om_flexarm.spatial.dynamics import SpatialDynamics
     from om_flexarm.spatial.simulate import fixed_substeps, highest_frequency
 
-    data = pc.read("two_link_deploy_horizontal.toml")
+    data = pc.read(CASES / "two_link_deploy_horizontal.toml")
     m, opts = pc.motion(data), pc.options(data)
     dyn = SpatialDynamics(pc.spatial_arm(data))
     ref = simulate(dyn, m, opts)
@@ -85,7 +87,7 @@ def test_planar_model_options_reproduced(variant, tmp_path):
     """The planar model's options (a modified copy of the vertical-plane case file, read by fa.load_case):
     centrifugal stiffening, Rayleigh damping, open-loop torque driving, tip rotary inertia with attached
     modes, the undeformed start with the displacement deviation."""
-    text = (pc.CASES / "two_link_deploy.toml").read_text()
+    text = (CASES / "two_link_deploy.toml").read_text()
     for old, new in VARIANTS[variant].items():
         assert old in text
         text = text.replace(old, new)

@@ -1,6 +1,11 @@
-"""Test helper: the paper's planar case files rebuilt as spatial arms (joint axes along z), read straight
-from the TOML (no planar module is used), and the cartesian-line task by rigid inverse kinematics
-(re-derived here: planar two-link IK with the elbow branch of the initial pose)."""
+"""Planar case files (today's schema, e.g. cases/two_link_deploy.toml) run through the spatial model: the
+paper's example (section 4) as a spatial arm whose joint axes are all along z and whose plane is the x-y
+plane of its base frame, which may be mounted in any orientation.
+
+The TOML is read directly (no planar module is used); the cartesian-line task is re-derived here (rigid
+planar two-link inverse kinematics on the elbow branch of the initial pose, cycloidal time law).  Only the
+keys the spatial model needs are read; the planar loader remains the validating one.
+"""
 from __future__ import annotations
 
 import tomllib
@@ -9,17 +14,21 @@ from pathlib import Path
 
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
+from . import arm as sa
+from . import sections as ss
+from .simulate import SimulationOptions
 
-CASES = Path(__file__).parent.parent / "cases"
 
-
-def read(name):
-    return tomllib.loads((CASES / name).read_text())
+def read(path) -> dict:
+    """The case file's tables as a dict."""
+    return tomllib.loads(Path(path).read_text())
 
 
 def spatial_arm(data, diameters=None, base_rotation=np.eye(3), base_position=np.zeros(3), poisson=0.3):
+    """The case's arm for outer diameters ``diameters`` (m, all links' segments in order; the case's initial
+    design if None), its plane turned by ``base_rotation`` (gravity turned with it).  No torsion and no
+    out-of-plane modes, as the planar model; the shear modulus (from ``poisson``) then only enters the
+    torsional shear stress, which stays zero."""
     links = []
     flat = None if diameters is None else list(np.asarray(diameters, float))
     for L in data["links"]:
@@ -81,15 +90,16 @@ class CartesianLine:
 
 
 def motion(data):
+    """The case's task; only ``kind = "cartesian_line"`` is supported here."""
     tr = data["trajectory"]
-    assert tr["kind"] == "cartesian_line"
+    if tr.get("kind") != "cartesian_line":
+        raise ValueError(f"trajectory.kind: expected 'cartesian_line' for the spatial model, got {tr.get('kind')!r}")
     return CartesianLine(tuple(L["length_m"] for L in data["links"]),
                          tuple(np.radians(tr["initial_joint_angles_deg"])), tuple(tr["displacement_m"]),
                          tr["duration_s"])
 
 
-def options(data):
-    from om_flexarm.spatial.simulate import SimulationOptions
+def options(data) -> SimulationOptions:
     s = data["simulation"]
     return SimulationOptions(n_time_points=s["n_time_points"], settle_time_s=s["settle_time_s"],
                              driving=s["driving"], integrator=s["integrator"], max_step_s=s["max_step_s"],
