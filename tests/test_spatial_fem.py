@@ -144,3 +144,17 @@ def test_bad_link_and_arm_input():
         sa.Arm((link, link), (sa.Joint(),))
     with pytest.raises(ValueError, match="arm gravity_m_s2"):
         sa.Arm((link,), (sa.Joint(),), gravity_m_s2=[0.0, -9.81])
+
+
+def test_tube_link_maps_segments_to_elements():
+    link = sa.tube_link(0.6, [0.05, 0.04], 4, E, RHO, wall_ratio=[0.1, 0.2], n_torsion=1)
+    D = [s.points_y_m[0] * 2 for s in link.sections]
+    assert D == [0.05, 0.05, 0.04, 0.04]
+    assert link.sections[2] == sx.CircularTube(0.04, 0.2).section()
+    assert link.shear_modulus_Pa == pytest.approx(E / 2.6) and link.n_torsion == 1
+    mass = RHO * 0.15 * 2 * (sx.CircularTube(0.05).section().area_m2 + sx.CircularTube(0.04, 0.2).section().area_m2)
+    assert link.structural_mass_kg == pytest.approx(mass, rel=1e-14)
+    with pytest.raises(ValueError, match="n_elements"):
+        sa.tube_link(0.6, [0.05, 0.04], 3, E, RHO)
+    with pytest.raises(ValueError, match="wall_ratio"):
+        sa.tube_link(0.6, [0.05, 0.04], 4, E, RHO, wall_ratio=[0.1, 0.1, 0.1])

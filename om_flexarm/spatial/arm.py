@@ -174,16 +174,21 @@ class Arm:
 def tube_link(length_m, outer_diameters_m, n_elements, youngs_modulus_Pa, density_kg_m3, wall_ratio=0.1,
               poisson_ratio=0.3, tip: TipBody | None = None, n_ring=8, **modes) -> Link:
     """A link of circular tubes from its design variables, the outer diameters of its segments (the paper's
-    D_ki at fixed wall ratio): each diameter covers ``n_elements / len(outer_diameters_m)`` consecutive
-    elements.  ``modes``: ``n_bending_z``, ``n_bending_y``, ``n_axial``, ``n_torsion``,
-    ``modes_include_attached``."""
+    D_ki) and optionally their wall ratios (one value for all, or one per segment): each segment covers
+    ``n_elements / len(outer_diameters_m)`` consecutive elements.  ``modes``: ``n_bending_z``,
+    ``n_bending_y``, ``n_axial``, ``n_torsion``, ``modes_include_attached``."""
     d = np.atleast_1d(np.asarray(outer_diameters_m, dtype=float))
-    if n_elements % len(d):
+    if d.ndim != 1 or len(d) == 0 or n_elements % len(d):
         raise ValueError(f"link n_elements: expected a multiple of the number of diameters ({len(d)}), "
                          f"got {n_elements}")
+    w = np.asarray(wall_ratio, dtype=float).reshape(-1)
+    if w.size == 1:
+        w = np.full(len(d), w[0])
+    if w.size != len(d):
+        raise ValueError(f"link wall_ratio: expected one value or one per diameter ({len(d)}), got {wall_ratio!r}")
     if not -1.0 < poisson_ratio < 0.5:
         raise ValueError(f"link poisson_ratio: expected a value in (-1, 0.5), got {poisson_ratio!r}")
     per = n_elements // len(d)
-    sections = tuple(CircularTube(float(di), wall_ratio, n_ring) for di in d for _ in range(per))
+    sections = tuple(CircularTube(float(di), float(wi), n_ring) for di, wi in zip(d, w) for _ in range(per))
     return Link(length_m, sections, youngs_modulus_Pa, youngs_modulus_Pa / (2.0 * (1.0 + poisson_ratio)),
                 density_kg_m3, tip if tip is not None else TipBody(), **modes)
