@@ -1,0 +1,309 @@
+"""Time integration of the spatial equations of motion (eq. 3) and the recovered response.
+
+Driving, as the planar model:
+
+* ``prescribed`` (default): the joints follow ``motion`` exactly; the state is ``[eta, eta_dot]`` with
+  ``M_ff eta_ddot = f_f - M_fr theta_ddot`` and the joint torques ``tau = M_rr theta_ddot + M_rf eta_ddot
+  - f_r`` are recovered;
+* ``torque``: given joint torques (by default the rigid arm's inverse-dynamics torques along ``motion``,
+  open loop); the state is ``[theta, eta, theta_dot, eta_dot]``.
+
+Integrators: ``rk4``, classical Runge-Kutta with a fixed number of equal steps per output interval, the
+fewest with step <= ``max_step_s`` (raised for a design only if its highest coupled frequency would make
+the step unstable, omega h > 2.5), so that responses are smooth in the design; or any
+:func:`scipy.integrate.solve_ivp` method.  ``motion`` is any object with ``duration_s`` and
+``joint_motion(t) -> (theta, theta_dot, theta_ddot)`` (arrays (n_joints,) for a scalar t, (len(t),
+n_joints) for an array); after ``duration_s`` the joints hold their final pose.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import eigh
+
+from . import kernel as _kernel
+from .arm import Arm
+from .dynamics import SpatialDynamics
+from .recovery import SpatialResponse, recover
+
+SCIPY_METHODS = ("LSODA", "BDF", "Radau", "DOP853", "RK45", "RK23")
+RK4_STABILITY = 2.5
+
+
+class SimulationError(RuntimeError):
+    """The time integration failed or produced a non-finite response."""
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    n_time_points: int = 201
+    settle_time_s: float = 0.0
+    driving: str = "prescribed"            # "prescribed" | "torque"
+    integrator: str = "rk4"                # "rk4" | a solve_ivp method
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step_s: float = 1e-4
+    initial_state: str = "static"          # "static" | "undeformed"
+    deviation: str = "position"            # "position" | "displacement"
+    kernel: str = "compiled"               # "compiled" (numba; numpy if numba is missing) | "numpy"
+
+    def __post_init__(self):
+        if self.kernel not in ("compiled", "numpy"):
+            raise ValueError(f"simulation.kernel: expected 'compiled' or 'numpy', got {self.kernel!r}")
+        if self.driving not in ("prescribed", "torque"):
+            raise ValueError(f"simulation.driving: expected 'prescribed' or 'torque', got {self.driving!r}")
+        if self.integrator not in ("rk4",) + SCIPY_METHODS:
+            raise ValueError(f"simulation.integrator: expected 'rk4' or one of {SCIPY_METHODS}, "
+                             f"got {self.integrator!r}")
+        if self.initial_state not in ("static", "undeformed"):
+            raise ValueError(f"simulation.initial_state: expected 'static' or 'undeformed', got {self.initial_state!r}")
+        if self.deviation not in ("position", "displacement"):
+            raise ValueError(f"simulation.deviation: expected 'position' or 'displacement', got {self.deviation!r}")
+        if not self.max_step_s > 0.0:
+            raise ValueError(f"simulation.max_step_s: expected > 0, got {self.max_step_s!r}")
+        if int(self.n_time_points) != self.n_time_points or self.n_time_points < 2:
+            raise ValueError(f"simulation.n_time_points: expected an integer >= 2, got {self.n_time_points!r}")
+
+
+@dataclass(frozen=True)
+class JointFunctions:
+    """Joint motion given by callables of time (each returns (n_joints,) or (len(t), n_joints))."""
+
+    theta: Callable
+    theta_dot: Callable
+    theta_ddot: Callable
+    duration_s: float
+
+    def joint_motion(self, t):
+        return (np.asarray(self.theta(t), dtype=float), np.asarray(self.theta_dot(t), dtype=float),
+                np.asarray(self.theta_ddot(t), dtype=float))
+
+
+@dataclass(frozen=True)
+class JointCycloidal:
+    """Every joint moves from its initial to its final angle (rad) on the cycloidal profile
+    ``s = t/T - sin(2 pi t/T) / (2 pi)`` (the paper's time law), then holds."""
+
+    initial_rad: tuple
+    final_rad: tuple
+    duration_s: float
+
+    def joint_motion(self, t):
+        t = np.asarray(t, dtype=float)
+        tau = np.clip(t / self.duration_s, 0.0, 1.0)[..., None]
+        moving = ((t >= 0.0) & (t <= self.duration_s))[..., None]
+        two_pi = 2.0 * np.pi
+        s = tau - np.sin(two_pi * tau) / two_pi
+        sd = np.where(moving, (1.0 - np.cos(two_pi * tau)) / self.duration_s, 0.0)
+        sdd = np.where(moving, two_pi * np.sin(two_pi * tau) / self.duration_s**2, 0.0)
+        th0 = np.asarray(self.initial_rad, dtype=float)
+        dth = np.asarray(self.final_rad, dtype=float) - th0
+        return th0 + s * dth, sd * dth, sdd * dth
+
+
+def rk4_fixed(fun, t_grid, x0, steps_per_interval):
+    """Classical RK4 with ``steps_per_interval`` equal steps between consecutive output times."""
+    out = np.empty((len(t_grid), len(x0)))
+    out[0] = x = np.asarray(x0, dtype=float)
+    for i in range(1, len(t_grid)):
+        t0 = t_grid[i - 1]
+        h = (t_grid[i] - t0) / steps_per_interval
+        for j in range(steps_per_interval):
+            t = t0 + j * h
+            k1 = fun(t, x)
+            k2 = fun(t + 0.5 * h, x + 0.5 * h * k1)
+            k3 = fun(t + 0.5 * h, x + 0.5 * h * k2)
+            k4 = fun(t + h, x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        out[i] = x
+    return out
+
+
+def highest_frequency(dyn: SpatialDynamics, motion) -> float:
+    """Largest circular frequency (rad/s) of K x = omega^2 M_ff(theta) x at the start, middle and end poses
+    (with geometric stiffening: at the largest squared normal rate of each rigid link frame)."""
+    if dyn.n_modes == 0:
+        return 0.0
+    nr, zero = dyn.n_links, np.zeros(dyn.n_modes)
+    stiffness = dyn.K.copy()
+    if dyn.arm.geometric_stiffening:
+        ts = np.linspace(0.0, motion.duration_s, 51)
+        th, thd, _ = motion.joint_motion(ts)
+        rates = np.array([dyn.rigid_link_rates(th[i], thd[i]) for i in range(len(ts))])   # (51, N, 3)
+        normal = np.max(rates[..., 1] ** 2 + rates[..., 2] ** 2, axis=0)
+        for k, (inv, sl) in enumerate(zip(dyn.links, dyn.eta_slices)):
+            e = dyn.modal_slice(sl)
+            stiffness[e, e] += normal[k] * inv.KG
+    highest = 0.0
+    for t in (0.0, 0.5 * motion.duration_s, motion.duration_s):
+        theta = np.asarray(motion.joint_motion(t)[0], dtype=float)
+        M, _ = dyn.mass_and_forces(theta, zero, np.zeros(nr), zero)
+        lam = eigh(stiffness, M[nr:, nr:], eigvals_only=True)
+        highest = max(highest, float(np.sqrt(max(lam[-1], 0.0))))
+    return highest
+
+
+def fixed_substeps(t_grid, options: SimulationOptions, dyn=None, motion=None) -> int:
+    interval = (t_grid[-1] - t_grid[0]) / (len(t_grid) - 1)
+    sub = max(1, math.ceil(interval / options.max_step_s - 1e-9))
+    if dyn is not None:
+        sub = max(sub, math.ceil(interval * highest_frequency(dyn, motion) / RK4_STABILITY))
+    return sub
+
+
+def integrate(fun, t_grid, x0, options: SimulationOptions, dyn=None, motion=None):
+    if options.integrator == "rk4":
+        with np.errstate(over="raise", invalid="raise"):
+            try:
+                states = rk4_fixed(fun, t_grid, x0, fixed_substeps(t_grid, options, dyn, motion))
+            except (FloatingPointError, np.linalg.LinAlgError) as exc:
+                raise SimulationError(f"rk4 integration failed: {exc}") from exc
+    else:
+        sol = solve_ivp(fun, (t_grid[0], t_grid[-1]), x0, method=options.integrator, t_eval=t_grid,
+                        rtol=options.rtol, atol=options.atol)
+        if not sol.success:
+            raise SimulationError(f"{options.integrator} integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        states = sol.y.T
+    if not np.all(np.isfinite(states)):
+        raise SimulationError("the integrated response is not finite")
+    return states
+
+
+def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = SimulationOptions(),
+             torques=None, initial_eta=None, initial_eta_dot=None) -> SpatialResponse:
+    """Simulate ``arm`` (or its prebuilt :class:`SpatialDynamics`) performing ``motion``.
+
+    With ``driving='torque'``, ``torques(t) -> (n_joints,)`` (N m) are applied (default: the rigid arm's
+    inverse-dynamics torques along ``motion``); ``motion`` then sets the initial pose and rates and the
+    rigid reference path.  ``initial_eta`` / ``initial_eta_dot`` override the initial modal state.
+    """
+    start = time.perf_counter()
+    dyn = arm if isinstance(arm, SpatialDynamics) else SpatialDynamics(arm)
+    t_grid = np.linspace(0.0, motion.duration_s + options.settle_time_s, int(options.n_time_points))
+    nr, nm = dyn.n_links, dyn.n_modes
+    calls = [0]
+    theta0, theta_dot0, _ = (np.asarray(a, dtype=float) for a in motion.joint_motion(0.0))
+    if initial_eta is not None:
+        eta0 = np.asarray(initial_eta, dtype=float)
+    else:
+        eta0 = dyn.static_deflection(theta0) if options.initial_state == "static" else np.zeros(nm)
+    etad0 = np.zeros(nm) if initial_eta_dot is None else np.asarray(initial_eta_dot, dtype=float)
+    compiled = options.kernel == "compiled" and _kernel.available()
+    if compiled and options.integrator == "rk4":
+        theta, theta_dot, eta, eta_dot, tau, calls[0] = _simulate_compiled(
+            dyn, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques)
+    elif options.driving == "prescribed":
+        rates, _, torque_series, _ = _rate_functions(dyn, compiled)
+
+        def rhs(t, x):
+            calls[0] += 1
+            return rates(*motion.joint_motion(t), x)
+
+        states = integrate(rhs, t_grid, np.concatenate([eta0, etad0]), options, dyn, motion)
+        theta, theta_dot, theta_ddot = (np.ascontiguousarray(a, dtype=float) for a in motion.joint_motion(t_grid))
+        eta, eta_dot = states[:, :nm], states[:, nm:]
+        tau = torque_series(np.ascontiguousarray(states), theta, theta_dot, theta_ddot)
+    else:
+        _, rates, _, rigid = _rate_functions(dyn, compiled)
+
+        def applied(t):
+            return np.asarray(torques(t) if torques is not None else rigid(*motion.joint_motion(t)), dtype=float)
+
+        def rhs(t, x):
+            calls[0] += 1
+            return rates(x, applied(t))
+
+        states = integrate(rhs, t_grid, np.concatenate([theta0, eta0, theta_dot0, etad0]), options, dyn, motion)
+        theta, eta = states[:, :nr], states[:, nr:nr + nm]
+        theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+        tau = np.array([applied(t) for t in t_grid])
+    if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(theta))):
+        raise SimulationError("the integrated response is not finite")
+    reference_theta = np.broadcast_to(np.asarray(motion.joint_motion(t_grid)[0], dtype=float), theta.shape)
+    return recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
+                   rhs_evaluations=calls[0], wall_s=time.perf_counter() - start)
+
+
+def _rate_functions(dyn: SpatialDynamics, compiled: bool):
+    """State rates and torques for the step-by-step integrators, compiled or numpy:
+    ``prescribed(theta, theta_dot, theta_ddot, x)``, ``torque(x, tau)``,
+    ``prescribed_torques(states, TH, THD, THDD)`` and ``rigid_torques(theta, theta_dot, theta_ddot)``."""
+    nr, nm = dyn.n_links, dyn.n_modes
+    if compiled:
+        packed = _kernel.pack(dyn).arrays()
+        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
+        ws = np.zeros(_kernel.workspace_size(dyn.n, packed[5].shape[2]))
+
+        def prescribed(th, thd, thdd, x):
+            out = np.empty_like(x)
+            _kernel.prescribed_rates(x, th, thd, thdd, *packed, M, f, ws, out)
+            return out
+
+        def torque(x, tau):
+            out = np.empty_like(x)
+            _kernel.torque_rates(x, tau, *packed, M, f, ws, out)
+            return out
+
+        def prescribed_torques(states, TH, THD, THDD):
+            return _kernel.prescribed_torque_series(states, TH, THD, THDD, *packed, dyn.n)
+
+        def rigid_torques(th, thd, thdd):
+            th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (th, thd, thdd))
+            return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
+    else:
+        def prescribed(th, thd, thdd, x):
+            qdd, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
+            return np.concatenate([x[nm:], qdd])
+
+        def torque(x, tau):
+            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
+            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, tau)
+            return np.concatenate([thd, qd, thdd, qdd])
+
+        def prescribed_torques(states, TH, THD, THDD):
+            return np.array([dyn.accelerations_prescribed(TH[i], THD[i], THDD[i], x[:nm], x[nm:])[1]
+                             for i, x in enumerate(states)])
+
+        rigid_torques = dyn.rigid_torques
+    return prescribed, torque, prescribed_torques, rigid_torques
+
+
+def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques):
+    """rk4 inside the compiled kernel, the drive sampled at every half step (as the planar kernel)."""
+    sub = fixed_substeps(t_grid, options, dyn, motion)
+    n_out = len(t_grid)
+    total = sub * (n_out - 1)
+    h = (t_grid[-1] - t_grid[0]) / total
+    t_half = np.linspace(t_grid[0], t_grid[-1], 2 * total + 1)
+    TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_half), dyn.n_links)), dtype=float)
+                     for a in motion.joint_motion(t_half))
+    packed = _kernel.pack(dyn).arrays()
+    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    grid = slice(None, None, 2 * sub)
+    with np.errstate(all="ignore"):
+        if options.driving == "prescribed":
+            x0 = np.concatenate([eta0, etad0])
+            states = _kernel.rk4(True, x0, h, sub, n_out, TH, THD, THDD, np.zeros((1, nr)), *packed, n)
+            theta, theta_dot = TH[grid], THD[grid]
+            tau = _kernel.prescribed_torque_series(states, TH[grid], THD[grid], THDD[grid], *packed, n)
+            eta, eta_dot = states[:, :nm], states[:, nm:]
+        else:
+            if torques is None:
+                TAU = _kernel.rigid_torque_series(TH, THD, THDD, *packed, n, nm)
+            else:
+                TAU = np.ascontiguousarray(np.broadcast_to(np.asarray(torques(t_half), dtype=float),
+                                                           (len(t_half), nr)))
+            x0 = np.concatenate([theta0, eta0, theta_dot0, etad0])
+            states = _kernel.rk4(False, x0, h, sub, n_out, TH, THD, THDD, TAU, *packed, n)
+            tau = TAU[grid]
+            theta, eta = states[:, :nr], states[:, nr:nr + nm]
+            theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+    if not np.all(np.isfinite(states)):
+        raise SimulationError("rk4 integration failed: the response is not finite (step too large, or the motion "
+                              "diverged)")
+    return theta, theta_dot, eta, eta_dot, tau, 4 * total
