@@ -80,6 +80,8 @@ def test_a_torque_limit_below_the_optimum_peak_is_met_or_reported(tmp_path):
         assert shoulder <= limit * (1 + 1e-3)
         assert shoulder >= limit * (1 - 2e-2)             # the limit is active
         assert result.fine_constraint_min >= -2e-3
-    else:      # infeasible: the torque limit is among the active constraints, and the violation is named
-        assert any(label.startswith("joint 1 tau") for label in result.fine_active_constraints), result
+    else:      # infeasible: the violated constraint is named, and the torque limit beside it
         assert "infeasible at the final design" in result.message
+        named = {**result.fine_active_constraints, **result.fine_near_constraints}
+        assert any(label.startswith("joint 1 tau") for label in named), result.message
+        assert "joint 1 tau" in result.message

@@ -54,6 +54,7 @@ class OptimizationResult:
     fine_max_deviation_m: float | None = None
     fine_max_abs_stress_Pa: float | None = None
     fine_active_constraints: dict = field(default_factory=dict)   # label -> margin, active or violated
+    fine_near_constraints: dict = field(default_factory=dict)     # label -> margin, within 5 % of the limit
     rho_history: list = field(default_factory=list)   # ks-adaptive: rho of each SLSQP round
     critical_task: str = ""                           # the task with the smallest equivalent constraint
     task_constraint_min: dict = field(default_factory=dict)   # task name -> its smallest equivalent constraint
@@ -102,6 +103,7 @@ def response_constraints(case: Case, response) -> tuple[np.ndarray, tuple[str, .
 
 
 ACTIVE_MARGIN = 1e-3   # a constraint with a margin below this is active (or violated) at a design
+NEAR_MARGIN = 0.05     # ... and below this, near its limit (named beside the violated ones of an infeasible end)
 
 
 def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
@@ -118,10 +120,12 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     j, _ = np.unravel_index(np.argmin(g), g.shape)
     row_min = g.min(axis=1)
     active = [k for k in np.argsort(row_min) if row_min[k] < ACTIVE_MARGIN][:8]
+    near = [k for k in np.argsort(row_min) if ACTIVE_MARGIN <= row_min[k] < NEAR_MARGIN][:8]
     return {"fine_n_time_points": int(fine.simulation.n_time_points),
             "fine_constraint_min": float(g.min()),
             "fine_worst_constraint": labels[j],
             "fine_active_constraints": {labels[k]: float(row_min[k]) for k in active},
+            "fine_near_constraints": {labels[k]: float(row_min[k]) for k in near},
             "fine_max_deviation_m": float(np.max(r.deviation_m)),
             "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa)))}
 
@@ -178,8 +182,8 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
                 fine["fine_worst_constraint"] = f"{names[k_fine]}: {fine['fine_worst_constraint']}"
                 fine["fine_max_deviation_m"] = max(c["fine_max_deviation_m"] for c in checks)
                 fine["fine_max_abs_stress_Pa"] = max(c["fine_max_abs_stress_Pa"] for c in checks)
-                fine["fine_active_constraints"] = {f"{n}: {label}": v for n, c in zip(names, checks)
-                                                   for label, v in c["fine_active_constraints"].items()}
+                for key in ("fine_active_constraints", "fine_near_constraints"):
+                    fine[key] = {f"{n}: {label}": v for n, c in zip(names, checks) for label, v in c[key].items()}
         except MODEL_FAILURES as exc:
             fine = {"fine_worst_constraint": f"not checked: the fine-grid simulation failed ({exc})"}
     response = sims[k_crit].last_response
@@ -187,6 +191,9 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     violated = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_active_constraints", {}).items() if v < 0]
     if violated:
         message += "; infeasible at the final design: " + ", ".join(violated)
+        near = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_near_constraints", {}).items()]
+        if near:
+            message += "; near their limits there: " + ", ".join(near)
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
