@@ -5,9 +5,9 @@ model must give the closed-form tip deflection P a^3 / (3 E I1) + P b^3 / (3 E I
 P = m g: link 2 rides on the deformed tip of link 1, including its twist (torsion) and slope."""
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics, axis_rotation
 
 E, G = 70e9, 26e9
 

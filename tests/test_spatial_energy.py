@@ -5,10 +5,10 @@ tip bodies with full inertia tensors and offsets: a missing or inconsistent velo
 of them breaks the balance (independent number: the energy at t = 0)."""
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
-from om_flexarm.spatial.simulate import JointFunctions, SimulationOptions, simulate
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.model.spatial.simulate import JointFunctions, SimulationOptions, simulate
 
 
 def _unit(v):

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import fem
-from om_flexarm.spatial import sections as sx
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import fem
+from om_flexarm.model.spatial import sections as sx
 
 E, NU, RHO = 72e9, 0.33, 2700.0
 G = E / (2 * (1 + NU))

@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import kernel
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
-from om_flexarm.spatial.simulate import JointFunctions, SimulationOptions, simulate
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import kernel
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.model.spatial.simulate import JointFunctions, SimulationOptions, simulate
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not installed")
 

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from om_flexarm.spatial import fem, modes
-from om_flexarm.spatial import sections as sx
+from om_flexarm.model.spatial import fem, modes
+from om_flexarm.model.spatial import sections as sx
 
 E, NU, RHO = 72e9, 0.33, 2700.0
 G = E / (2 * (1 + NU))
@@ -100,8 +100,8 @@ def test_dynamics_mass_matrix_at_rest_matches_the_eigenproblems():
     """With ``modes_include_attached`` and a centred tip body of diagonal inertia, the elastic block of the
     equations of motion at rest is the identity and the modal stiffness is diag(omega^2): the dynamics carries
     the tip body (through the tip frame's translation and three rotations) exactly as the eigenproblems do."""
-    from om_flexarm.spatial import arm as sa
-    from om_flexarm.spatial.dynamics import SpatialDynamics
+    from om_flexarm.model.spatial import arm as sa
+    from om_flexarm.model.spatial.dynamics import SpatialDynamics
     tip = sa.TipBody(1.3, np.diag([2e-3, 4e-3, 5e-3]))
     link = sa.Link(0.7, (sx.RectangularTube(0.04, 0.06, 0.003),) * 4, E, G, RHO, tip, 2, 2, 2, 2,
                    modes_include_attached=True)

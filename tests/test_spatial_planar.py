@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.spatial import planar_case as pc
-from om_flexarm.spatial.dynamics import axis_rotation
-from om_flexarm.spatial.simulate import simulate
+from om_flexarm.model.spatial import planar_case as pc
+from om_flexarm.model.spatial.dynamics import axis_rotation
+from om_flexarm.model.spatial.simulate import simulate
 
 CASES = Path(__file__).parent.parent / "cases"
 
@@ -49,8 +49,8 @@ def test_solve_ivp_and_stability_raised_rk4_agree_with_the_default_rk4():
     beyond its stability limit, raised automatically to the stable substep count, against the case's rk4."""
     import dataclasses
 
-    from om_flexarm.spatial.dynamics import SpatialDynamics
-    from om_flexarm.spatial.simulate import fixed_substeps, highest_frequency
+    from om_flexarm.model.spatial.dynamics import SpatialDynamics
+    from om_flexarm.model.spatial.simulate import fixed_substeps, highest_frequency
 
     data = pc.read(CASES / "two_link_deploy_horizontal.toml")
     m, opts = pc.motion(data), pc.options(data)

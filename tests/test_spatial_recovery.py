@@ -6,11 +6,11 @@ sigma = N / A - P_y (L - x) y / I_z - P_z (L - x) z / I_y, tau = T r_t / J, and 
 sqrt(sigma^2 + 3 tau^2)."""
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import fem
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics
-from om_flexarm.spatial.recovery import stresses
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import fem
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics
+from om_flexarm.model.spatial.recovery import stresses
 
 E, G, RHO = 70e9, 26e9, 2700.0
 

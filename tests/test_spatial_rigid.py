@@ -3,9 +3,9 @@ tau = I_u theta_ddot - u . sum(r x m g), with I_u = int |u x p|^2 dm + (u . e_x)
 (the gyroscopic terms have no component on a fixed axis); the rigid part of the spatial equations."""
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics, axis_rotation
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics, axis_rotation
 
 
 def test_tilted_axis_rigid_torque():

@@ -11,9 +11,9 @@ spinning straight state) are |w - Omega| for the four roots."""
 import numpy as np
 from scipy.linalg import eig
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics
 
 E, L, D = 70e9, 0.5, 0.02
 M_DISC, JP, JD = 2.0, 0.02, 0.011

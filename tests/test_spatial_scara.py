@@ -5,10 +5,10 @@ its axis:  delta = w1 a^4/(8 E I1) + F1 a^3/(3 E I1) + T1 a b/(G J1) + w2 b^4/(8
 F1 = (m_e + m_t) g + w2 b, T1 = w2 b^2/2 + m_t g b.  Then the example's motion runs with every family."""
 import numpy as np
 
-from om_flexarm.spatial import examples as ex
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.dynamics import SpatialDynamics
-from om_flexarm.spatial.simulate import SimulationOptions, simulate
+from om_flexarm.model.spatial import examples as ex
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.dynamics import SpatialDynamics
+from om_flexarm.model.spatial.simulate import SimulationOptions, simulate
 
 G0 = 9.81
 

@@ -5,9 +5,9 @@ mid-element value of P(x) = Omega^2 (int_x^L rho A s ds + m_tip L)), under the b
 weight."""
 import numpy as np
 
-from om_flexarm.spatial import arm as sa
-from om_flexarm.spatial import sections as ss
-from om_flexarm.spatial.simulate import JointFunctions, SimulationOptions, simulate
+from om_flexarm.model.spatial import arm as sa
+from om_flexarm.model.spatial import sections as ss
+from om_flexarm.model.spatial.simulate import JointFunctions, SimulationOptions, simulate
 
 E, RHO, G0 = 70e9, 2700.0, 9.81
 L, D, M_TIP, OMEGA, T_UP = 1.0, 0.02, 0.05, 60.0, 0.4
