@@ -4,22 +4,30 @@ import pytest
 
 import om_flexarm as fa
 from om_flexarm.case import case_reference_markdown
+from om_flexarm.reproduction import PAPER_TABLE1
 
-CASE = "cases/two_link_deploy.toml"
+
+def test_the_package_under_test_is_this_repository(repo_root):
+    # conftest.py puts the repository first on sys.path: from any folder the tests exercise this checkout
+    assert fa.__file__ == str(repo_root / "om_flexarm" / "__init__.py")
 
 
-def test_paper_case_weights():
+def test_paper_designs(paper_case, paper_designs):
+    # the case file starts from the paper's 50 mm design; Table 1 has four rows of four diameters
+    np.testing.assert_array_equal(paper_case.initial_diameters_m, paper_designs["initial"].diameters_m)
+    assert list(paper_designs) == ["initial", *PAPER_TABLE1]
+    assert all(d.diameters_m.shape == (4,) and not d.diameters_m.flags.writeable for d in paper_designs.values())
+
+
+def test_paper_case_weights(paper_case, mcc_design):
     # Table 1 of the paper: the MCC optimum weighs 15.719 N; the 50 mm initial design 22.47 N (g = 9.81).
-    case = fa.load_case(CASE)
-    assert case.arm().weight_N == pytest.approx(22.47, abs=0.005)
-    mcc = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
-    assert case.arm(mcc).weight_N == pytest.approx(15.719, abs=0.0005)
+    assert paper_case.arm().weight_N == pytest.approx(22.47, abs=0.005)
+    assert paper_case.arm(mcc_design.diameters_m).weight_N == pytest.approx(mcc_design.weight_N, abs=0.0005)
 
 
-def test_paper_case_end_pose():
+def test_paper_case_end_pose(paper_case):
     # the paper's final pose (60, -30) deg is reached after the 0.6 m move in X and Y
-    case = fa.load_case(CASE)
-    theta, theta_dot, _ = case.make_trajectory().joint_motion(0.5)
+    theta, theta_dot, _ = paper_case.make_trajectory().joint_motion(0.5)
     assert np.degrees(theta) == pytest.approx([60.0, -30.0], abs=1e-9)
     assert theta_dot == pytest.approx([0.0, 0.0], abs=1e-12)
 
@@ -36,13 +44,12 @@ def test_paper_case_end_pose():
     ("simulation.integrater=\"rk4\"", "simulation.integrater: unknown key"),
     ("links.1.tip_mass_kg=\"heavy\"", "links.1.tip_mass_kg: expected a number"),
 ])
-def test_bad_values_name_the_key(override, fragment):
+def test_bad_values_name_the_key(override, fragment, paper_case_path):
     with pytest.raises(fa.CaseError) as err:
-        fa.load_case(CASE, [override])
+        fa.load_case(paper_case_path, [override])
     message = str(err.value)
-    assert fragment in message and "\n" not in message and message.startswith(CASE)
+    assert fragment in message and "\n" not in message and message.startswith(str(paper_case_path))
 
 
-def test_case_reference_is_current():
-    with open("docs/case-reference.md") as fh:
-        assert fh.read().strip() == case_reference_markdown().strip()
+def test_case_reference_is_current(repo_root):
+    assert (repo_root / "docs" / "case-reference.md").read_text().strip() == case_reference_markdown().strip()
