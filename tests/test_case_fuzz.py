@@ -1,17 +1,12 @@
 """Property-based: mutated case files either load or fail with one clear line naming file and key."""
 import copy
 import re
-import tomllib
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import om_flexarm as fa
 from om_flexarm.case import SCHEMA, case_from_dict
-
-CASE = "cases/two_link_deploy.toml"
-with open(CASE, "rb") as fh:
-    BASE = tomllib.load(fh)
 
 KEY_PATHS = ([(name,) for name in ("name", "description")]
              + [("links", k, key.name) for k in range(2) for key in SCHEMA["links"]]
@@ -51,8 +46,8 @@ ONE_LINE = re.compile(r"^<fuzz>: [^\n]+$")
 
 @settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(mutation, min_size=1, max_size=3))
-def test_mutated_cases_fail_with_one_clear_line(operations):
-    data = mutate(BASE, operations)
+def test_mutated_cases_fail_with_one_clear_line(paper_case_data, operations):
+    data = mutate(paper_case_data, operations)
     if data is None:
         return
     try:
@@ -105,9 +100,9 @@ def dump_toml(data) -> str:
 @settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
 @given(st.lists(mutation, min_size=1, max_size=2))
-def test_command_line_reports_bad_cases_in_one_line(tmp_path, capsys, operations):
+def test_command_line_reports_bad_cases_in_one_line(tmp_path, capsys, paper_case_data, operations):
     from om_flexarm.cli import main
-    data = mutate(BASE, operations)
+    data = mutate(paper_case_data, operations)
     path = tmp_path / "case.toml"
     path.write_text(dump_toml(data))
     try:

@@ -11,8 +11,10 @@ from om_flexarm.components import arm_simulation
 from om_flexarm.model.sections import Tube
 from om_flexarm.model.integration import SimulationError
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-D_MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
+
+@pytest.fixture(scope="module")
+def D_MCC(mcc_design):
+    return mcc_design.diameters_m
 
 
 def _one(comp, **values):
@@ -25,11 +27,11 @@ def _one(comp, **values):
     return prob
 
 
-def test_section_geometry_values_and_partials():
-    case = fa.load_case(CASE, ["links.*.n_elements=4"])
+def test_section_geometry_values_and_partials(case_with, mcc_design, D_MCC):
+    case = case_with("links.*.n_elements=4", reading="horizontal")
     prob = _one(SectionGeometry(case=case), D=D_MCC)
     assert prob.get_val("weight")[0] == pytest.approx(case.arm(D_MCC).weight_N, rel=1e-12)
-    assert prob.get_val("weight")[0] == pytest.approx(15.719, abs=5e-4)   # the paper's MCC weight
+    assert prob.get_val("weight")[0] == pytest.approx(mcc_design.weight_N, abs=5e-4)   # the paper's MCC weight
     props = Tube(0.1).properties(np.repeat(D_MCC, 2))
     np.testing.assert_allclose(prob.get_val("A"), props.area_m2, rtol=1e-14)
     np.testing.assert_allclose(prob.get_val("I"), props.second_moment_m4, rtol=1e-14)
@@ -61,7 +63,7 @@ def test_most_critical_partials(refined):
     assert_check_partials(prob.check_partials(method="cs", out_stream=None), atol=1e-8, rtol=1e-8)
 
 
-def _simulation_and_recovery(case, **sim_options):
+def _simulation_and_recovery(case, D_MCC, **sim_options):
     prob = om.Problem(reports=False)
     prob.model.add_subsystem("geometry", SectionGeometry(case=case))
     prob.model.add_subsystem("simulation", ArmSimulation(case=case, **sim_options))
@@ -76,12 +78,12 @@ def _simulation_and_recovery(case, **sim_options):
     return prob
 
 
-@pytest.mark.parametrize("path", [CASE, "cases/two_link_deploy.toml"])
-def test_simulation_and_recovery_match_the_core(path):
+@pytest.mark.parametrize("reading", ["horizontal", "vertical"])
+def test_simulation_and_recovery_match_the_core(reading, case_with, D_MCC):
     """The paper's two steps as two components give the core's response (a different code path: modal
     stress matrices and dyn.frames in the core, nodal gathers and the tip chain in the components)."""
-    case = fa.load_case(path)
-    prob = _simulation_and_recovery(case)
+    case = case_with(reading=reading)
+    prob = _simulation_and_recovery(case, D_MCC)
     response = fa.simulate(case, D_MCC)
     np.testing.assert_allclose(prob.get_val("recovery.deviation"), response.deviation_m, rtol=1e-10, atol=1e-16)
     np.testing.assert_allclose(prob.get_val("recovery.stress"), response.stress_Pa, rtol=1e-10, atol=1e-6)
@@ -95,9 +97,9 @@ def test_simulation_and_recovery_match_the_core(path):
 
 
 @pytest.mark.parametrize("mode", ["position", "displacement"])
-def test_recovery_partials_by_complex_step(mode):
-    case = fa.load_case(CASE, [f"simulation.deviation={mode!r}".replace("'", '"'), "simulation.n_time_points=21",
-                               "links.*.n_elements=4"])
+def test_recovery_partials_by_complex_step(mode, case_with):
+    case = case_with(f"simulation.deviation={mode!r}".replace("'", '"'), "simulation.n_time_points=21",
+                     "links.*.n_elements=4", reading="horizontal")
     rng = np.random.default_rng(3)
     prob = om.Problem(reports=False)
     prob.model.add_subsystem("recovery", ResponseRecovery(case=case), promotes=["*"])
@@ -114,19 +116,19 @@ def _failing(*args, **kwargs):
     raise SimulationError("integration diverged (test)")
 
 
-def test_failed_simulation_returns_penalty_values(monkeypatch):
-    case = fa.load_case(CASE)
+def test_failed_simulation_returns_penalty_values(monkeypatch, horizontal_case, D_MCC):
+    case = horizontal_case
     monkeypatch.setattr(arm_simulation, "simulate_arm", _failing)
     with pytest.warns(RuntimeWarning, match="penalty"):
-        prob = _simulation_and_recovery(case)
+        prob = _simulation_and_recovery(case, D_MCC)
     assert prob.get_val("simulation.failed")[0] == 1.0
     assert prob.get_val("recovery.max_deviation")[0] == pytest.approx(10 * case.constraints.max_deviation_m)
     assert prob.get_val("recovery.max_abs_stress")[0] == pytest.approx(10 * case.constraints.allowable_stress_Pa)
     assert prob.model.simulation.n_failures == 1
 
 
-def test_failed_simulation_can_raise_analysis_error(monkeypatch):
-    case = fa.load_case(CASE)
+def test_failed_simulation_can_raise_analysis_error(monkeypatch, horizontal_case, D_MCC):
+    case = horizontal_case
     monkeypatch.setattr(arm_simulation, "simulate_arm", _failing)
     with pytest.raises(om.AnalysisError, match="diverged"):
         _one(ArmSimulation(case=case, on_failure="raise"), D=D_MCC)
