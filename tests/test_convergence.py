@@ -22,12 +22,14 @@ from om_flexarm.model.arm import Link
 from om_flexarm.model.invariants import link_invariants
 from om_flexarm.model.sections import GivenSection
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
 
 
-def max_deviation(overrides, diameters=MCC):
-    return fa.simulate(fa.load_case(CASE, list(overrides)), diameters).max_deviation_m
+@pytest.fixture(scope="module")
+def max_deviation(case_with, mcc_design):
+    """Maximum deviation of the MCC design in the horizontal reading with the given overrides."""
+    def run(overrides, diameters=mcc_design.diameters_m):
+        return fa.simulate(case_with(*overrides, reading="horizontal"), diameters).max_deviation_m
+    return run
 
 
 def elements(n):
@@ -38,20 +40,20 @@ def modes(b, a):
     return [f"links.*.bending_modes={b}", f"links.*.axial_modes={a}"]
 
 
-def test_elements_converge_with_the_paper_modes():
+def test_elements_converge_with_the_paper_modes(max_deviation):
     d = [max_deviation(elements(n)) for n in (2, 4, 8)]
     assert abs(d[2] - d[1]) < abs(d[1] - d[0])
     assert d[0] == pytest.approx(d[2], rel=5e-3)          # 2 elements are within 0.5 % of 8
     assert d[1] == pytest.approx(d[2], rel=1e-3)
 
 
-def test_full_order_model_is_mesh_independent():
+def test_full_order_model_is_mesh_independent(max_deviation):
     full2 = max_deviation(modes(4, 2))
     full4 = max_deviation(elements(4) + modes(8, 4))
     assert full2 == pytest.approx(full4, rel=1e-4)
 
 
-def test_reduced_model_approaches_full_order_as_modes_grow():
+def test_reduced_model_approaches_full_order_as_modes_grow(max_deviation):
     full = max_deviation(elements(4) + modes(8, 4))
     gaps = [abs(max_deviation(elements(4) + modes(b, 1)) - full) for b in (2, 6, 7)]
     assert gaps[0] < 0.12 * full                            # the paper's basis: within 12 %
@@ -78,7 +80,7 @@ def test_modal_tip_flexibilities(n_el):
 
 
 @pytest.mark.slow
-def test_elements_2_to_16_and_full_order_8():
+def test_elements_2_to_16_and_full_order_8(max_deviation):
     d = [max_deviation(elements(n)) for n in (2, 4, 8, 16)]
     diffs = np.abs(np.diff(d))
     assert np.all(diffs[1:] <= diffs[:-1] + 1e-9)
@@ -88,7 +90,7 @@ def test_elements_2_to_16_and_full_order_8():
 
 
 @pytest.mark.slow
-def test_all_modes_of_eight_elements():
+def test_all_modes_of_eight_elements(max_deviation):
     full = max_deviation(elements(8) + modes(16, 8))
     gaps = [abs(max_deviation(elements(8) + modes(b, 1)) - full) / full for b in (2, 6, 10, 14, 16)]
     assert gaps[-1] < 1e-4

@@ -7,11 +7,10 @@ from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.model.integration import simulate_arm
 from om_flexarm.model.trajectory import CartesianPath, cycloid
 
-CASE = "cases/two_link_deploy_horizontal.toml"
 
 
-def test_general_path_reproduces_the_paper_line():
-    case = fa.load_case(CASE)
+def test_general_path_reproduces_the_paper_line(horizontal_case):
+    case = horizontal_case
     line = case.make_trajectory()
 
     def path(t):
@@ -36,8 +35,8 @@ def test_path_must_start_at_the_initial_pose():
         CartesianPath((0.6, 0.6), (0.0, 0.5), lambda t: (np.zeros(np.shape(t) + (2,)),) * 3, 0.5)
 
 
-def test_given_torques_equal_to_rigid_torques_reproduce_the_default():
-    case = fa.load_case(CASE, ['simulation.driving="torque"', "simulation.n_time_points=51"])
+def test_given_torques_equal_to_rigid_torques_reproduce_the_default(case_with):
+    case = case_with('simulation.driving="torque"', "simulation.n_time_points=51", reading="horizontal")
     arm, traj = case.arm(), case.make_trajectory()
     dyn = ArmDynamics(arm)
 
@@ -53,8 +52,8 @@ def test_given_torques_equal_to_rigid_torques_reproduce_the_default():
     assert np.allclose(still.theta_rad, still.theta_rad[0], atol=1e-12)
 
 
-def test_nodal_displacements_match_the_tip_kinematics():
-    case = fa.load_case(CASE, ["simulation.n_time_points=51"])
+def test_nodal_displacements_match_the_tip_kinematics(case_with):
+    case = case_with("simulation.n_time_points=51", reading="horizontal")
     r = fa.simulate(case)
     dyn = ArmDynamics(case.arm())
     tip2 = r.nodal_displacements[1][:, -1]          # (u, v, psi) of the end effector in link-2 axes
@@ -63,24 +62,24 @@ def test_nodal_displacements_match_the_tip_kinematics():
     assert np.allclose(tip2[:, 2], r.eta[:, 3:] @ dyn.links[1].c_tip, atol=1e-15)
 
 
-def test_simulate_command_json(capsys):
+def test_simulate_command_json(capsys, horizontal_case_path, mcc_design):
     import json
 
     from om_flexarm.cli import main
-    assert main(["simulate", CASE, "--json", "--diameters-mm", "54.266,44.150,37.552,26.315",
+    assert main(["simulate", str(horizontal_case_path), "--json", "--diameters-mm", mcc_design.diameters_mm_arg,
                  "--set", "simulation.n_time_points=51"]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("weight_N", "max_deviation_m", "time_of_max_deviation_s", "max_abs_stress_Pa", "rhs_evaluations",
                 "wall_s"):
         assert key in out
     # Table 1's MCC weight (g = 9.81), independent of the simulation
-    assert out["weight_N"] == pytest.approx(15.719, abs=5e-4)
+    assert out["weight_N"] == pytest.approx(mcc_design.weight_N, abs=5e-4)
     assert out["n_time_points"] == 51 and 0.0 <= out["time_of_max_deviation_s"] <= 0.5
     assert out["max_deviation_m"] > 0.0 and out["rhs_evaluations"] > 0
 
 
-def test_settle_time_holds_the_final_pose_and_keeps_vibrating():
-    case = fa.load_case(CASE, ["simulation.settle_time_s=0.1", "simulation.n_time_points=61"])
+def test_settle_time_holds_the_final_pose_and_keeps_vibrating(case_with):
+    case = case_with("simulation.settle_time_s=0.1", "simulation.n_time_points=61", reading="horizontal")
     r = fa.simulate(case)
     assert r.t_s[-1] == pytest.approx(0.6)
     after = r.t_s > 0.5

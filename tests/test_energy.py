@@ -17,14 +17,16 @@ import om_flexarm as fa
 from om_flexarm.model import kernel
 from om_flexarm.model.dynamics import ArmDynamics
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
 
 
-def softened_arm(overrides=(), e_factor=1e-2):
-    """The paper's arm with E scaled down (frequencies / 10 for 1e-2) so that an explicit integrator is cheap."""
-    case = fa.load_case(CASE, [f"links.*.youngs_modulus_Pa={72e9 * e_factor}", *overrides])
-    return case.arm(MCC)
+@pytest.fixture(scope="module")
+def softened_arm(case_with, mcc_design):
+    """``softened_arm(overrides=(), e_factor=1e-2)``: the paper's arm (MCC design, horizontal reading) with E
+    scaled down (frequencies / 10 for 1e-2) so that an explicit integrator is cheap."""
+    def arm(overrides=(), e_factor=1e-2):
+        case = case_with(f"links.*.youngs_modulus_Pa={72e9 * e_factor}", *overrides, reading="horizontal")
+        return case.arm(mcc_design.diameters_m)
+    return arm
 
 
 def kernel_rhs(dyn, tau):
@@ -80,7 +82,7 @@ def integrate(rhs, x0, t_end, rtol=1e-9, n_out=21):
 
 
 @pytest.mark.parametrize("gravity", [None, "[0.0,-9.81]", "[-6.0,-7.0]"])
-def test_torque_free_energy_conserved_over_one_second(gravity):
+def test_torque_free_energy_conserved_over_one_second(gravity, softened_arm):
     overrides = [] if gravity is None else [f"model.gravity_m_s2={gravity}"]
     dyn = ArmDynamics(softened_arm(overrides))
     x0 = initial_state(dyn)
@@ -93,7 +95,7 @@ def test_torque_free_energy_conserved_over_one_second(gravity):
     assert np.max(np.abs(E - E[0])) <= 1e-6 * abs(E[0])
 
 
-def test_constant_torque_work_balance():
+def test_constant_torque_work_balance(softened_arm):
     dyn = ArmDynamics(softened_arm())
     tau = np.array([3.0, -1.5])
     x0 = initial_state(dyn)
@@ -104,14 +106,14 @@ def test_constant_torque_work_balance():
     assert np.max(np.abs(E - E[0] - work)) <= 1e-6 * abs(E[0])
 
 
-def test_rayleigh_damping_dissipates():
+def test_rayleigh_damping_dissipates(softened_arm):
     dyn = ArmDynamics(softened_arm(["model.rayleigh_beta_s=1e-4"]))
     states = integrate(kernel_rhs(dyn, [0.0, 0.0]), initial_state(dyn), 0.2)
     E = energies(dyn, states)
     assert np.all(np.diff(E) < 0.0)
 
 
-def test_numpy_reference_conserves_energy_too():
+def test_numpy_reference_conserves_energy_too(softened_arm):
     # the numpy reference right-hand side, on a short run (it is about 100 times slower)
     dyn = ArmDynamics(softened_arm(["model.gravity_m_s2=[0.0,-9.81]"]))
     x0 = initial_state(dyn)

@@ -15,19 +15,18 @@ import pytest
 import om_flexarm as fa
 from om_flexarm.components import ResponseRecovery, arm_simulation
 
-CASE = "cases/two_link_deploy_horizontal.toml"
 # all diameters at the 5 mm lower bound, with gravity: the arm sags and the response is not finite
 FAILING = ["links.*.outer_diameters_m=[0.005,0.005]", "model.gravity_m_s2=[0.0,-9.81]"]
 
 
-def test_the_failing_design_really_fails():
-    case = fa.load_case(CASE, FAILING)
+def test_the_failing_design_really_fails(case_with):
+    case = case_with(*FAILING, reading="horizontal")
     with pytest.raises(fa.SimulationError, match="not finite"):
         fa.simulate(case)
 
 
-def test_penalty_values_violate_every_stress_point_and_the_deviation(tmp_path):
-    case = fa.load_case(CASE, FAILING)
+def test_penalty_values_violate_every_stress_point_and_the_deviation(tmp_path, case_with):
+    case = case_with(*FAILING, reading="horizontal")
     prob = fa.build_problem(case, "mcc", recorder=tmp_path / "fail.sql")
     with pytest.warns(RuntimeWarning, match=r"simulation failed at D = \[5\. 5\. 5\. 5\.\] mm"):
         prob.run_model()
@@ -39,9 +38,9 @@ def test_penalty_values_violate_every_stress_point_and_the_deviation(tmp_path):
     assert np.allclose(g[:n_s], -9.0) and g[-1] == pytest.approx(-9.0) and np.allclose(g[n_s:-1], 11.0)
 
 
-def test_penalty_run_ends_with_a_message_not_an_exception(tmp_path):
+def test_penalty_run_ends_with_a_message_not_an_exception(tmp_path, case_with):
     """Started inside the failing region the penalty is flat: SLSQP stops, unsuccessful, and says so."""
-    case = fa.load_case(CASE, FAILING)
+    case = case_with(*FAILING, reading="horizontal")
     prob = fa.build_problem(case, "mcc", recorder=tmp_path / "fail.sql", maxiter=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -51,8 +50,8 @@ def test_penalty_run_ends_with_a_message_not_an_exception(tmp_path):
     assert cases and all(c.get_val("simulation.failed")[0] == 1.0 for c in cases)
 
 
-def test_raise_mode_stops_the_driver_with_the_design_and_the_reason():
-    case = fa.load_case(CASE, FAILING)
+def test_raise_mode_stops_the_driver_with_the_design_and_the_reason(case_with):
+    case = case_with(*FAILING, reading="horizontal")
     prob = fa.build_problem(case, "mcc", recorder=None, on_failure="raise")
     with pytest.raises(om.AnalysisError, match=r"D = \[5\.0, 5\.0, 5\.0, 5\.0\] mm: .*not finite"):
         prob.run_driver()
@@ -60,10 +59,10 @@ def test_raise_mode_stops_the_driver_with_the_design_and_the_reason():
 
 @pytest.mark.parametrize("rho", [1.0, 50.0, 1e4])
 @pytest.mark.parametrize("scale", [1e3, -1e3])
-def test_ks_finite_for_large_rho_and_values_far_from_zero(rho, scale, monkeypatch):
+def test_ks_finite_for_large_rho_and_values_far_from_zero(rho, scale, monkeypatch, horizontal_case):
     """om.KSComp in our model: constraint values near -1e3 or 1e3 (stress of 1000 allowables, or g ~ 1e3)
     with rho up to 1e4 give a finite KS, within ln(N_t)/rho of the worst value, and finite derivatives."""
-    case = fa.load_case(CASE)
+    case = horizontal_case
     real = fa.simulate(case)
     n_t, n_s = real.stress_Pa.shape
     ramp = np.linspace(0.5, 1.0, n_t)[:, None] * np.ones(n_s)

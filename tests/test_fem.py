@@ -51,9 +51,10 @@ def test_cantilever_tip_moment_and_axial(n_el):
     assert psi == pytest.approx(Mt * L / EI, rel=1e-12)
 
 
-def test_stepped_tube_tip_deflection():
-    # two segments of different diameter: unit-load method, v_tip = int M m / EI dx with M = m = (L - x) P
-    d = np.array([0.054266, 0.044150])
+def test_stepped_tube_tip_deflection(mcc_design):
+    # two segments of different diameter (link 1 of Table 1's MCC design): unit-load method,
+    # v_tip = int M m / EI dx with M = m = (L - x) P
+    d = mcc_design.diameters_m[:2]
     props = Tube(0.1).properties(np.repeat(d, 2))
     link = Link(L, 4, E, 2700.0, props)
     P = 50.0

@@ -15,8 +15,17 @@ from om_flexarm.model.sections import Tube
 from om_flexarm.model.integration import SimulationOptions, simulate_arm
 from om_flexarm.model.trajectory import JointCycloidal
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-MCC_M = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
+
+
+@pytest.fixture(scope="module")
+def MCC_M(mcc_design):
+    return mcc_design.diameters_m
+
+
+@pytest.fixture(scope="module")
+def case_of(case_with):
+    """The horizontal reading with overrides."""
+    return lambda *overrides: case_with(*overrides, reading="horizontal")
 
 
 def three_link_arm(**kw):
@@ -60,22 +69,22 @@ def test_compiled_simulation_equals_numpy_path(driving):
         assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
 
 
-def test_rk4_matches_an_independent_integrator():
+def test_rk4_matches_an_independent_integrator(case_of, MCC_M):
     # DOP853 at rtol 1e-12 is an adaptive 8th-order method: a different discretisation of the same ODE
-    case = fa.load_case(CASE, ["simulation.n_time_points=101"])
-    reference = fa.load_case(CASE, ["simulation.n_time_points=101", 'simulation.integrator="DOP853"',
-                                    "simulation.rtol=1e-12", "simulation.atol=1e-14"])
+    case = case_of("simulation.n_time_points=101")
+    reference = case_of("simulation.n_time_points=101", 'simulation.integrator="DOP853"',
+                        "simulation.rtol=1e-12", "simulation.atol=1e-14")
     a, b = fa.simulate(case, MCC_M), fa.simulate(reference, MCC_M)
     assert np.max(np.abs(a.deviation_m - b.deviation_m)) < 1e-6 * b.max_deviation_m
     # the axial modes (2.5-2.7 kHz, omega h ~ 1.7) carry rk4's largest error, into the axial stress
     assert np.max(np.abs(a.stress_Pa - b.stress_Pa)) < 1e-5 * b.max_abs_stress_Pa
 
 
-def test_fd_derivative_of_max_deviation_is_smooth():
+def test_fd_derivative_of_max_deviation_is_smooth(horizontal_case):
     # issue 2, item 7: the FD derivative of the maximum deviation w.r.t. D21 changes by less than 1e-3
     # (relative) when the relative step goes from 1e-4 to 1e-6.  Central differences, so that the
     # truncation error (not noise) is second order; forward differences are reported in docs/verification.md.
-    case = fa.load_case(CASE)
+    case = horizontal_case
     d0 = case.initial_diameters_m
 
     def derivative(rel):
@@ -88,28 +97,26 @@ def test_fd_derivative_of_max_deviation_is_smooth():
     assert abs(fine / coarse - 1.0) < 1e-3
 
 
-def test_unstable_rk4_step_is_refined_for_that_design():
+def test_unstable_rk4_step_is_refined_for_that_design(case_of, horizontal_case):
     # a step far above the stability limit of the 2.2 kHz axial modes: the design gets the stable step
-    coarse = fa.simulate(fa.load_case(CASE, ["simulation.max_step_s=1e-3"]))
-    reference = fa.simulate(fa.load_case(CASE))
+    coarse = fa.simulate(case_of("simulation.max_step_s=1e-3"))
+    reference = fa.simulate(horizontal_case)
     assert 8000 < coarse.rhs_evaluations < reference.rhs_evaluations
     assert coarse.max_deviation_m == pytest.approx(reference.max_deviation_m, rel=1e-6)
 
 
-def test_trapezoidal_is_second_order_and_stable_beyond_rk4s_step():
+def test_trapezoidal_is_second_order_and_stable_beyond_rk4s_step(case_of, MCC_M):
     # reference: rk4 at a quarter of the default step (rk4 itself agrees with DOP853 to 1e-8, above)
     base = ["simulation.n_time_points=101"]
-    ref = fa.simulate(fa.load_case(CASE, base + ["simulation.max_step_s=2.5e-5"]), MCC_M)
+    ref = fa.simulate(case_of(*base, "simulation.max_step_s=2.5e-5"), MCC_M)
     errors = []
     for h in (5e-4, 2.5e-4, 1.25e-4):
-        r = fa.simulate(fa.load_case(CASE, base + ['simulation.integrator="trapezoidal"',
-                                                   f"simulation.max_step_s={h}"]), MCC_M)
+        r = fa.simulate(case_of(*base, 'simulation.integrator="trapezoidal"', f"simulation.max_step_s={h}"), MCC_M)
         errors.append(np.max(np.abs(r.deviation_m - ref.deviation_m)) / ref.max_deviation_m)
     assert errors[0] < 1e-2
     # halving the step divides the error by about four
     for coarse, fine in zip(errors, errors[1:]):
         assert 3.5 < coarse / fine < 4.5
     # 1.25 ms steps, 12 x the rk4 stability limit set by the 2.2-2.7 kHz axial modes: bounded and within 1 %
-    r = fa.simulate(fa.load_case(CASE, base + ['simulation.integrator="trapezoidal"',
-                                               "simulation.max_step_s=1.25e-3"]), MCC_M)
+    r = fa.simulate(case_of(*base, 'simulation.integrator="trapezoidal"', "simulation.max_step_s=1.25e-3"), MCC_M)
     assert abs(r.max_deviation_m / ref.max_deviation_m - 1.0) < 1e-2

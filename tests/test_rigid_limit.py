@@ -29,9 +29,6 @@ import om_flexarm as fa
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.model.trajectory import forward_kinematics
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-INITIAL = np.full(4, 0.05)
-MCC = np.array([54.266, 44.150, 37.552, 26.315]) * 1e-3
 L1 = L2 = 0.6
 RHO = 2700.0
 TIP = (2.0, 1.0)
@@ -68,11 +65,12 @@ def rigid_inverse_dynamics(theta, thd, thdd, diameters, gravity=(0.0, 0.0)):
     return np.stack([t1, t2], axis=-1)
 
 
-@pytest.mark.parametrize("diameters", [INITIAL, MCC])
+@pytest.mark.parametrize("design", ["initial", "MCC"])
 @pytest.mark.parametrize("gravity", [(0.0, 0.0), (0.0, -9.81), (-6.0, 7.0)])
-def test_applied_rigid_torques_equal_closed_form(diameters, gravity):
-    case = fa.load_case(CASE, ['simulation.driving="torque"', f"model.gravity_m_s2=[{gravity[0]},{gravity[1]}]",
-                               "simulation.n_time_points=26"])
+def test_applied_rigid_torques_equal_closed_form(design, gravity, case_with, paper_designs):
+    diameters = paper_designs[design].diameters_m
+    case = case_with('simulation.driving="torque"', f"model.gravity_m_s2=[{gravity[0]},{gravity[1]}]",
+                     "simulation.n_time_points=26", reading="horizontal")
     r = fa.simulate(case, diameters)
     th, thd, thdd = case.make_trajectory().joint_motion(r.t_s)
     ref = rigid_inverse_dynamics(th, thd, thdd, diameters, gravity)
@@ -80,9 +78,8 @@ def test_applied_rigid_torques_equal_closed_form(diameters, gravity):
     assert np.abs(r.torques_Nm - ref).max() <= 1e-9 * np.abs(ref).max()
 
 
-def stiff_prescribed_run(diameters, factor, n_out=21):
+def stiff_prescribed_run(case, diameters, factor, n_out=21):
     """Prescribed motion of the case's arm with E * factor (see the module docstring for the damping)."""
-    case = fa.load_case(CASE)
     arm = case.arm(diameters)
     links = tuple(dataclasses.replace(link, youngs_modulus_Pa=link.youngs_modulus_Pa * factor) for link in arm.links)
     omega_min = min(ArmDynamics(dataclasses.replace(arm, links=links)).links[k].modes.omega_rad_s.min()
@@ -118,10 +115,11 @@ def stiff_prescribed_run(diameters, factor, n_out=21):
     return t, th, thd, thdd, tau, deviation
 
 
-def test_rigid_limit_E_times_1e6():
-    nominal = fa.simulate(fa.load_case(CASE), INITIAL).max_deviation_m
-    t, th, thd, thdd, tau, deviation = stiff_prescribed_run(INITIAL, 1e6)
+def test_rigid_limit_E_times_1e6(horizontal_case, initial_design):
+    initial = initial_design.diameters_m
+    nominal = fa.simulate(horizontal_case, initial).max_deviation_m
+    t, th, thd, thdd, tau, deviation = stiff_prescribed_run(horizontal_case, initial, 1e6)
     assert nominal > 1e-4
     assert deviation.max() <= 1e-5 * nominal          # deviation ~ 1 / E: about 1e-6 of nominal
-    ref = rigid_inverse_dynamics(th, thd, thdd, INITIAL)
+    ref = rigid_inverse_dynamics(th, thd, thdd, initial)
     assert np.abs(tau - ref).max() <= 1e-6 * np.abs(ref).max()
