@@ -16,8 +16,6 @@ from om_flexarm.figures import plot_runs
 from om_flexarm.reproduction import run_table1, table1_markdown
 from om_flexarm.model.integration import SimulationError
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-
 # MCC optimum of the horizontal-plane reading (prescribed driving, no gravity, deviation from positions,
 # 0.6 m move, N_t = 201, rk4 at 1e-4 s): a regression value, cross-checked by the critical-point optimum,
 # which reaches it by another route (docs/reproduction-horizontal.md: 11.589 N both)
@@ -26,24 +24,24 @@ MCC_DIAMETERS_MM = [46.45, 37.66, 32.50, 22.94]
 
 
 @pytest.fixture(scope="session")
-def table1(tmp_path_factory):
-    case = fa.load_case(CASE)
+def table1(tmp_path_factory, horizontal_case):
+    case = horizontal_case
     out = tmp_path_factory.mktemp("table1")
     return case, run_table1(case, out)
 
 
 @pytest.mark.parametrize("aggregation", ["mcc", "ks"])
-def test_fd_partials_chain_matches_fd_totals(aggregation, tmp_path):
+def test_fd_partials_chain_matches_fd_totals(aggregation, horizontal_case):
     """Totals of the FD-partials chain against overall finite differences, at the initial design."""
-    case = fa.load_case(CASE)
+    case = horizontal_case
     prob = fa.build_problem(case, aggregation, ks_rho=30.0, recorder=None)
     prob.run_model()
     data = prob.check_totals(method="fd", form="central", step=1e-5, step_calc="rel_element", out_stream=None)
     assert_check_totals(data, atol=1e-5, rtol=1e-4)
 
 
-def test_ks_bias_of_the_model_within_bound():
-    case = fa.load_case(CASE)
+def test_ks_bias_of_the_model_within_bound(horizontal_case):
+    case = horizontal_case
     prob = fa.build_problem(case, "ks", ks_rho=30.0, recorder=None)
     prob.run_model()
     g = prob.get_val("histories.g")
@@ -73,7 +71,7 @@ def test_ks_optima_ordered_as_in_the_paper(table1):
         assert results[k].max_deviation_m < 1e-3
 
 
-def test_recording_reads_back_and_plots(table1, tmp_path):
+def test_recording_reads_back_and_plots(table1, tmp_path, mcc_design):
     case, results = table1
     r = results["KS-30"]
     reader = om.CaseReader(r.recorder)
@@ -90,16 +88,16 @@ def test_recording_reads_back_and_plots(table1, tmp_path):
     assert [f.name for f in files] == ["fig2_design_history.png", "fig3_stress_L2E2N1-top.png", "fig4_deviation.png"]
     assert all(f.stat().st_size > 10_000 for f in files)
     text = table1_markdown(results)
-    assert "| | paper | 15.719 | 54.266 |" in text
+    assert f"| | paper | {mcc_design.weight_N:.3f} | {mcc_design.diameters_mm[0]:.3f} |" in text
 
 
-def test_failing_simulations_do_not_abort_the_driver(monkeypatch):
+def test_failing_simulations_do_not_abort_the_driver(monkeypatch, horizontal_case):
     """ScipyOptimizeDriver cannot recover from exceptions: failures become penalty values instead."""
     def failing(*args, **kwargs):
         raise SimulationError("integration diverged (test)")
 
     monkeypatch.setattr(arm_simulation, "simulate_arm", failing)
-    case = fa.load_case(CASE)
+    case = horizontal_case
     prob = fa.build_problem(case, "mcc", recorder=None, maxiter=3)
     with pytest.warns(RuntimeWarning):
         result = fa.run_problem(prob)

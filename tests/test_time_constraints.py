@@ -12,8 +12,6 @@ from om_flexarm.components import CriticalPoints, InducedExponential, ViolationI
 from om_flexarm.constraints.critical_points import critical_points, interpolate, local_minima
 from om_flexarm.problem import fine_grid_check
 
-CASE = "cases/two_link_deploy_horizontal.toml"
-
 
 def random_histories(rng, n_c=7, n_t=60):
     """Smooth random histories: a few sinusoids of random frequency, amplitude and phase."""
@@ -50,8 +48,8 @@ def test_ie_converges_to_the_max_faster_than_ks():
         assert np.all(err_ie < err_ks)
 
 
-def test_ks_lower_option_constrains_ks_at_the_shift():
-    case = fa.load_case(CASE)
+def test_ks_lower_option_constrains_ks_at_the_shift(horizontal_case):
+    case = horizontal_case
     prob = fa.build_problem(case, "ks-lower", ks_rho=30.0, recorder=None)
     prob.run_model()
     cons = prob.model.get_constraints()
@@ -137,8 +135,8 @@ def test_partials_of_the_new_components():
 
 
 @pytest.mark.parametrize("aggregation", ["ks-lower", "ks-adaptive", "ie", "integral", "critical-points"])
-def test_totals_of_the_new_options_at_the_initial_design(aggregation):
-    case = fa.load_case(CASE)
+def test_totals_of_the_new_options_at_the_initial_design(aggregation, horizontal_case):
+    case = horizontal_case
     prob = fa.build_problem(case, aggregation, ks_rho=30.0, recorder=None)
     prob.run_model()
     of = [n for n in prob.model.get_constraints()]
@@ -154,8 +152,8 @@ def test_totals_of_the_new_options_at_the_initial_design(aggregation):
         np.testing.assert_allclose(J, F, atol=1e-5, rtol=1e-3)
 
 
-def test_fine_grid_check():
-    case = fa.load_case(CASE, ["simulation.n_time_points=51"])
+def test_fine_grid_check(case_with):
+    case = case_with("simulation.n_time_points=51", reading="horizontal")
     d = case.initial_diameters_m
     fine = fine_grid_check(case, d)
     assert fine["fine_n_time_points"] == 501
@@ -166,10 +164,10 @@ def test_fine_grid_check():
     assert fine["fine_max_deviation_m"] >= r.deviation_m.max() - 1e-15
 
 
-def test_critical_points_optimum_against_mcc():
+def test_critical_points_optimum_against_mcc(horizontal_case):
     """From 50 mm on the paper's case: converges without wandering, feasible between the samples, and
     no heavier than MCC's optimum (computed here) by more than 0.5%."""
-    case = fa.load_case(CASE)
+    case = horizontal_case
     mcc = fa.run_problem(fa.build_problem(case, "mcc", recorder=None))
     cp = fa.run_problem(fa.build_problem(case, "critical-points", recorder=None))
     assert cp.success and mcc.success
