@@ -12,13 +12,16 @@ say) is not what the tests exercise.  ``test_case_loading.py`` checks this.
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+import tempfile
 import tomllib
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pytest
+from hypothesis.configuration import set_hypothesis_home_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"
@@ -33,6 +36,7 @@ READINGS = {
     "vertical": CASES / "two_link_deploy.toml",           # the default reading of the paper's example
     "horizontal": CASES / "two_link_deploy_horizontal.toml",
 }
+_HYPOTHESIS_HOME = pytest.StashKey[Path]()
 INITIAL_DIAMETER_MM = 50.0     # "The initial design is 50 mm for all design variables" (the paper, section 4)
 
 
@@ -65,6 +69,22 @@ def _paper_designs() -> dict[str, PaperDesign]:
     for label, (weight, diameters_mm, iterations) in PAPER_TABLE1.items():
         designs[label] = PaperDesign(label, _read_only(np.array(diameters_mm) * 1e-3), weight, iterations)
     return designs
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_configure(config):
+    """Hypothesis keeps its example database and caches in ``./.hypothesis``, the working directory (the
+    repository when the suite runs from its root); give it a temporary folder of the session instead
+    (it writes there while the test modules are collected, before any fixture runs)."""
+    config.stash[_HYPOTHESIS_HOME] = home = Path(tempfile.mkdtemp(prefix="om_flexarm-hypothesis-"))
+    set_hypothesis_home_dir(home)
+
+
+def pytest_unconfigure(config):
+    home = config.stash.get(_HYPOTHESIS_HOME, None)
+    if home is not None:
+        set_hypothesis_home_dir(None)
+        shutil.rmtree(home, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
