@@ -14,14 +14,17 @@ from om_flexarm.figures.filmstrip import animation_gif, snapshot_indices
 from om_flexarm.figures.margin_map import margins
 from om_flexarm.model.shapes import arm_shape, auto_scale
 
-ROOT = Path(__file__).resolve().parents[1]
-CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")
 D_MCC = [0.046444, 0.037669, 0.032495, 0.022944]
 
 
 @pytest.fixture(scope="module")
-def run():
-    case = fa.load_case(CASE)
+def case_file(horizontal_case_path):
+    return str(horizontal_case_path)
+
+
+@pytest.fixture(scope="module")
+def run(horizontal_case):
+    case = horizontal_case
     return case, ArmDynamics(case.arm(D_MCC)), fa.simulate(case, D_MCC)
 
 
@@ -63,20 +66,20 @@ def test_gif_has_the_frames(run, tmp_path):
         assert im.n_frames == 5
 
 
-def test_animate_command(tmp_path, capsys):
-    assert main(["animate", CASE, "--out-dir", str(tmp_path), "--scale", "20"]) == 0
+def test_animate_command(tmp_path, capsys, case_file):
+    assert main(["animate", case_file, "--out-dir", str(tmp_path), "--scale", "20"]) == 0
     written = capsys.readouterr().out.split()
     assert [Path(p).name for p in written] == ["filmstrip.png", "margin_map.png"]
     for p in written:
         with Image.open(p) as im:
             assert im.size[0] > 800 and im.size[1] > 400
-    assert main(["animate", CASE, "--diameters-mm", "50,50"]) == 2
+    assert main(["animate", case_file, "--diameters-mm", "50,50", "--out-dir", str(tmp_path / "none")]) == 2
     assert "expected 4 diameters" in capsys.readouterr().err
 
 
-def test_plot_of_an_interrupted_recording(tmp_path, capsys):
+def test_plot_of_an_interrupted_recording(tmp_path, capsys, horizontal_case):
     """A recording without its 'final' case (a killed run) still plots its last recorded design."""
-    case = fa.load_case(CASE)
+    case = horizontal_case
     path = tmp_path / "cut.sql"
     prob = fa.build_problem(case, "ks", ks_rho=10.0, recorder=path, maxiter=2)
     prob.run_driver()

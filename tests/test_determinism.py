@@ -1,14 +1,11 @@
 """Determinism: the same case gives bitwise the same numbers, within one process and across processes."""
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 
 import om_flexarm as fa
 
-ROOT = Path(__file__).resolve().parents[1]
-CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")
 DIGEST = """
 import hashlib, sys, numpy as np, om_flexarm as fa
 case = fa.load_case(sys.argv[1])
@@ -23,20 +20,20 @@ print(h.hexdigest())
 """
 
 
-def _digest():
-    run = subprocess.run([sys.executable, "-c", DIGEST, CASE], capture_output=True, text=True, cwd=ROOT)
+def _digest(case_path, cwd):
+    run = subprocess.run([sys.executable, "-c", DIGEST, str(case_path)], capture_output=True, text=True, cwd=cwd)
     assert run.returncode == 0, run.stderr
     return run.stdout.split()[-1]
 
 
-def test_same_numbers_within_one_process():
-    case = fa.load_case(CASE)
+def test_same_numbers_within_one_process(horizontal_case):
+    case = horizontal_case
     a, b = fa.simulate(case), fa.simulate(case)
     for name in ("theta_rad", "eta", "deviation_m", "stress_Pa", "torques_Nm", "end_effector_m"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
-def test_same_numbers_across_processes():
+def test_same_numbers_across_processes(horizontal_case_path, tmp_path):
     """A short optimisation too: its designs depend on every finite difference being reproducible."""
-    first, second = _digest(), _digest()
+    first, second = _digest(horizontal_case_path, tmp_path), _digest(horizontal_case_path, tmp_path)
     assert len(first) == 64 and first == second

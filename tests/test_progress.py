@@ -1,13 +1,11 @@
 """Progress lines: one per SLSQP iteration, naming the worst constraint; --quiet silences them."""
 import re
-from pathlib import Path
 
 import numpy as np
 
 from om_flexarm.cli import main
 from om_flexarm.problem.progress import constraint_name, worst_constraint
 
-CASE = str(Path(__file__).resolve().parents[1] / "cases" / "two_link_deploy_horizontal.toml")
 LINE = re.compile(r"^  iter +(\d+)  evals +(\d+)  weight +([\d.]+) N  worst g ([+-][\d.]+) \((.+)\) +([\d.]+) s$")
 
 
@@ -19,8 +17,9 @@ def test_worst_constraint_is_named():
     assert constraint_name("L2E2N1-top sigma<=+allow") == "stress L2E2N1-top +"
 
 
-def test_one_line_per_iteration_and_quiet(capsys):
-    assert main(["optimize", CASE, "--aggregation", "ks", "--rho", "10", "--maxiter", "4"]) == 1
+def test_one_line_per_iteration_and_quiet(capsys, horizontal_case_path):
+    case_file = str(horizontal_case_path)
+    assert main(["optimize", case_file, "--aggregation", "ks", "--rho", "10", "--maxiter", "4"]) == 1
     out = capsys.readouterr().out.splitlines()
     lines = [LINE.match(s) for s in out if s.startswith("  iter")]
     assert lines and all(lines)
@@ -31,6 +30,6 @@ def test_one_line_per_iteration_and_quiet(capsys):
     assert evals == sorted(evals) and evals[-1] >= len(lines)
     assert float(lines[0].group(3)) == 22.4671                # the 50 mm initial design
     assert lines[0].group(5) == "deviation at t = 0.4425 s"   # the deviation is the critical constraint
-    assert main(["optimize", CASE, "--aggregation", "ks", "--rho", "10", "--maxiter", "4", "--quiet"]) == 1
+    assert main(["optimize", case_file, "--aggregation", "ks", "--rho", "10", "--maxiter", "4", "--quiet"]) == 1
     quiet = capsys.readouterr().out
     assert "  iter " not in quiet and "Optimization FAILED" not in quiet and "weight" in quiet

@@ -5,8 +5,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
-
 import openmdao.api as om
 import pytest
 
@@ -14,14 +12,17 @@ import om_flexarm as fa
 from om_flexarm.cli import main
 from om_flexarm.problem.recording import RecorderExistsError
 
-ROOT = Path(__file__).resolve().parents[1]
-CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")
 
 
-def test_build_problem_refuses_an_existing_file(tmp_path):
+@pytest.fixture(scope="module")
+def case_file(horizontal_case_path):
+    return str(horizontal_case_path)
+
+
+def test_build_problem_refuses_an_existing_file(tmp_path, horizontal_case):
     path = tmp_path / "run.sql"
     path.write_bytes(b"precious")
-    case = fa.load_case(CASE)
+    case = horizontal_case
     with pytest.raises(RecorderExistsError, match="run.sql: the recording file exists"):
         fa.build_problem(case, recorder=path)
     assert path.read_bytes() == b"precious"
@@ -31,10 +32,10 @@ def test_build_problem_refuses_an_existing_file(tmp_path):
     assert om.CaseReader(str(path)).list_cases("driver", out_stream=None) == []
 
 
-def test_command_line_refuses_with_one_line_and_overwrites_when_asked(tmp_path, capsys):
+def test_command_line_refuses_with_one_line_and_overwrites_when_asked(tmp_path, capsys, case_file):
     path = tmp_path / "run.sql"
     path.write_bytes(b"precious")
-    argv = ["optimize", CASE, "--record", str(path), "--maxiter", "1", "--quiet"]
+    argv = ["optimize", case_file, "--record", str(path), "--maxiter", "1", "--quiet"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert "run.sql: the recording file exists" in err and "--overwrite" in err and "\n" not in err
@@ -43,10 +44,10 @@ def test_command_line_refuses_with_one_line_and_overwrites_when_asked(tmp_path, 
     assert om.CaseReader(str(path)).list_cases("driver", recurse=False, out_stream=None)
 
 
-def test_killed_run_keeps_every_finished_iteration(tmp_path):
+def test_killed_run_keeps_every_finished_iteration(tmp_path, case_file):
     """SIGKILL a real `om-flexarm optimize` after a few iterations; the file reads back with every case."""
     path = tmp_path / "killed.sql"
-    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm.cli", "optimize", CASE, "--record", str(path)],
+    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm.cli", "optimize", case_file, "--record", str(path)],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=tmp_path)
     evals, deadline = 0, time.monotonic() + 120
     try:
