@@ -73,13 +73,13 @@ sys.meta_path.insert(0, Block())
 """
 
 
-def test_core_case_and_constraints_import_without_openmdao_and_matplotlib():
+def test_core_case_and_constraints_import_without_openmdao_and_matplotlib(paper_case_path, tmp_path):
     code = BLOCKER + f"""
 sys.path.insert(0, {str(PACKAGE.parent)!r})
 import numpy as np
 import om_flexarm as fa
 import om_flexarm.model, om_flexarm.case, om_flexarm.constraints, om_flexarm.model.fem
-case = fa.load_case({str(PACKAGE.parent / "cases" / "two_link_deploy.toml")!r}, ["simulation.n_time_points=21"])
+case = fa.load_case({str(paper_case_path)!r}, ["simulation.n_time_points=21"])
 r = fa.simulate(case)
 g = om_flexarm.constraints.constraint_histories(r.stress_Pa, r.deviation_m, 75e6, 1e-3)
 print(g.shape, "openmdao" in sys.modules, "matplotlib" in sys.modules)
@@ -88,7 +88,7 @@ try:
 except ImportError as exc:
     print("lazy:", exc)
 """
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     lines = run.stdout.splitlines()
     assert lines[0] == "(33, 21) False False"

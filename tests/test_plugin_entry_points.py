@@ -21,9 +21,9 @@ def test_entry_points_load_the_public_components():
         assert all(issubclass(c, base) for c in loaded)
 
 
-def test_openmdao_list_installed_lists_them():
+def test_openmdao_list_installed_lists_them(tmp_path):
     run = subprocess.run([sys.executable, "-m", "openmdao", "list_installed", "component", "group", "-i",
-                          "om_flexarm"], capture_output=True, text=True, timeout=120)
+                          "om_flexarm"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     for classes in EXPECTED.values():
         for name in classes:
