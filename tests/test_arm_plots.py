@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 import om_flexarm as fa
-from om_flexarm.constraints import constraint_histories, mcc
+from om_flexarm.constraints import mcc
 from om_flexarm.cli import main
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.figures.filmstrip import animation_gif, snapshot_indices
@@ -52,8 +52,11 @@ def test_margin_rows_and_mcc_points(run):
     m, g = margins(r.stress_Pa, r.deviation_m, c.allowable_stress_Pa, c.max_deviation_m)
     assert m.shape == (r.stress_Pa.shape[1] + 1, len(r.t_s))
     np.testing.assert_allclose(m[:-1], 1 - np.abs(r.stress_Pa.T) / c.allowable_stress_Pa)
-    np.testing.assert_allclose(g, constraint_histories(r.stress_Pa, r.deviation_m, c.allowable_stress_Pa,
-                                                       c.max_deviation_m))
+    np.testing.assert_allclose(m[-1], 1 - r.deviation_m / c.max_deviation_m)
+    # g from the definitions (margins() calls constraint_histories(), so comparing the two could not fail):
+    # upper stress limits, lower stress limits, deviation
+    sigma = r.stress_Pa.T / c.allowable_stress_Pa
+    np.testing.assert_allclose(g, np.vstack([1 - sigma, 1 + sigma, 1 - r.deviation_m / c.max_deviation_m]))
     value, index = mcc(g)
     assert np.argmin(value) == g.shape[0] - 1                   # the deviation is the active constraint
     assert r.t_s[index[-1]] == pytest.approx(r.time_of_max_deviation_s)

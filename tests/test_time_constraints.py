@@ -148,6 +148,7 @@ def test_totals_of_the_new_options_at_the_initial_design(aggregation, horizontal
         # compare the slots whose value is below 0.5 (the deviation's most critical peaks)
         if aggregation == "critical-points":
             keep = prob.get_val("aggregate.g_cp").ravel() < 0.5
+            assert keep.any()             # else the comparison below would be empty and could not fail
             J, F = J[keep], F[keep]
         np.testing.assert_allclose(J, F, atol=1e-5, rtol=1e-3)
 
