@@ -44,13 +44,14 @@ class PaperDesign(NamedTuple):
     """A design of the paper: the 50 mm start or a row of Table 1 (weight and iterations as published)."""
 
     label: str
-    diameters_m: np.ndarray          # D11, D12, D21, D22, read-only
+    diameters_mm: np.ndarray         # D11, D12, D21, D22 as published, read-only
     weight_N: float | None           # None for the start (the paper gives no weight for it)
     iterations: int | None
 
     @property
-    def diameters_mm(self) -> np.ndarray:
-        return self.diameters_m * 1e3
+    def diameters_m(self) -> np.ndarray:
+        """The diameters in m (read-only), as the case and the model take them."""
+        return _read_only(self.diameters_mm * 1e-3)
 
     @property
     def diameters_mm_arg(self) -> str:
@@ -65,9 +66,9 @@ def _read_only(values) -> np.ndarray:
 
 
 def _paper_designs() -> dict[str, PaperDesign]:
-    designs = {"initial": PaperDesign("initial", _read_only(np.full(4, INITIAL_DIAMETER_MM) * 1e-3), None, None)}
+    designs = {"initial": PaperDesign("initial", _read_only(np.full(4, INITIAL_DIAMETER_MM)), None, None)}
     for label, (weight, diameters_mm, iterations) in PAPER_TABLE1.items():
-        designs[label] = PaperDesign(label, _read_only(np.array(diameters_mm) * 1e-3), weight, iterations)
+        designs[label] = PaperDesign(label, _read_only(diameters_mm), weight, iterations)
     return designs
 
 
