@@ -47,8 +47,10 @@ def test_command_line_refuses_with_one_line_and_overwrites_when_asked(tmp_path, 
 def test_killed_run_keeps_every_finished_iteration(tmp_path, case_file):
     """SIGKILL a real `om-flexarm optimize` after a few iterations; the file reads back with every case."""
     path = tmp_path / "killed.sql"
+    # TMPDIR: the killed process cannot remove its temporary folder; it is left in tmp_path, not in /tmp
     proc = subprocess.Popen([sys.executable, "-m", "om_flexarm.cli", "optimize", case_file, "--record", str(path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=tmp_path)
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=tmp_path,
+                            env=dict(os.environ, TMPDIR=str(tmp_path)))
     evals, deadline = 0, time.monotonic() + 120
     try:
         for line in proc.stdout:
