@@ -20,12 +20,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
+from ..integration import rk4_fixed
+from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
 from .arm import Arm
 from .dynamics import SpatialDynamics
@@ -68,60 +69,6 @@ class SimulationOptions:
             raise ValueError(f"simulation.max_step_s: expected > 0, got {self.max_step_s!r}")
         if int(self.n_time_points) != self.n_time_points or self.n_time_points < 2:
             raise ValueError(f"simulation.n_time_points: expected an integer >= 2, got {self.n_time_points!r}")
-
-
-@dataclass(frozen=True)
-class JointFunctions:
-    """Joint motion given by callables of time (each returns (n_joints,) or (len(t), n_joints))."""
-
-    theta: Callable
-    theta_dot: Callable
-    theta_ddot: Callable
-    duration_s: float
-
-    def joint_motion(self, t):
-        return (np.asarray(self.theta(t), dtype=float), np.asarray(self.theta_dot(t), dtype=float),
-                np.asarray(self.theta_ddot(t), dtype=float))
-
-
-@dataclass(frozen=True)
-class JointCycloidal:
-    """Every joint moves from its initial to its final angle (rad) on the cycloidal profile
-    ``s = t/T - sin(2 pi t/T) / (2 pi)`` (the paper's time law), then holds."""
-
-    initial_rad: tuple
-    final_rad: tuple
-    duration_s: float
-
-    def joint_motion(self, t):
-        t = np.asarray(t, dtype=float)
-        tau = np.clip(t / self.duration_s, 0.0, 1.0)[..., None]
-        moving = ((t >= 0.0) & (t <= self.duration_s))[..., None]
-        two_pi = 2.0 * np.pi
-        s = tau - np.sin(two_pi * tau) / two_pi
-        sd = np.where(moving, (1.0 - np.cos(two_pi * tau)) / self.duration_s, 0.0)
-        sdd = np.where(moving, two_pi * np.sin(two_pi * tau) / self.duration_s**2, 0.0)
-        th0 = np.asarray(self.initial_rad, dtype=float)
-        dth = np.asarray(self.final_rad, dtype=float) - th0
-        return th0 + s * dth, sd * dth, sdd * dth
-
-
-def rk4_fixed(fun, t_grid, x0, steps_per_interval):
-    """Classical RK4 with ``steps_per_interval`` equal steps between consecutive output times."""
-    out = np.empty((len(t_grid), len(x0)))
-    out[0] = x = np.asarray(x0, dtype=float)
-    for i in range(1, len(t_grid)):
-        t0 = t_grid[i - 1]
-        h = (t_grid[i] - t0) / steps_per_interval
-        for j in range(steps_per_interval):
-            t = t0 + j * h
-            k1 = fun(t, x)
-            k2 = fun(t + 0.5 * h, x + 0.5 * h * k1)
-            k3 = fun(t + 0.5 * h, x + 0.5 * h * k2)
-            k4 = fun(t + h, x + h * k3)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        out[i] = x
-    return out
 
 
 def highest_frequency(dyn: SpatialDynamics, motion) -> float:
