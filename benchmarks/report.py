@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +26,16 @@ def verdict(value, target, unit_fmt):
     return f"**missed by {value / target:.2f}x** ({unit_fmt(value)} > {unit_fmt(target)})"
 
 
+def _relative_profile(text: str) -> str:
+    """A profile excerpt without the machine's absolute paths (pyinstrument's 'Profile at /abs/path:line')."""
+    return re.sub(r"(Profile at )\S*/(benchmarks/)", r"\1\2", text)
+
+
 def plots(res):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     FIG.mkdir(parents=True, exist_ok=True)
     sc = res.get("scaling", {})
     made = []
@@ -38,10 +45,12 @@ def plots(res):
         fig, ax = plt.subplots(figsize=(5, 3.5))
         ax.plot(x, [r["median_s"] * 1e3 for r in rows], "o-", label="wall (median)")
         ax.plot(x, [r["cpu_median_s"] * 1e3 for r in rows], "s--", label="process CPU (median)")
-        ax.axhline(1.3 * rows[0]["median_s"] * 1e3, color="gray", ls=":", label="1.3 x (2 elements)")
         ax.set_xscale("log", base=2)
+        ax.set_xticks(x)
+        ax.set_xticklabels([str(v) for v in x])
+        ax.minorticks_off()
         ax.set_xlabel("finite elements per link (3 modes per link)")
-        ax.set_ylabel("one simulation [ms]")
+        ax.set_ylabel("one simulation (ms)")
         ax.set_ylim(bottom=0)
         ax.legend()
         ax.set_title("Cost vs elements per link")
@@ -58,16 +67,19 @@ def plots(res):
         axs[0].loglog(x, y1 * 1e3, "o-", label=f"measured (slope {sc['modes_exponent_per_simulation']:.2f})")
         axs[0].loglog(x, y1[0] * 1e3 * (x / x[0])**2, ":", color="gray", label="quadratic")
         axs[0].set_xlabel("modes per link (8 elements, step at the rk4 bound)")
-        axs[0].set_ylabel("one simulation [ms]")
+        axs[0].set_ylabel("one simulation (ms)")
         axs[0].legend()
         axs[1].loglog(x, y2, "o-", label=f"measured (slope {sc['modes_exponent_per_rhs']:.2f})")
         axs[1].loglog(x, y2[0] * (x / x[0])**2, ":", color="gray", label="quadratic")
         axs[1].set_xlabel("modes per link")
-        axs[1].set_ylabel("per RHS evaluation [us]")
+        axs[1].set_ylabel("per RHS evaluation (µs)")
         axs[1].legend()
         for a in axs:
             a.set_xticks(x)
             a.set_xticklabels([str(int(v)) for v in x])
+            a.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+            a.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            a.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         fig.suptitle("Cost vs modes per link")
         fig.tight_layout()
         fig.savefig(FIG / "perf_modes.png", dpi=120)
@@ -78,13 +90,13 @@ def plots(res):
         rows = sc["links"]
         axs[0].plot([r["n_links"] for r in rows], [r["per_rhs_s"] * 1e6 for r in rows], "o-")
         axs[0].set_xlabel("links (2 elements, 3 modes each)")
-        axs[0].set_ylabel("per RHS evaluation [us]")
+        axs[0].set_ylabel("per RHS evaluation (µs)")
         axs[0].set_xticks([r["n_links"] for r in rows])
         axs[0].set_ylim(bottom=0)
         rows = sc["n_time_points"]
         axs[1].semilogx([r["n_time_points"] for r in rows], [r["median_s"] * 1e3 for r in rows], "o-")
         axs[1].set_xlabel("output points N_t")
-        axs[1].set_ylabel("one simulation [ms]")
+        axs[1].set_ylabel("one simulation (ms)")
         axs[1].set_ylim(bottom=0)
         fig.suptitle("Cost vs links and vs output points")
         fig.tight_layout()
@@ -247,14 +259,14 @@ def write(res):
           "under the profiler); full tree in `benchmarks/profile_compiled.txt`:")
         w("")
         w("```")
-        w(pr["compiled"]["top"])
+        w(_relative_profile(pr["compiled"]["top"]))
         w("```")
         w("")
         w(f"Numpy reference path, one simulation ({pr['numpy']['wall_per_sim_s']:.1f} s wall, "
           f"{pr['numpy']['cpu_per_sim_s']:.1f} s CPU); full tree in `benchmarks/profile_numpy.txt`:")
         w("")
         w("```")
-        w(pr["numpy"]["top"])
+        w(_relative_profile(pr["numpy"]["top"]))
         w("```")
         w("")
         notes = HERE / "profile_notes.md"
