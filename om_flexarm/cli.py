@@ -131,7 +131,7 @@ def _add_arm_figure_arguments(p):
     p.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
     p.add_argument("--scale", type=float, default=None,
                    help="magnification of the elastic deformation (default: a round number showing the largest "
-                        "deflection as 5%% of the reach)")
+                        "deflection as 15%% of the reach)")
 
 
 def _add_optimizer_arguments(p):

@@ -6,7 +6,8 @@
 * :func:`animation_gif`: the same picture frame by frame, saved with matplotlib's PillowWriter.
 
 Both take a :class:`~om_flexarm.recovery.Response` and the :class:`~om_flexarm.dynamics.ArmDynamics` of its
-design (:mod:`om_flexarm.arm_plots` makes them for a recording file).  Matplotlib runs headless (Agg).
+design (:mod:`om_flexarm.figures.arm_figures` makes them for a recording file).  The magnification, unless
+given, is chosen from the deformation (:func:`magnification`: the largest deflection shown as 15 % of the reach).
 """
 from __future__ import annotations
 
@@ -53,18 +54,29 @@ def _draw(ax, dyn, response, n, scale, color="C0", rigid=True, lw=2.5):
     ax.plot(*joints[-1], "s", color=color, ms=5, zorder=4)
 
 
+DEFORMATION_FRACTION = 0.15   # the automatic magnification shows the largest deflection as 15 % of the reach
+
+
+def magnification(dyn: ArmDynamics, response, scale: float | None = None) -> float:
+    """``scale``, or a round magnification (1, 2, 5 x 10^k) chosen from the response's largest deflection."""
+    if scale is not None:
+        return float(scale)
+    return auto_scale(dyn, response.theta_rad, response.eta, fraction=DEFORMATION_FRACTION)
+
+
 def filmstrip(dyn: ArmDynamics, response, out_path, scale: float | None = None, n_snapshots: int = 7,
               title: str = "") -> Path:
     """PNG filmstrip of ``response`` (see the module docstring); ``scale=None`` picks a round one."""
-    if scale is None:
-        scale = auto_scale(dyn, response.theta_rad, response.eta)
+    scale = magnification(dyn, response, scale)
     idx = snapshot_indices(response, n_snapshots)
     xlim, ylim = _limits(dyn, response, scale)
     n_panels = len(idx) + 1
     cols = min(4, n_panels)
     rows = int(np.ceil(n_panels / cols))
-    fig = new_figure((3.3 * cols, 3.3 * rows + 0.5))
-    axes = fig.subplots(rows, cols, squeeze=False)
+    panel_w = 3.2
+    panel_h = panel_w * (ylim[1] - ylim[0]) / (xlim[1] - xlim[0]) + 0.1       # and the title of each panel
+    fig = new_figure((panel_w * cols + 0.4, panel_h * rows + 0.8), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True)
     path = response.rigid_end_effector_m
     worst = int(np.argmax(response.deviation_m))
     cmap = matplotlib.colormaps["viridis"]
@@ -88,11 +100,12 @@ def filmstrip(dyn: ArmDynamics, response, out_path, scale: float | None = None, 
             for j, n in enumerate(idx):
                 _draw(ax, dyn, response, n, scale, color=cmap(j / max(1, len(idx) - 1)), rigid=False, lw=1.8)
             ax.set_title("all snapshots (colour: time)", fontsize=8)
-    fig.suptitle((title + ": " if title else "") + f"deformation magnified x{scale:g}; grey dashed: rigid arm, "
+    for ax in axes[-1]:
+        ax.set_xlabel("x (m)", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y (m)", fontsize=8)
+    fig.suptitle((title + "\n" if title else "") + f"deformation magnified x{scale:g}; grey dashed: rigid arm, "
                  "red: rigid end-effector path", fontsize=9)
-    fig.supxlabel("x (m)", fontsize=8)
-    fig.supylabel("y (m)", fontsize=8)
-    fig.tight_layout()
     fig.savefig(out_path, dpi=110)
     return Path(out_path)
 
@@ -101,8 +114,7 @@ def animation_gif(dyn: ArmDynamics, response, out_path, scale: float | None = No
                   fps: int = 12, title: str = "", dpi: int = 80) -> Path:
     """GIF animation of ``response`` (``frames`` instants evenly spaced), written with PillowWriter."""
     from matplotlib.animation import FuncAnimation, PillowWriter
-    if scale is None:
-        scale = auto_scale(dyn, response.theta_rad, response.eta)
+    scale = magnification(dyn, response, scale)
     idx = np.unique(np.round(np.linspace(0, len(response.t_s) - 1, frames)).astype(int))
     xlim, ylim = _limits(dyn, response, scale)
     fig = new_figure((4.8, 4.8))

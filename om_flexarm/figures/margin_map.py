@@ -29,44 +29,65 @@ def margins(stress_Pa, deviation_m, allowable_stress_Pa, max_deviation_m):
     return np.vstack([np.minimum(g[:n_s], g[n_s:2 * n_s]), g[-1:]]), g
 
 
+def deviation_peaks(deviation_m, fraction: float = 0.9) -> np.ndarray:
+    """Indices of the local maxima of the deviation history within ``fraction`` of its largest value
+    (the peaks that can become critical; tied peaks at an optimum are why plain MCC stalls)."""
+    d = np.asarray(deviation_m, dtype=float)
+    if d.size < 3:
+        return np.array([int(np.argmax(d))]) if d.size else np.zeros(0, dtype=int)
+    inner = np.flatnonzero((d[1:-1] >= d[:-2]) & (d[1:-1] > d[2:])) + 1
+    ends = [i for i, ok in ((0, d[0] > d[1]), (d.size - 1, d[-1] > d[-2])) if ok]
+    peaks = np.sort(np.concatenate([inner, np.asarray(ends, dtype=int)]))
+    return peaks[d[peaks] >= fraction * d.max()] if peaks.size else np.array([int(np.argmax(d))])
+
+
 def margin_map(t_s, stress_Pa, deviation_m, stress_labels, allowable_stress_Pa, max_deviation_m, out_path,
                title: str = "") -> Path:
     """PNG of the margin map (see the module docstring)."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.lines import Line2D
     t = np.asarray(t_s, dtype=float)
     m, g = margins(stress_Pa, deviation_m, allowable_stress_Pa, max_deviation_m)
     n_s = len(stress_labels)
     value, index = mcc(g)
-    from matplotlib.colors import LogNorm
-    cmap = matplotlib.colormaps["RdYlGn_r"].copy()
-    cmap.set_over("magenta")
-    cmap.set_under(cmap(0.0))
-    fig = new_figure((9.5, 0.28 * (n_s + 1) + 2.2))
+    base = matplotlib.colormaps["RdYlGn_r"]
+    cmap = base.with_extremes(over="magenta", under=base(0.0))
+    fig = new_figure((9.5, 0.28 * (n_s + 1) + 2.6), layout="constrained")
     ax = fig.subplots()
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     utilisation = np.maximum(1.0 - m, 1e-300)
     im = ax.imshow(utilisation, aspect="auto", cmap=cmap, norm=LogNorm(vmin=0.01, vmax=1.0), interpolation="nearest",
                    extent=(t[0] - dt / 2, t[-1] + dt / 2, n_s + 0.5, -0.5))
+    # room on both sides so that markers at t = 0 and t = T are drawn whole
+    pad = 0.015 * (t[-1] - t[0]) if len(t) > 1 else 0.5
+    ax.set_xlim(t[0] - dt / 2 - pad, t[-1] + dt / 2 + pad)
     rows = np.concatenate([np.arange(n_s), np.arange(n_s), [n_s]])
-    kinds = ["^"] * n_s + ["v"] * n_s + ["o"]
-    for j in range(g.shape[0]):
-        ax.plot(t[index[j]], rows[j], kinds[j], ms=5, mfc="none" if j < 2 * n_s else "k", mec="k", mew=0.9)
+    for j in range(2 * n_s):
+        ax.plot(t[index[j]], rows[j], "^" if j < n_s else "v", ms=5.5, mfc="white", mec="k", mew=0.9, zorder=4)
+    # the deviation row: every peak within 90 % of the largest (white circles), the one MCC picks filled
+    peaks = deviation_peaks(deviation_m)
+    ax.plot(t[peaks], np.full(len(peaks), n_s), "o", ms=8, mfc="white", mec="k", mew=1.2, zorder=4)
+    ax.plot(t[index[-1]], n_s, "o", ms=8, mfc="k", mec="white", mew=1.2, zorder=5)
     j = int(np.argmin(value))
-    ax.plot(t[index[j]], rows[j], "*", ms=16, mfc="yellow", mec="k", zorder=5)
-    late = t[index[j]] > 0.6 * t[-1]
-    ax.annotate(f"most critical: {'deviation' if j == 2 * n_s else stress_labels[rows[j]]}, "
-                f"g = {value[j]:+.4f} at t = {t[index[j]]:.4f} s", (t[index[j]], rows[j]),
-                xytext=(-12 if late else 12, 12 if rows[j] > 0 else -14), textcoords="offset points", fontsize=8,
-                ha="right" if late else "left", va="bottom" if rows[j] > 0 else "top",
-                bbox=dict(boxstyle="round,pad=0.2", fc="white", alpha=0.85))
+    ax.plot(t[index[j]], rows[j], "*", ms=18, mfc="none", mec="yellow", mew=1.6, zorder=6)
+    ax.plot(t[index[j]], rows[j], "*", ms=18, mfc="none", mec="k", mew=0.6, zorder=7)
     ax.set_yticks(np.arange(n_s + 1))
     ax.set_yticklabels(list(stress_labels) + ["deviation"], fontsize=7)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("stress point (link, element, node, fibre)")
+    ax.set_ylabel("stress point (link, element, node, fibre)", fontsize=8)
     bar = fig.colorbar(im, ax=ax, extend="both", pad=0.01)
-    bar.set_label("utilisation 1 - g: |stress|/allowable, deviation/allowable", fontsize=8)
-    ax.set_title((title + ": " if title else "") + "utilisation 1 - g over time; MCC critical points: "
-                 "^ tension, v compression, o deviation, * active", fontsize=9)
-    fig.tight_layout()
+    bar.set_label("utilisation 1 - g = |stress|/allowable or deviation/allowable\n(magenta: over the limit)",
+                  fontsize=7)
+    handles = [Line2D([], [], ls="", marker="^", mfc="white", mec="k", label="MCC instant, tension limit"),
+               Line2D([], [], ls="", marker="v", mfc="white", mec="k", label="MCC instant, compression limit"),
+               Line2D([], [], ls="", marker="o", ms=7, mfc="white", mec="k", label="deviation peak (>= 90 % of max)"),
+               Line2D([], [], ls="", marker="o", ms=7, mfc="k", mec="k", label="MCC instant, deviation"),
+               Line2D([], [], ls="", marker="*", ms=12, mfc="none", mec="k", label="most critical (active)")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=7, frameon=False)
+    active = "deviation" if j == 2 * n_s else f"stress {stress_labels[rows[j]]}"
+    heading = f"{title}\n" if title else ""
+    ax.set_title(f"{heading}utilisation 1 - g over time; most critical: {active}, g = {value[j]:+.4f} "
+                 f"at t = {t[index[j]]:.4f} s", fontsize=9, wrap=True)
     fig.savefig(out_path, dpi=120)
     return Path(out_path)
 

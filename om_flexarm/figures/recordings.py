@@ -1,13 +1,16 @@
 """The one reader of recording files (.sql) for every figure and report.
 
 A recording written by :func:`om_flexarm.build_problem` / :func:`om_flexarm.run_problem` holds one run:
-driver cases (one per driver model evaluation, in order; SLSQP iterations and line-search trials alike)
-and the problem case ``'final'`` with the full histories of the optimum.  :func:`read_run` returns them as
+driver cases (one per driver model evaluation, in order; SLSQP iterations and line-search trials alike,
+told apart by the derivatives recorded at the iterations) and the problem case ``'final'`` with the full
+histories of the optimum and, in its ``success`` field, whether the run converged.  :func:`read_run` returns them as
 plain arrays; :func:`recorded_design` the design to re-simulate (the final one, or the last recorded
 design of an interrupted run).
 """
 from __future__ import annotations
 
+import contextlib
+import sqlite3
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +80,7 @@ def read_run(path, label: str | None = None) -> dict:
            "diameters_mm": series("design.D", "mm") if driver else np.zeros((0, case.n_design_variables)),
            "max_deviation_m": series("recovery.max_deviation", "m")[:, 0] if driver else np.zeros(0),
            "max_abs_stress_Pa": series("recovery.max_abs_stress", "Pa")[:, 0] if driver else np.zeros(0)}
-    run["iteration"] = _iterates(reader, driver)
+    run["iteration"] = _iterates(path, driver)
     problem = reader.list_cases("problem", out_stream=None)
     if problem:
         final = reader.get_case(problem[-1])
@@ -86,29 +89,46 @@ def read_run(path, label: str | None = None) -> dict:
         run["stress_Pa"] = final.get_val("recovery.stress", units="Pa")
         run["final_weight_N"] = float(final.get_val("geometry.weight", units="N")[0])
         run["final_diameters_mm"] = final.get_val("design.D", units="mm")
+        run["converged"] = final_converged(final)
     return run
 
 
-def _iterates(reader, driver) -> np.ndarray:
-    """True for the driver cases at which the driver computed derivatives (SLSQP's iterates)."""
+def _iterates(path, driver) -> np.ndarray:
+    """True for the driver cases at which the driver computed derivatives (SLSQP's iterates; the others
+    are line-search trials); all True when the recording holds no derivatives.
+
+    The derivative records are matched by their ``counter``: OpenMDAO stores them under the counter of the
+    driver case they were computed at, while their ``iteration_coordinate`` already names the next case
+    (the driver counts the evaluation before the gradient is computed), so ``Case.derivatives`` of a
+    driver case is not the way to find them.
+    """
     try:
-        with_derivs = {c.name for c in driver if c.derivatives is not None}
-    except Exception:
-        with_derivs = set()
-    if not with_derivs:
+        with contextlib.closing(sqlite3.connect(f"file:{Path(path).resolve()}?mode=ro", uri=True)) as con:
+            counters = {int(row[0]) for row in con.execute("SELECT counter FROM driver_derivatives")}
+    except sqlite3.Error:
+        counters = set()
+    if not counters:
         return np.ones(len(driver), dtype=bool)
-    return np.array([c.name in with_derivs for c in driver], dtype=bool)
+    return np.array([int(c.counter) in counters for c in driver], dtype=bool)
 
 
 def recorded_design(path):
-    """(case, diameters (m), description) of the final design in a recording file, else its last driver
-    case (an interrupted run)."""
+    """(case, diameters (m), description) of the final design in a recording file ('optimum' when the run
+    converged, 'final design, not converged' when not), else its last driver case (an interrupted run)."""
     case = recorded_case(path)[0]
     reader = _reader(path)
     problem = reader.list_cases("problem", out_stream=None)
     if problem:
-        return case, reader.get_case(problem[-1]).get_val("design.D", units="m"), "final design"
+        final = reader.get_case(problem[-1])
+        what = "optimum" if final_converged(final) else "final design, not converged"
+        return case, final.get_val("design.D", units="m"), what
     driver = reader.list_cases("driver", recurse=False, out_stream=None)
     if not driver:
         raise RecordingError(f"{path}: no design recorded yet (the run stopped before its first evaluation)")
     return case, reader.get_case(driver[-1]).get_val("design.D", units="m"), "last recorded design (interrupted run)"
+
+
+def final_converged(final) -> bool:
+    """Whether the run of a recorded final case converged (:func:`om_flexarm.run_problem` records it in the
+    case's ``success`` field)."""
+    return bool(getattr(final, "success", 1))

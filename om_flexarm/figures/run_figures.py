@@ -1,6 +1,7 @@
 """Figures of recorded runs (read by :mod:`om_flexarm.figures.recordings`): the paper's Figs 2-4 for any case.
 
-* :func:`design_history` (Fig. 2): weight and diameters over the driver cases of each run;
+* :func:`design_history` (Fig. 2): weight and diameters over the SLSQP iterations of each run (the
+  line-search trials omitted);
 * :func:`stress_histories` (Fig. 3): the stress at one stress point over time, each optimum (the Table 1
   report passes the paper's point, the top of the middle of link 2; by default the most stressed point);
 * :func:`deviation_histories` (Fig. 4): end-effector deviation over time, each optimum.
@@ -15,61 +16,81 @@ from .recordings import read_run, recorded_case
 from .style import new_figure, save
 
 
+MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
+LINESTYLES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1))]
+
+
+def iterate_history(run):
+    """(iteration numbers, weight_N, diameters_mm) of a run's SLSQP iterates, line-search trials omitted, and
+    restarts that only re-evaluate the previous iterate skipped (ks-adaptive)."""
+    keep = np.asarray(run["iteration"], dtype=bool).copy()
+    d = run["diameters_mm"]
+    for i in range(1, len(keep)):
+        if keep[i] and np.array_equal(d[i], d[i - 1]) and keep[:i].any() and \
+                np.array_equal(d[i], d[np.flatnonzero(keep[:i])[-1]]):
+            keep[i] = False
+    w, d = run["weight_N"][keep], d[keep]
+    return np.arange(len(w)), w, d
+
+
 def design_history(runs, out_path, design_labels=("D11", "D12", "D21", "D22")):
-    fig = new_figure((11, 4.2))
+    from matplotlib.lines import Line2D
+    fig = new_figure((11, 4.8), layout="constrained")
     axes = fig.subplots(1, 2)
-    for run in runs:
-        it = np.arange(len(run["weight_N"]))
-        axes[0].plot(it, run["weight_N"], marker=".", label=run["label"])
-    axes[0].set_xlabel("driver evaluation")
-    axes[0].set_ylabel("weight (N)")
-    axes[0].set_title("Design history: weight")
-    axes[0].grid(True, alpha=0.3)
-    axes[0].legend()
-    styles = ["-", "--", ":", "-."]
     for k, run in enumerate(runs):
-        d = run["diameters_mm"]
+        it, w, d = iterate_history(run)
+        style = dict(color=f"C{k}", marker=MARKERS[k % len(MARKERS)], ms=3.5, lw=1.3, markevery=max(1, len(it) // 15))
+        axes[0].plot(it, w, label=run["label"] + ("" if run.get("converged", True) else " (not converged)"),
+                     **style)
         for j in range(d.shape[1]):
-            axes[1].plot(np.arange(len(d)), d[:, j], styles[j % 4], color=f"C{k}",
-                         label=f"{run['label']} {design_labels[j] if j < len(design_labels) else j}")
-    axes[1].set_xlabel("driver evaluation")
-    axes[1].set_ylabel("outer diameter (mm)")
+            axes[1].plot(it, d[:, j], ls=LINESTYLES[j % len(LINESTYLES)], **style)
+    for ax, what in zip(axes, ("weight (N)", "outer diameter (mm)")):
+        ax.set_xlabel("SLSQP iteration (line-search trials omitted)")
+        ax.set_ylabel(what)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("Design history: weight")
     axes[1].set_title("Design history: diameters")
-    axes[1].grid(True, alpha=0.3)
-    axes[1].legend(fontsize=6, ncol=2)
-    return save(fig, out_path)
+    n = max((d.shape[1] for d in (r["diameters_mm"] for r in runs)), default=0)
+    styles = [Line2D([], [], color="k", ls=LINESTYLES[j % len(LINESTYLES)],
+                     label=design_labels[j] if j < len(design_labels) else f"D{j}") for j in range(n)]
+    fig.legend(handles=axes[0].get_legend_handles_labels()[0], loc="outside lower left", ncol=min(5, len(runs)),
+               fontsize=8, title="run (colour, marker)", title_fontsize=8)
+    fig.legend(handles=styles, loc="outside lower right", ncol=len(styles), fontsize=8,
+               title="diameter (line style)", title_fontsize=8)
+    return save(fig, out_path, tight=False)
+
+
+def _time_plot(runs, out_path, title, ylabel, values, reference=None):
+    """One curve per run with a final case (``values(run)`` over ``run['t_s']``); curves that lie on top of
+    each other stay distinguishable by line style and marker; the legend sits below the axes."""
+    fig = new_figure((6.8, 4.8), layout="constrained")
+    ax = fig.subplots()
+    for k, run in enumerate(runs):
+        if "t_s" in run:
+            t = run["t_s"]
+            ax.plot(t, values(run), color=f"C{k}", ls=LINESTYLES[k % len(LINESTYLES)], lw=1.4,
+                    marker=MARKERS[k % len(MARKERS)], ms=4, markevery=(k * 3 % 20 + 3, 25), label=run["label"])
+    if reference is not None:
+        ax.axhline(reference[0], color="k", lw=0.8, ls="--", label=reference[1])
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(6, len(handles)), fontsize=8)
+    return save(fig, out_path, tight=False)
 
 
 def stress_histories(runs, out_path, labels, point: str):
     j = list(labels).index(point)
-    fig = new_figure((6.5, 4.2))
-    ax = fig.subplots()
-    for run in runs:
-        if "t_s" in run:
-            ax.plot(run["t_s"], run["stress_Pa"][:, j] / 1e6, label=run["label"])
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("stress (MPa)")
-    return _time_axes_done(fig, ax, f"Stress at {point}", out_path)
-
-
-def _time_axes_done(fig, ax, title, out_path):
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    return save(fig, out_path)
+    return _time_plot(runs, out_path, f"Stress at {point}", "stress (MPa)", lambda run: run["stress_Pa"][:, j] / 1e6)
 
 
 def deviation_histories(runs, out_path, max_deviation_m=None):
-    fig = new_figure((6.5, 4.2))
-    ax = fig.subplots()
-    for run in runs:
-        if "t_s" in run:
-            ax.plot(run["t_s"], run["deviation_m"] * 1e3, label=run["label"])
-    if max_deviation_m is not None:
-        ax.axhline(max_deviation_m * 1e3, color="k", lw=0.8, ls="--", label="allowable")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("end-effector deviation (mm)")
-    return _time_axes_done(fig, ax, "End-effector deviation", out_path)
+    ref = None if max_deviation_m is None else (max_deviation_m * 1e3, "allowable")
+    return _time_plot(runs, out_path, "End-effector deviation", "end-effector deviation (mm)",
+                      lambda run: run["deviation_m"] * 1e3, ref)
 
 
 def most_stressed_point(runs, labels) -> str:

@@ -4,9 +4,12 @@ Poon and Martins (2007) raise rho during the optimisation so that the KS error s
 SLSQP is run with a fixed rho (each run sees one smooth problem), then rho is raised to
 ``rho * error / adaptive_tol`` (at most x10 per round, at most ``adaptive_rho_max``) from the KS error
 ``min g - g_KS`` of the most critical history at that optimum, and SLSQP is restarted from it, until the
-error is below ``adaptive_tol`` (default 1e-3, i.e. 1 um of deviation) or the rounds run out.  The
-driver's iteration counter is not reset between rounds, so every recorded evaluation is its own case, in
-order.
+error is below ``adaptive_tol`` (default 1e-3, i.e. 1 um of deviation) or the rounds run out.
+
+Recorded case names: ``ScipyOptimizeDriver.run`` starts its own counter at 0 on every run, whatever
+``run_driver(reset_iter_counts=...)`` says, so the cases of round k >= 2 carry the prefix ``round{k}``
+(``round2_rank0:ScipyOptimize_SLSQP|0``, ...): every recorded evaluation is its own case, and
+``om.CaseReader.list_cases('driver')`` lists them in the order they ran (the 50 mm start first).
 """
 from __future__ import annotations
 
@@ -23,6 +26,11 @@ def ks_error(prob: om.Problem, group) -> float:
     g_ks = -np.ravel(prob.get_val(f"{_prefix(group)}aggregate.KS"))
     j = int(np.argmin(g_ks))
     return float(g[j].min() - g_ks[j])
+
+
+def round_prefix(round_: int) -> str | None:
+    """The case prefix of SLSQP round ``round_`` (0-based): none for the first, ``round2``, ... after."""
+    return None if round_ == 0 else f"round{round_ + 1}"
 
 
 def _prefix(group) -> str:
@@ -43,7 +51,7 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
     for round_ in range(settings["adaptive_max_rounds"]):
         rho = float(ks.options["rho"])
         totals.rho_history.append(rho)
-        result = prob.run_driver(reset_iter_counts=round_ == 0)
+        result = prob.run_driver(case_prefix=round_prefix(round_), reset_iter_counts=round_ == 0)
         scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
         totals.model_evals += int(result.model_evals)
         totals.deriv_evals += int(result.deriv_evals)

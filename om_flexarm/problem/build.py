@@ -19,8 +19,10 @@ right derivatives (the paper's argument), FD partials take the derivative at the
 
 Recording: an ``om.SqliteRecorder`` on the driver records design variables, objective, constraints and
 ``recovery.max_deviation``, ``recovery.max_abs_stress`` for every driver model evaluation (one case per
-evaluation, named in order across the restarts of ``ks-adaptive``), and :func:`om_flexarm.run_problem`
-records the final design's full histories as the problem case ``'final'``.
+evaluation, named in order across the restarts of ``ks-adaptive``) and the total derivatives at every
+SLSQP iterate (the evaluations with derivatives are the iterates, the others line-search trials), and
+:func:`om_flexarm.run_problem` records the final design's full histories as the problem case ``'final'``
+(its ``success`` field says whether the run converged).
 """
 from __future__ import annotations
 
@@ -84,6 +86,9 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
         prob.driver.recording_options["includes"] = list(DRIVER_INCLUDES)
         prob.add_recorder(rec)
         prob.recording_options["includes"] = ["*"]
+        # the total derivatives of every SLSQP iterate: they mark which evaluations are iterates and which
+        # line-search trials (om_flexarm.figures.recordings), and cost a few numbers per iteration
+        prob.driver.recording_options["record_derivatives"] = True
     if progress:
         prob.driver.add_recorder(ProgressReporter())
         prob.driver.recording_options["includes"] = list(DRIVER_INCLUDES)

@@ -14,6 +14,9 @@
   ``stress L2E2N1-top`` (``+``: the tension limit, ``-``: the compression limit) and when;
 * the elapsed wall time since the driver started.
 
+A header line explains the columns once.  With ``ks-adaptive`` the iteration and evaluation counts and the
+clock run on across the SLSQP restarts (a line between them says that rho was raised, and to what).
+
 The reporter reads the model's current values (``histories.g``) instead of the recorded data, so it does
 not depend on what the driver records.  It is an OpenMDAO case recorder that stores nothing.
 """
@@ -44,6 +47,12 @@ def worst_constraint(g, labels, t=None) -> tuple[float, str]:
     return float(g[j, n]), where
 
 
+HEADER = ("  one line per SLSQP iteration: weight = the objective; worst g = the smallest normalised constraint "
+          "over every\n  stress point and time (g >= 0 feasible, g < 0 violated; 0.001 = 1 um of deviation or "
+          "0.1 % of the allowable\n  stress), with where and when; evals = model evaluations, line-search trials "
+          "included")
+
+
 class ProgressReporter(CaseRecorder):
     """Prints one line per optimiser iteration (see the module docstring); stores nothing."""
 
@@ -54,14 +63,19 @@ class ProgressReporter(CaseRecorder):
         self._evals = 0
         self._iteration = 0
         self._model = None
+        self._started = False
 
     def startup(self, recording_requester, comm=None):
         super().startup(recording_requester, comm)
+        problem = getattr(recording_requester, "_problem", None)
+        self._model = problem().model if problem is not None else None
+        if self._started:                 # a restart (ks-adaptive): the counts and the clock run on
+            return
+        self._started = True
         self._start = time.perf_counter()
         self._evals = 0
         self._iteration = 0
-        problem = getattr(recording_requester, "_problem", None)
-        self._model = problem().model if problem is not None else None
+        print(HEADER, file=self._stream or sys.stdout, flush=True)
 
     def record_iteration_driver(self, recording_requester, data, metadata):
         self._evals += 1

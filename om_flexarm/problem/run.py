@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import openmdao.api as om
+from openmdao.utils.record_util import create_local_meta
 
 from ..case import Case
 from ..components.arm_design_group import ArmDesignGroup
@@ -103,8 +104,21 @@ def _recorder_files(prob: om.Problem) -> list[str]:
     return [str(r._filepath) for r in prob.driver._rec_mgr if isinstance(r, om.SqliteRecorder)]
 
 
+def _record_final(prob: om.Problem, name: str, success: bool, message: str):
+    """Record the problem case ``name`` with the run's outcome in the case's own ``success`` and ``msg``
+    fields (``om.CaseReader(...).get_case('final').success``), which Problem.record leaves at 1 and ''."""
+    meta = create_local_meta(name)
+    meta["success"], meta["msg"] = int(success), message
+    prob._get_recorder_metadata = lambda case_name: meta      # the instance hook Problem.record asks
+    try:
+        prob.record(name)
+    finally:
+        del prob._get_recorder_metadata
+
+
 def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> OptimizationResult:
-    """Run the driver, record the final design as the problem case ``final_case``, close the recorders.
+    """Run the driver, record the final design as the problem case ``final_case`` (its ``success`` and
+    ``msg`` fields say whether the run converged), close the recorders.
 
     ``progress``: a stream for the adaptive-KS round lines (default: stdout when the problem prints
     progress lines, else silent).
@@ -125,12 +139,14 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     wall = time.perf_counter() - start
     # leave the model at the optimum (SLSQP's last evaluation may be a line-search trial point)
     prob.run_model(reset_iter_counts=False)
-    if recorders:
-        prob.record(final_case)
     scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
+    failed = bool(prob.get_val(f"{p}simulation.failed")[0] > 0)
+    success = bool(result.success) and not failed
+    message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
+    if recorders:
+        _record_final(prob, final_case, success, message)
     values = prob.get_val(f"{p}{agg.output}")
     g_bar = agg.margins(values, case.simulation.n_time_points, settings)
-    failed = bool(prob.get_val(f"{p}simulation.failed")[0] > 0)
     if failed:
         fine = {"fine_worst_constraint": "not checked: the simulation failed at the final design"}
     else:
@@ -142,8 +158,7 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.aggregate.options["rho"]) if agg.uses_rho else None,
-        success=bool(result.success) and not failed, exit_status=str(result.exit_status),
-        message=str(getattr(result, "message", getattr(scipy_result, "message", ""))),
+        success=success, exit_status=str(result.exit_status), message=message,
         weight_N=float(prob.get_val(f"{p}geometry.weight", units="N")[0]),
         diameters_mm=[float(d) for d in prob.get_val(f"{p}design.D", units="mm")],
         iterations=int(getattr(result, "nit", getattr(scipy_result, "nit", -1))),
