@@ -6,7 +6,8 @@ Regenerate docs/verification.md and docs/figures/deviation_initial.png with
 
 (about 10-20 minutes with the pure-Python right-hand side; every simulation result is cached in
 ``--cache`` (default /tmp/om_flexarm_verification_cache.json), so a re-run only computes what is missing;
-``--fresh`` ignores the cache).  The analytic reference values come from the test modules in ``tests/``
+``--fresh`` ignores the cache; ``--only figure`` redraws docs/figures/deviation_initial.png alone, from
+three simulations).  The analytic reference values come from the test modules in ``tests/``
 (they are independent of the code under test: closed forms, frequency equations, published data).
 """
 from __future__ import annotations
@@ -131,9 +132,14 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cache", type=Path, default=Path("/tmp/om_flexarm_verification_cache.json"))
     p.add_argument("--fresh", action="store_true", help="ignore the cache")
-    p.add_argument("--only", choices=("matrix", "checks", "all"), default="all")
+    p.add_argument("--only", choices=("matrix", "checks", "all", "figure"), default="all",
+                   help="figure: only docs/figures/deviation_initial.png (three simulations)")
     args = p.parse_args(argv)
     cache = Cache(args.cache, args.fresh)
+    if args.only == "figure":
+        deviation_figure(cache)
+        print(f"wrote {(FIG_DIR / 'deviation_initial.png').relative_to(ROOT)}")
+        return
     if args.only in ("matrix", "all"):
         rows = interpretation_rows(cache)
     if args.only in ("checks", "all"):
@@ -302,24 +308,38 @@ def fmt_mm(x):
     return f"{x * 1e3:.3f}"
 
 
-def write_doc(rows, checks, cache):
+def deviation_figure(cache):
+    """docs/figures/deviation_initial.png: delta(t) at the initial design in three readings."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     FIG_DIR.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    for label, ov in (("default reading", ()), ("gravity -Y", (G_Y,)), ("full FE basis", FULL)):
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    curves = (("gravity -Y: the default case, cases/two_link_deploy.toml", (G_Y,), "-"),
+              ("horizontal plane: cases/two_link_deploy_horizontal.toml", (), "--"),
+              ("horizontal plane, full FE basis (4 bending + 2 axial modes)", FULL, ":"))
+    for label, ov, ls in curves:
         h = cache.get("hist|" + run_key(INITIAL_MM, ov), lambda ov=ov: run_case(ov, INITIAL_MM, True))
-        ax.plot(h["t_s"], np.asarray(h["deviation_m"]) * 1e3, label=label)
-    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="constraint 1 mm")
-    ax.set_xlabel("t (s)")
+        d = np.asarray(h["deviation_m"]) * 1e3
+        ax.plot(h["t_s"], d, ls=ls, lw=1.5, label=f"{label} (peak {d.max():.3f} mm)")
+    ax.axhline(1.0, color="k", lw=0.8, ls="-.", label="constraint 1 mm")
+    ax.set_xlabel("time (s)")
     ax.set_ylabel("end-effector deviation (mm)")
     ax.set_title("Initial design (all D = 50 mm), 201 output points")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.grid(alpha=0.3)
+    fig.legend(fontsize=8, loc="lower center", ncol=1, frameon=False)
+    fig.tight_layout(rect=(0, 0.2, 1, 1))
     fig.savefig(FIG_DIR / "deviation_initial.png", dpi=120)
     plt.close(fig)
+
+
+def write_doc(rows, checks, cache):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    deviation_figure(cache)
 
     c = checks
     L = ["# Verification of the dynamics core", "",
