@@ -7,6 +7,7 @@ import io
 import json
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,37 +21,51 @@ from .model import SimulationError
 from .problem import RecorderExistsError, RecordingPathError, build_problem, run_problem
 from .reproduction import run_table1, table1_text, write_reproduction
 
+# the vertical-plane case's optimum (`om-flexarm optimize cases/two_link_deploy.toml --json`, ks-adaptive)
+OPTIMUM_MM = "57.51,46.02,37.43,26.11"
+
+# Every example below is run by tests/test_new_user.py (test_help_examples): keep each one true to its comment.
 EXAMPLES = {
     "simulate": """examples:
-  om-flexarm simulate cases/two_link_deploy.toml
-  om-flexarm simulate cases/two_link_deploy.toml --diameters-mm 54.266,44.150,37.552,26.315 --json
-  om-flexarm simulate cases/two_link_deploy.toml --set trajectory.displacement_m=[0.5,0.5]
+  om-flexarm simulate cases/two_link_deploy.toml                                  # the initial 50 mm design
+  om-flexarm simulate cases/two_link_deploy.toml --diameters-mm 54.266,44.150,37.552,26.315 --json  # paper's MCC
+  om-flexarm simulate cases/two_link_deploy.toml --set trajectory.displacement_m=[0.5,0.5]  # a shorter line
   om-flexarm simulate cases/two_link_deploy.toml --set links.*.n_elements=8 --set links.*.bending_modes=4""",
-    "optimize": """examples:
-  om-flexarm optimize cases/two_link_deploy.toml                       # MCC, the paper's best design
-  om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql
-  om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet""",
+    "optimize": f"""examples:
+  om-flexarm optimize cases/two_link_deploy.toml            # ks-adaptive (default): optimum 16.87 N, ~1 min
+  om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql  # KS-30, recorded
+  om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # the paper's MCC
+  om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet   # one JSON object only
+
+The paper's MCC (--aggregation mcc) converges on the horizontal-plane case but stalls on the default
+(vertical) case: its deviation has two tied peaks at the optimum and MCC zigzags between them until the
+iteration limit (exit status 1, about 1.03 mm); ks-adaptive and critical-points converge there.""",
     "table1": """examples:
-  om-flexarm table1                                  # writes docs/reproduction.md and docs/figures/*.png
-  om-flexarm table1 cases/two_link_deploy_horizontal.toml --doc docs/reproduction-horizontal.md""",
+  om-flexarm table1                # writes docs/reproduction.md and docs/figures/reproduction/ (~5 min)
+  om-flexarm table1 cases/two_link_deploy_horizontal.toml --doc docs/reproduction-horizontal.md
+  om-flexarm table1 --json --quiet --doc /tmp/t1/report.md     # one JSON object only; report elsewhere""",
     "plot": """examples:
   om-flexarm plot ks30.sql mcc.sql --out-dir figures        # Figs 2-4, and per file its filmstrip and margin map
   om-flexarm plot mcc.sql --gif --scale 100                 # also mcc_animation.gif, deformation x100""",
-    "animate": """examples:
+    "animate": f"""examples:
   om-flexarm animate cases/two_link_deploy.toml                                  # the initial 50 mm design
-  om-flexarm animate cases/two_link_deploy.toml --diameters-mm 46.44,37.67,32.50,22.94 --gif --out-dir mcc""",
+  om-flexarm animate cases/two_link_deploy.toml --diameters-mm {OPTIMUM_MM} --gif --out-dir optimum
+                                                           # the optimum of this case (optimize's default)""",
     "case-reference": """examples:
   om-flexarm case-reference > docs/case-reference.md""",
 }
 
 MAIN_EPILOG = """examples:
   om-flexarm simulate cases/two_link_deploy.toml                       # one design's response
-  om-flexarm optimize cases/two_link_deploy.toml --record mcc.sql      # the paper's MCC optimisation (~10 s)
-  om-flexarm plot mcc.sql --out-dir figures                            # Figs 2-4, filmstrip, margin map
-  om-flexarm table1                                                    # the paper's Table 1 (~1 min)
+  om-flexarm optimize cases/two_link_deploy.toml --record ks.sql       # minimum weight, ks-adaptive (~1 min)
+  om-flexarm plot ks.sql --out-dir figures                             # Figs 2-4, filmstrip, margin map
+  om-flexarm table1                                                    # the paper's Table 1 (~5 min)
   om-flexarm SUBCOMMAND --help                                         # options and examples of each
 
-Recordings (.sql) read back with openmdao.api.CaseReader; see docs/recorded-cases.md."""
+The default aggregation is ks-adaptive everywhere; the paper's MCC (--aggregation mcc) stalls on this
+case between two tied deviation peaks and converges on cases/two_link_deploy_horizontal.toml.
+Constraints are normalised: g >= 0 is feasible.  Recordings (.sql) read back with
+openmdao.api.CaseReader; see docs/recorded-cases.md."""
 
 
 def _diameters_mm(text: str):
@@ -66,7 +81,7 @@ def _add_case_arguments(p):
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case value, e.g. simulation.n_time_points=401 or links.2.tip_mass_kg=1.5 "
                         "(repeatable; links are numbered from 1 at the base, * for all)")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text, and nothing else on stdout")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -99,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", nargs="?", default="cases/two_link_deploy.toml", help="case file (TOML)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case value (repeatable), as for simulate")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text, and nothing else on stdout")
     _add_optimizer_arguments(p)
     p.add_argument("--doc", default="docs/reproduction.md", help="report to write (default docs/reproduction.md)")
     p.add_argument("--figures-dir", default=None, help="figures folder (default: figures/ beside the report)")
@@ -139,7 +154,20 @@ def _add_optimizer_arguments(p):
                    help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper)")
     p.add_argument("--tol", type=float, default=1e-6, help="SLSQP tolerance on the scaled objective")
     p.add_argument("--maxiter", type=int, default=100, help="SLSQP iteration limit")
-    p.add_argument("--quiet", action="store_true", help="no progress line per driver evaluation")
+    p.add_argument("--quiet", action="store_true",
+                   help="print nothing but the result (no progress lines, no third-party messages or warnings)")
+
+
+@contextlib.contextmanager
+def _only_the_result(args):
+    """With --quiet or --json, nothing but the result is printed: third-party output and warnings from the
+    run are swallowed (our own summary says whether it converged)."""
+    if not (args.quiet or args.json):
+        yield
+        return
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
 
 
 def cmd_optimize(args) -> int:
@@ -149,10 +177,7 @@ def cmd_optimize(args) -> int:
         prob = build_problem(case, args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
                              recorder=record, tol=args.tol, maxiter=args.maxiter,
                              progress=not (args.quiet or args.json), overwrite=args.overwrite)
-        if args.quiet or args.json:     # OpenMDAO prints 'Optimization FAILED ...' itself; the result says it
-            with contextlib.redirect_stdout(io.StringIO()):
-                result = run_problem(prob)
-        else:
+        with _only_the_result(args):
             result = run_problem(prob)
     out = result.to_dict()
     if not args.record:
@@ -183,9 +208,10 @@ def cmd_table1(args) -> int:
     command = "om-flexarm table1 " + " ".join([args.case] + [f"--set {o}" for o in args.overrides])
     with tempfile.TemporaryDirectory() as tmp:
         runs = Path(args.record_dir) if args.record_dir else Path(tmp)
-        results = run_table1(case, runs, derivatives=args.derivatives, progress=not (args.quiet or args.json),
-                             tol=args.tol, maxiter=args.maxiter)
-        write_reproduction(results, case, doc, figures, args.overrides, command=command.strip())
+        with _only_the_result(args):
+            results = run_table1(case, runs, derivatives=args.derivatives, progress=not (args.quiet or args.json),
+                                 tol=args.tol, maxiter=args.maxiter)
+            write_reproduction(results, case, doc, figures, args.overrides, command=command.strip())
         if not args.record_dir:
             for r in results.values():
                 r.recorder = None
@@ -224,6 +250,25 @@ def cmd_animate(args) -> int:
     return 0
 
 
+def _use(value: float, allowable: float) -> str:
+    """'66 % of' or 'OVER, 151 % of' (a value against its allowable)."""
+    pct = 100.0 * value / allowable
+    return f"{pct:.0f} % of" if pct <= 100.0 else f"OVER: {pct:.0f} % of"
+
+
+def _stress_point_words(label: str) -> str:
+    """'L1E1N0-bottom' in words: link 1, element 1, node 0 (node 0 is at the link's joint), bottom fibre."""
+    try:
+        point, fibre = label.split("-")
+        link, rest = point[1:].split("E")
+        element, node = rest.split("N")
+        int(link), int(element), int(node)
+    except ValueError:
+        return ""
+    return (f"{label}: link {link}, element {element}, node {node} (counted from 0 at the link's joint), "
+            f"{fibre} fibre")
+
+
 def cmd_simulate(args) -> int:
     case = load_case(args.case, args.overrides)
     response = simulate(case, args.diameters_mm)
@@ -233,17 +278,25 @@ def cmd_simulate(args) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
+        c = case.constraints
         print(f"case {case.name}: {case.description}")
         print("  diameters     " + ", ".join(f"{l} = {d:.3f} mm" for l, d in
                                              zip(case.design_labels, summary["diameters_mm"])))
         print(f"  weight        {summary['weight_N']:.4f} N")
         print(f"  max deviation {summary['max_deviation_m'] * 1e3:.4f} mm at t = "
-              f"{summary['time_of_max_deviation_s']:.4f} s")
-        print(f"  max |stress|  {summary['max_abs_stress_Pa'] / 1e6:.3f} MPa at {summary['critical_stress_point']}")
+              f"{summary['time_of_max_deviation_s']:.4f} s  ({_use(summary['max_deviation_m'], c.max_deviation_m)} "
+              f"the allowable {c.max_deviation_m * 1e3:g} mm)")
+        print(f"  max |stress|  {summary['max_abs_stress_Pa'] / 1e6:.3f} MPa at {summary['critical_stress_point']}  "
+              f"({_use(summary['max_abs_stress_Pa'], c.allowable_stress_Pa)} the allowable "
+              f"{c.allowable_stress_Pa / 1e6:g} MPa)")
+        print(f"                {_stress_point_words(summary['critical_stress_point'])}")
+        print("  max |torque|  " + ", ".join(f"joint {k + 1}: {tau:.2f} N m"
+                                             for k, tau in enumerate(summary["max_abs_torque_Nm"])))
         print("  frequencies   " + "; ".join(
             f"link {k + 1}: " + ", ".join(f"{f:.1f}" for f in fr) + " Hz"
-            for k, fr in enumerate(summary["frequencies_hz"])))
-        print(f"  {summary['rhs_evaluations']} right-hand sides in {summary['wall_s']:.2f} s")
+            for k, fr in enumerate(summary["frequencies_hz"])) + "  (clamped-free modes)")
+        print(f"  simulated in {summary['wall_s']:.2f} s: the equations of motion were evaluated "
+              f"{summary['rhs_evaluations']} times for {summary['n_time_points']} output time points")
     return 0
 
 

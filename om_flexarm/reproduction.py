@@ -2,7 +2,7 @@
 
 :func:`run_table1` runs the four optimisations (each recorded to its own .sql file), :func:`table1_markdown`
 prints our rows beside the paper's with the differences in %, and :func:`write_reproduction` writes
-``docs/reproduction.md`` with the table and Figs 2-4 (made from the recordings by :mod:`om_flexarm.plots`).
+``docs/reproduction.md`` with the table and Figs 2-4 (made from the recordings by :mod:`om_flexarm.figures`).
 """
 from __future__ import annotations
 
@@ -37,14 +37,17 @@ def run_table1(case: Case, out_dir, derivatives: str = "fd-partials", progress: 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     results = {}
-    for aggregation, rho in runs:
+    width = max(len(run_label(a, r)) for a, r in runs)
+    for k, (aggregation, rho) in enumerate(runs):
         label = run_label(aggregation, rho)
-        if progress:
-            print(f"{label}:", flush=True)
         prob = build_problem(case, aggregation, ks_rho=rho or 50.0, derivatives=derivatives,
-                             recorder=out_dir / f"{label}.sql", progress=progress, name=f"table1_{label}",
+                             recorder=out_dir / f"{label}.sql", progress=False, name=f"table1_{label}",
                              **options)
-        results[label] = run_problem(prob)
+        results[label] = r = run_problem(prob)
+        if progress:       # one line per run
+            print(f"  run {k + 1}/{len(runs)}  {label:{width}s}  {r.weight_N:8.3f} N  "
+                  f"{'converged' if r.success else 'NOT converged'} after {r.iterations} SLSQP iterations "
+                  f"({r.model_evaluations} evaluations)  {r.wall_s:6.1f} s", flush=True)
     return results
 
 
@@ -72,16 +75,21 @@ def table1_markdown(results: dict[str, OptimizationResult]) -> str:
 
 def table1_text(results: dict[str, OptimizationResult]) -> str:
     """A compact plain-text table for the terminal."""
-    rows = [f"{'run':7s} {'':5s} {'W (N)':>8s} {'D11':>8s} {'D12':>8s} {'D21':>8s} {'D22':>8s} {'iter':>5s}"]
+    n = max([len("run")] + [len(label) for label in results])
+    labels = next(iter(results.values())).design_labels if results else []
+    labels = labels or ["D11", "D12", "D21", "D22"]
+    rows = [f"{'run':{n}s} {'':5s} {'W (N)':>8s} " + " ".join(f"{l:>8s}" for l in labels)
+            + f" {'iter':>5s}  {'max dev (mm)':>12s} {'max |stress| (MPa)':>18s}  converged"]
     for label, r in results.items():
-        rows.append(f"{label:7s} {'ours':5s} {r.weight_N:8.3f} " + " ".join(f"{v:8.3f}" for v in r.diameters_mm)
-                    + f" {r.iterations:5d}   delta_max {r.max_deviation_m * 1e3:.4f} mm, "
-                    f"|sigma|max {r.max_abs_stress_Pa / 1e6:.2f} MPa, success {r.success}")
         paper_label = COMPARED_WITH.get(label, label)
+        rows.append(f"{label:{n}s} {'ours':5s} {r.weight_N:8.3f} " + " ".join(f"{v:8.3f}" for v in r.diameters_mm)
+                    + f" {r.iterations:5d}  {r.max_deviation_m * 1e3:12.4f} {r.max_abs_stress_Pa / 1e6:18.2f}  "
+                    f"{'yes' if r.success else 'NO'}")
         if paper_label in PAPER_TABLE1:
             w, dp, it = PAPER_TABLE1[paper_label]
-            rows.append(f"{'':7s} {'paper':5s} {w:8.3f} " + " ".join(f"{v:8.3f}" for v in dp) + f" {it:5d}")
-            rows.append(f"{'':7s} {'diff':5s} {_pct(r.weight_N, w):>8s} "
+            rows.append(f"{'':{n}s} {'paper':5s} {w:8.3f} " + " ".join(f"{v:8.3f}" for v in dp) + f" {it:5d}"
+                        + (f"  (the paper's {paper_label} row)" if paper_label != label else ""))
+            rows.append(f"{'':{n}s} {'diff':5s} {_pct(r.weight_N, w):>8s} "
                         + " ".join(f"{_pct(a, b):>8s}" for a, b in zip(r.diameters_mm, dp)))
     return "\n".join(rows)
 

@@ -3,6 +3,8 @@
     python studies/aggregation_study.py                 # every case, method and N_t (about 20-30 min)
     python studies/aggregation_study.py --report-only   # rebuild the report from the saved results
     python studies/aggregation_study.py --jobs 2        # cases in parallel processes
+    python studies/aggregation_study.py --rerun ks-adaptive   # re-run these methods' recorded N_t = 201 rows
+                                                              # (about 3 min), then rebuild the report
 
 For each case (the paper's, and the faster T = 0.3 s motion) every aggregation option is run from the
 50 mm start with N_t = 101, 201 and 501; each optimum is re-simulated on a 10x finer grid.  Results go to
@@ -95,32 +97,41 @@ def plot_histories(results: list[dict]) -> list[Path]:
                 ax.plot(np.arange(h.shape[0]), h[:, i], label=lab, lw=1.2)
             ax.set_title(f"{LABELS[r['aggregation']]}: {r['weight_N']:.3f} N, {r['iterations']} it", fontsize=9)
             ax.grid(alpha=0.3)
-            ax.set_ylim(0, min(110, max(60, float(np.nanmax(h)) * 1.05)))
+        top = max(float(np.nanmax(np.array(r["history_D_mm"]))) for r in rows)
+        axes.flat[0].set_ylim(0, 1.05 * top)
         for ax in axes.flat[n:]:
             ax.axis("off")
-        axes.flat[0].legend(fontsize=7)
+        handles, names = axes.flat[0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8, bbox_to_anchor=(0.5, 0.0))
         for ax in axes[-1]:
             ax.set_xlabel("driver evaluation")
         for ax in axes[:, 0]:
             ax.set_ylabel("D (mm)")
         fig.suptitle(f"Design histories from 50 mm, {case_label}, N_t = 201")
-        paths.append(save(fig, f"design_histories_{k}.png"))
-        fig, ax = plt.subplots(figsize=(8, 4.5))
-        for r in rows:
-            ax.plot(r["history_weight_N"], label=LABELS[r["aggregation"]], lw=1.2)
-        ax.set_xlabel("driver evaluation")
+        fig.tight_layout(rect=(0, 0.05, 1, 1))
+        paths.append(save(fig, f"design_histories_{k}.png", tight=False))
+        fig, ax = plt.subplots(figsize=(9, 5.2))
+        styles = ["-", "--", "-.", ":"]
+        for i, r in enumerate(rows):
+            w = np.asarray(r["history_weight_N"])
+            ax.plot(w, label=LABELS[r["aggregation"]], lw=1.3, color=f"C{i}", ls=styles[i % len(styles)],
+                    marker="os^Dv<>Px"[i % 9], ms=3, markevery=max(1, len(w) // 12))
+        ax.set_xlabel("driver evaluation (line-search trials included)")
         ax.set_ylabel("weight (N)")
-        ax.set_ylim(0.8 * min(r["weight_N"] for r in rows), 1.05 * max(max(r["history_weight_N"]) for r in rows))
+        every = np.concatenate([np.asarray(r["history_weight_N"]) for r in rows])
+        span = float(every.max() - every.min())
+        ax.set_ylim(float(every.min()) - 0.05 * span, float(every.max()) + 0.05 * span)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
-        ax.set_title(f"Weight histories, {case_label}, N_t = 201")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        ax.set_title(f"Weight histories from 50 mm, {case_label}, N_t = 201")
         paths.append(save(fig, f"weight_histories_{k}.png"))
     return paths
 
 
-def save(fig, name: str) -> Path:
+def save(fig, name: str, tight: bool = True) -> Path:
     import matplotlib.pyplot as plt
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
     path = FIGURES / name
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -220,8 +231,25 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--report-only", action="store_true", help="rebuild the report from the saved results")
     p.add_argument("--jobs", type=int, default=2, help="cases run in parallel processes (default 2)")
+    p.add_argument("--rerun", default=None, metavar="METHOD,...",
+                   help="re-run only these methods' rows with a recorded history (N_t = 201), every case, "
+                        "and keep the other saved results")
     args = p.parse_args(argv)
-    if args.report_only:
+    if args.rerun:
+        methods = args.rerun.split(",")
+        unknown = sorted(set(methods) - set(METHODS))
+        if unknown:
+            p.error(f"--rerun: unknown method(s) {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+        results = json.loads(RESULTS.read_text())
+        with tempfile.TemporaryDirectory() as tmp:
+            for i, r in enumerate(results):
+                if r["aggregation"] in methods and r["n_time_points"] == 201:
+                    t0 = time.perf_counter()
+                    results[i] = run_one(r["case"], r["aggregation"], 201, str(Path(tmp) / f"rerun_{i}.sql"))
+                    print(f"[{r['case']}] {r['aggregation']} N_t = 201 re-run: {results[i]['weight_N']:.4f} N "
+                          f"(saved {r['weight_N']:.4f} N), {time.perf_counter() - t0:.1f} s", flush=True)
+        RESULTS.write_text(json.dumps(results, indent=1))
+    elif args.report_only:
         results = json.loads(RESULTS.read_text())
     else:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -64,7 +64,8 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
             break
         new_rho = float(min(rho * min(error / tol, 10.0), rho_max))
         if progress is not None:
-            print(f"  ks-adaptive: KS error {error:.2e} > {tol:g} at rho = {rho:g}; SLSQP restarted with "
-                  f"rho = {new_rho:g}", file=progress if progress is not True else sys.stdout, flush=True)
+            print(f"  ks-adaptive: SLSQP round {round_ + 1} at rho = {rho:g} ended ({totals.message.rstrip('.')}) "
+                  f"with KS error {error:.2e} > {tol:g}; restarted from there with rho = {new_rho:g}",
+                  file=progress if progress is not True else sys.stdout, flush=True)
         ks.options["rho"] = new_rho
     return totals

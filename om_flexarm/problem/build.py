@@ -80,6 +80,9 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
                            fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm))
     prob = om.Problem(model, name=name, reports=False)
     prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", tol=float(tol), maxiter=maxiter, disp=False)
+    # constraint values with a zero gradient are expected (unused critical-point slots, unstressed points);
+    # OpenMDAO's DerivativesWarning would list their indices; the progress lines note them once instead
+    prob.driver.options["singular_jac_behavior"] = "ignore"
     if recorder is not None:
         rec = om.SqliteRecorder(str(create_recording(recorder, overwrite)))
         prob.driver.add_recorder(rec)

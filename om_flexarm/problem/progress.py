@@ -14,7 +14,9 @@
   ``stress L2E2N1-top`` (``+``: the tension limit, ``-``: the compression limit) and when;
 * the elapsed wall time since the driver started.
 
-A header line explains the columns once.  With ``ks-adaptive`` the iteration and evaluation counts and the
+A header line explains the columns once; at the first iteration one line says how many constraint values
+have a zero gradient (unused critical-point slots, unstressed points), which OpenMDAO would otherwise
+report as a ``DerivativesWarning`` listing their indices (:func:`om_flexarm.build_problem` silences it).  With ``ks-adaptive`` the iteration and evaluation counts and the
 clock run on across the SLSQP restarts (a line between them says that rho was raised, and to what).
 
 The reporter reads the model's current values (``histories.g``) instead of the recorded data, so it does
@@ -22,6 +24,7 @@ not depend on what the driver records.  It is an OpenMDAO case recorder that sto
 """
 from __future__ import annotations
 
+import io
 import sys
 import time
 
@@ -53,6 +56,51 @@ HEADER = ("  one line per SLSQP iteration: weight = the objective; worst g = the
           "included")
 
 
+def zero_gradient_rows(totals: dict, objectives=()) -> tuple[int, int]:
+    """(constraint rows whose gradient is zero in every design variable, all constraint rows) of a
+    ``{(of, wrt): array}`` total-derivative dict (OpenMDAO's ``flat_dict_structured_key``)."""
+    nonzero = {}
+    for key, value in totals.items():
+        of = key[0] if isinstance(key, tuple) else str(key).split("!")[0]
+        if of in objectives:
+            continue
+        v = np.asarray(value, dtype=float)
+        rows = np.any(v.reshape(v.shape[0], -1) != 0.0, axis=1) if v.ndim else np.atleast_1d(v != 0.0)
+        nonzero[of] = rows if of not in nonzero else (nonzero[of] | rows)
+    total = sum(r.size for r in nonzero.values())
+    return int(total - sum(int(r.sum()) for r in nonzero.values())), int(total)
+
+
+class BannerFilter(io.TextIOBase):
+    """A text stream that passes everything on to ``target`` except ScipyOptimizeDriver's own three-line
+    banner ``Optimization FAILED.`` / message / dashes, which OpenMDAO prints whatever ``disp`` says;
+    :func:`om_flexarm.run_problem` reports the outcome itself (``success``, ``message``)."""
+
+    def __init__(self, target):
+        super().__init__()
+        self._target = target
+        self._buffer = ""
+        self._skip = 0
+
+    def write(self, text):
+        self._buffer += text
+        *lines, self._buffer = self._buffer.split("\n")
+        for line in lines:
+            if line.strip() == "Optimization FAILED.":
+                self._skip = 2
+            elif self._skip:
+                self._skip -= 1 if line.strip() else 0
+            else:
+                self._target.write(line + "\n")
+        return len(text)
+
+    def flush(self):
+        if self._buffer and not self._skip:
+            self._target.write(self._buffer)
+            self._buffer = ""
+        self._target.flush()
+
+
 class ProgressReporter(CaseRecorder):
     """Prints one line per optimiser iteration (see the module docstring); stores nothing."""
 
@@ -64,6 +112,7 @@ class ProgressReporter(CaseRecorder):
         self._iteration = 0
         self._model = None
         self._started = False
+        self._noted_zero_rows = False
 
     def startup(self, recording_requester, comm=None):
         super().startup(recording_requester, comm)
@@ -81,7 +130,15 @@ class ProgressReporter(CaseRecorder):
         self._evals += 1
 
     def record_derivatives_driver(self, recording_requester, data, metadata):
-        print(self.line(), file=self._stream or sys.stdout, flush=True)
+        stream = self._stream or sys.stdout
+        if not self._noted_zero_rows:
+            self._noted_zero_rows = True
+            zero, total = zero_gradient_rows(data, getattr(recording_requester, "_objs", {}))
+            if zero:
+                print(f"  note: {zero} of {total} constraint values have a zero gradient here (unused critical-"
+                      "point slots, or\n  stress points that carry no stress): expected, not an error",
+                      file=stream, flush=True)
+        print(self.line(), file=stream, flush=True)
         self._iteration += 1
 
     def line(self) -> str:

@@ -7,7 +7,9 @@ driver (its result and recorders), so a Problem built by hand works as well as o
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -21,6 +23,7 @@ from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import constraint_histories, constraint_labels
 from ..model.integration import simulate_arm
 from .adaptive import run_driver_adaptive
+from .progress import BannerFilter
 
 
 @dataclass
@@ -132,10 +135,13 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     if progress is None and any(type(r).__name__ == "ProgressReporter" for r in prob.driver._rec_mgr):
         progress = True
     start = time.perf_counter()
-    if agg.adaptive:
-        result = run_driver_adaptive(prob, group, settings, progress=progress)
-    else:
-        result = prob.run_driver()
+    # ScipyOptimizeDriver prints its own 'Optimization FAILED.' banner; the result says it once, in our words
+    with contextlib.redirect_stdout(BannerFilter(sys.stdout)):
+        if agg.adaptive:
+            result = run_driver_adaptive(prob, group, settings, progress=progress)
+        else:
+            result = prob.run_driver()
+        sys.stdout.flush()
     wall = time.perf_counter() - start
     # leave the model at the optimum (SLSQP's last evaluation may be a line-search trial point)
     prob.run_model(reset_iter_counts=False)
