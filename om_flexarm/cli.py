@@ -34,12 +34,13 @@ EXAMPLES = {
     "optimize": f"""examples:
   om-flexarm optimize cases/two_link_deploy.toml            # ks-adaptive (default): optimum 16.87 N, ~1 min
   om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql  # KS-30, recorded
-  om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # the paper's MCC
+  om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # paper's MCC
   om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet   # one JSON object only
 
-The paper's MCC (--aggregation mcc) converges on the horizontal-plane case but stalls on the default
-(vertical) case: its deviation has two tied peaks at the optimum and MCC zigzags between them until the
-iteration limit (exit status 1, about 1.03 mm); ks-adaptive and critical-points converge there.""",
+The paper's MCC (--aggregation mcc) finds the optimum of the horizontal-plane case, but not of the
+default (vertical) case: there the deviation has two tied peaks at the optimum, the most critical
+constraint has a kink, and SLSQP stops at it (about 60 iterations, 17.24 N, 2 % heavier than the
+16.87 N that ks-adaptive and critical-points reach).""",
     "table1": """examples:
   om-flexarm table1                # writes docs/reproduction.md and docs/figures/reproduction/ (~5 min)
   om-flexarm table1 cases/two_link_deploy_horizontal.toml --doc docs/reproduction-horizontal.md
@@ -62,8 +63,9 @@ MAIN_EPILOG = """examples:
   om-flexarm table1                                                    # the paper's Table 1 (~5 min)
   om-flexarm SUBCOMMAND --help                                         # options and examples of each
 
-The default aggregation is ks-adaptive everywhere; the paper's MCC (--aggregation mcc) stalls on this
-case between two tied deviation peaks and converges on cases/two_link_deploy_horizontal.toml.
+The default aggregation is ks-adaptive everywhere; the paper's MCC (--aggregation mcc) stops short of
+this case's optimum where two deviation peaks tie (17.24 N against 16.87 N; optimize --help says more)
+and finds the optimum of cases/two_link_deploy_horizontal.toml.
 Constraints are normalised: g >= 0 is feasible.  Recordings (.sql) read back with
 openmdao.api.CaseReader; see docs/recorded-cases.md."""
 

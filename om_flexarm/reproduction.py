@@ -41,7 +41,7 @@ def run_table1(case: Case, out_dir, derivatives: str = "fd-partials", progress: 
     for k, (aggregation, rho) in enumerate(runs):
         label = run_label(aggregation, rho)
         prob = build_problem(case, aggregation, ks_rho=rho or 50.0, derivatives=derivatives,
-                             recorder=out_dir / f"{label}.sql", progress=False, name=f"table1_{label}",
+                             recorder=out_dir / f"{label}.sql", progress=False,
                              **options)
         results[label] = r = run_problem(prob)
         if progress:       # one line per run
@@ -154,6 +154,13 @@ def gap_lines(results: dict[str, OptimizationResult], case: Case) -> list[str]:
         listed = ", ".join(f"{d * 1e3:.5f} mm at t = {t:.4f} s" for t, d in peaks)
         lines.append(f"* At the optimum the deviation history has tied peaks ({listed}): the most critical "
                      "constraint is not differentiable there, because its gradient jumps from one peak to the other.")
+        if mcc is not None and mcc.success and mcc.weight_N > best.weight_N * 1.001:
+            lines.append(f"  Plain MCC (the paper's eq. 11, with FD partials) stops at that kink: SLSQP reports "
+                         f"convergence after {mcc.iterations} iterations at {mcc.weight_N:.3f} N (max deviation "
+                         f"{mcc.max_deviation_m * 1e3:.4f} mm), {100 * (mcc.weight_N / best.weight_N - 1):.1f} % "
+                         f"heavier than the critical-point constraints (docs/aggregation.md), which see every peak "
+                         f"as its own smooth constraint and reach {best.weight_N:.3f} N in {best.iterations} "
+                         "iterations.")
         if mcc is not None and not mcc.success:
             lines.append(f"  Plain MCC (the paper's eq. 11, with FD partials) zigzags between the peaks and stops at "
                          f"the iteration limit ({mcc.iterations} iterations, {mcc.weight_N:.3f} N, max deviation "

@@ -99,8 +99,9 @@ def test_top_level_help_tells_the_truth(capsys):
     with pytest.raises(SystemExit):
         cli.main(["--help"])
     out = capsys.readouterr().out
-    assert "ks-adaptive" in out and "stalls" in out
-    assert "the paper's MCC optimisation" not in out
+    assert "default aggregation is ks-adaptive" in out
+    assert "--aggregation mcc" in out and "two_link_deploy_horizontal.toml" in out    # where MCC works
+    assert "the paper's MCC optimisation (~10 s)" not in out
 
 
 # ---------------------------------------------------------------------------------------------- --help examples

@@ -24,6 +24,8 @@ class UnreachablePathError(ValueError):
 
 def cycloid(t, duration_s):
     """Normalised cycloidal profile s(t) in [0, 1] and its first two time derivatives (held after T)."""
+    if not duration_s > 0.0:
+        raise ValueError(f"duration_s: expected a positive duration, got {duration_s!r}")
     t = np.asarray(t, dtype=float)
     tau = np.clip(t / duration_s, 0.0, 1.0)
     moving = (t >= 0.0) & (t <= duration_s)
