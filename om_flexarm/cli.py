@@ -44,7 +44,7 @@ constraint has a kink, and SLSQP stops at it (about 60 iterations, 17.24 N, 2 % 
     "table1": """examples:
   om-flexarm table1                # writes docs/reproduction.md and docs/figures/reproduction/ (~5 min)
   om-flexarm table1 cases/two_link_deploy_horizontal.toml --doc docs/reproduction-horizontal.md
-  om-flexarm table1 --json --quiet --doc /tmp/t1/report.md     # one JSON object only; report elsewhere""",
+  om-flexarm table1 --json --quiet --doc table1_out/table1.md   # one JSON object only; report in table1_out/""",
     "plot": """examples:
   om-flexarm plot ks30.sql mcc.sql --out-dir figures        # Figs 2-4, and per file its filmstrip and margin map
   om-flexarm plot mcc.sql --gif --scale 100                 # also mcc_animation.gif, deformation x100""",

@@ -4,7 +4,7 @@
     python studies/aggregation_study.py --report-only   # rebuild the report from the saved results
     python studies/aggregation_study.py --jobs 2        # cases in parallel processes
     python studies/aggregation_study.py --rerun ks-adaptive   # re-run these methods' recorded N_t = 201 rows
-                                                              # (about 3 min), then rebuild the report
+                                   # (about 3 min; their saved wall times are kept), then rebuild the report
 
 For each case (the paper's, and the faster T = 0.3 s motion) every aggregation option is run from the
 50 mm start with N_t = 101, 201 and 501; each optimum is re-simulated on a 10x finer grid.  Results go to
@@ -246,6 +246,9 @@ def main(argv=None) -> int:
                 if r["aggregation"] in methods and r["n_time_points"] == 201:
                     t0 = time.perf_counter()
                     results[i] = run_one(r["case"], r["aggregation"], 201, str(Path(tmp) / f"rerun_{i}.sql"))
+                    # the report compares wall times of one full run: keep the saved one, note the re-run's
+                    results[i]["rerun_wall_s"] = results[i]["wall_s"]
+                    results[i]["wall_s"] = r["wall_s"]
                     print(f"[{r['case']}] {r['aggregation']} N_t = 201 re-run: {results[i]['weight_N']:.4f} N "
                           f"(saved {r['weight_N']:.4f} N), {time.perf_counter() - t0:.1f} s", flush=True)
         RESULTS.write_text(json.dumps(results, indent=1))
