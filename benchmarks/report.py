@@ -161,7 +161,7 @@ def write(res):
               "the optimisation itself adds little; the footprint is the imported libraries |")
     if "opt_cp" in res:
         o = res["opt_cp"]
-        w(f"| one critical-point optimisation (the MCC optimum where plain MCC stalls), default case, from 50 mm "
+        w(f"| one critical-point optimisation (the optimum that plain MCC misses), default case, from 50 mm "
           f"({o['iterations']} SLSQP iterations, {o['simulations']} simulations, {o['weight_N']:.3f} N; "
           f"{len(o['runs'])} runs) | {o['median_s']:.2f} s | {o['cpu_median_s']:.2f} s | <= 10 s | "
           f"{verdict(o['median_s'], 10.0, lambda v: f'{v:.1f} s')} |")
