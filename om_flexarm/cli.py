@@ -199,6 +199,9 @@ def cmd_optimize(args) -> int:
         print(f"  {'converged' if result.success else 'NOT converged'}: {result.message}")
         print("  diameters     " + ", ".join(f"{l} = {d:.3f} mm" for l, d in
                                              zip(case.design_labels, result.diameters_mm)))
+        if result.critical_task:
+            print(f"  critical task {result.critical_task} (smallest margin of each task: " + ", ".join(
+                f"{k} {v:+.4f}" for k, v in result.task_constraint_min.items()) + ")")
         print(f"  weight        {result.weight_N:.4f} N")
         print(f"  max deviation {result.max_deviation_m * 1e3:.4f} mm (allowable "
               f"{case.constraints.max_deviation_m * 1e3:g} mm)")

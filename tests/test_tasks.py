@@ -85,3 +85,19 @@ def test_a_torque_limit_below_the_optimum_peak_is_met_or_reported(tmp_path):
         named = {**result.fine_active_constraints, **result.fine_near_constraints}
         assert any(label.startswith("joint 1 tau") for label in named), result.message
         assert "joint 1 tau" in result.message
+
+
+def test_a_multi_task_recording_plots_every_task_and_names_the_critical_one(tmp_path, capsys):
+    from om_flexarm.cli import main
+    from om_flexarm.figures import read_run
+    record = tmp_path / "cycle.sql"
+    code = main(["optimize", str(CASES / "two_link_pick_and_place.toml"), "--set", "simulation.n_time_points=51",
+                 "--aggregation", "ks", "--maxiter", "2", "--record", str(record), "--quiet"])
+    assert code in (0, 1)
+    assert "critical task short" in capsys.readouterr().out
+    run = read_run(record)
+    assert run["task"] == "short" and len(run["deviation_m"]) == 51
+    assert main(["plot", str(record), "--out-dir", str(tmp_path / "figs")]) == 0
+    names = {p.name for p in (tmp_path / "figs").iterdir()}
+    assert {f"cycle_{t}_filmstrip.png" for t in ("deploy", "return", "short")} <= names
+    assert {f"cycle_{t}_margin_map.png" for t in ("deploy", "return", "short")} <= names

@@ -37,5 +37,10 @@ def arm_figures_of_recording(path, out_dir=".", gif: bool = False, scale: float 
                              label: str | None = None) -> list[Path]:
     """:func:`arm_figures` of the recorded design, files prefixed with the recording's stem."""
     case, d, what = recorded_design(path)
-    title = f"{label or Path(path).stem}, {what}, D = " + ", ".join(f"{x * 1e3:.2f}" for x in d) + " mm"
-    return arm_figures(case, d, out_dir, prefix=f"{Path(path).stem}_", gif=gif, scale=scale, title=title)
+    files = []
+    for k, task in enumerate(case.task_list):     # a multi-task design: the figures of every task
+        name = f"{Path(path).stem}_{task.name}_" if case.is_multi_task else f"{Path(path).stem}_"
+        title = (f"{label or Path(path).stem}{', task ' + task.name if case.is_multi_task else ''}, {what}, D = "
+                 + ", ".join(f"{x * 1e3:.2f}" for x in d) + " mm")
+        files += arm_figures(case.for_task(k), d, out_dir, prefix=name, gif=gif, scale=scale, title=title)
+    return files

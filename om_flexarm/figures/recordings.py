@@ -43,7 +43,8 @@ def recorded_case(path):
     """The Case and the design group's options recorded with the model (om.CaseReader model options)."""
     try:
         options = _reader(path).list_model_options(out_stream=None)
-        return options["simulation"]["case"], options["root"]
+        group = next(o for o in options.values() if "case" in o and "aggregation" in o)   # the ArmDesignGroup
+        return group["case"], group
     except RecordingError:
         raise
     except Exception as exc:
@@ -64,7 +65,8 @@ def read_run(path, label: str | None = None) -> dict:
     Keys: ``label``, ``path``, ``weight_N``, ``diameters_mm``, ``max_deviation_m``, ``max_abs_stress_Pa``
     (one entry per driver evaluation, in order), ``iteration`` (True where the evaluation is an SLSQP
     iterate, i.e. derivatives were computed there; all True when unknown), and from the final case, if
-    any: ``t_s``, ``deviation_m``, ``stress_Pa``, ``final_weight_N``, ``final_diameters_mm``.
+    any: ``t_s``, ``deviation_m``, ``stress_Pa`` (of the critical task, ``task``, for a multi-task
+    design), ``final_weight_N``, ``final_diameters_mm``.
     """
     reader = _reader(path)
     case, root = recorded_case(path)
@@ -75,22 +77,35 @@ def read_run(path, label: str | None = None) -> dict:
     def series(name, units):
         return np.array([np.ravel(c.get_val(name, units=units)) for c in driver]).reshape(len(driver), -1)
 
+    prefixes = task_prefixes(case)
+
+    def worst(name, units):     # the largest over the tasks, per evaluation
+        return np.max([series(f"{t}{name}", units)[:, 0] for t in prefixes], axis=0) if driver else np.zeros(0)
+
     run = {"label": label, "path": str(path), "case": case,
            "weight_N": series("geometry.weight", "N")[:, 0] if driver else np.zeros(0),
            "diameters_mm": series("design.D", "mm") if driver else np.zeros((0, case.n_design_variables)),
-           "max_deviation_m": series("recovery.max_deviation", "m")[:, 0] if driver else np.zeros(0),
-           "max_abs_stress_Pa": series("recovery.max_abs_stress", "Pa")[:, 0] if driver else np.zeros(0)}
+           "max_deviation_m": worst("recovery.max_deviation", "m"),
+           "max_abs_stress_Pa": worst("recovery.max_abs_stress", "Pa")}
     run["iteration"] = _iterates(path, driver)
     problem = reader.list_cases("problem", out_stream=None)
     if problem:
         final = reader.get_case(problem[-1])
-        run["t_s"] = final.get_val("simulation.t", units="s")
-        run["deviation_m"] = final.get_val("recovery.deviation", units="m")
-        run["stress_Pa"] = final.get_val("recovery.stress", units="Pa")
+        # the final histories of the critical task (the one whose deviation comes closest to its limit)
+        t = max(prefixes, key=lambda t: float(np.max(final.get_val(f"{t}recovery.deviation", units="m"))))
+        run["task"] = t.split(".")[1] if t else ""
+        run["t_s"] = final.get_val(f"{t}simulation.t", units="s")
+        run["deviation_m"] = final.get_val(f"{t}recovery.deviation", units="m")
+        run["stress_Pa"] = final.get_val(f"{t}recovery.stress", units="Pa")
         run["final_weight_N"] = float(final.get_val("geometry.weight", units="N")[0])
         run["final_diameters_mm"] = final.get_val("design.D", units="mm")
         run["converged"] = final_converged(final)
     return run
+
+
+def task_prefixes(case) -> tuple[str, ...]:
+    """The model paths of a recorded case's task chains: ('',) for one task, ('tasks.<name>.', ...)."""
+    return tuple(f"tasks.{t.name}." for t in case.task_list) if case.is_multi_task else ("",)
 
 
 def _iterates(path, driver) -> np.ndarray:
