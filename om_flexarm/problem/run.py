@@ -190,8 +190,6 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     failed = any(prob.get_val(f"{p}{t}simulation.failed")[0] > 0 for t in group.task_prefixes)
     success = bool(result.success) and not failed
     message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
-    if recorders:
-        _record_final(prob, final_case, success, message)
     if failed:
         fine = {"fine_worst_constraint": "not checked: the simulation failed at the final design"}
     else:
@@ -215,6 +213,8 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
         near = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_near_constraints", {}).items()]
         if near:
             message += "; near their limits there: " + ", ".join(near)
+    if recorders:
+        _record_final(prob, final_case, success, message)
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
