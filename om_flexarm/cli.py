@@ -119,6 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="outer diameters in mm (default: the case's initial design)")
     p.add_argument("--out-dir", default=".", help="folder for the files (default: current)")
     _add_arm_figure_arguments(p)
+    from .sweep.cli import add_parser as add_sweep_parser
+    add_sweep_parser(sub)
     return parser
 
 
@@ -269,6 +271,9 @@ def main(argv=None) -> int:
             return cmd_plot(args)
         if args.command == "animate":
             return cmd_animate(args)
+        if args.command == "sweep":
+            from .sweep.cli import run as run_sweep
+            return run_sweep(args)
     except (CaseError, SimulationError, RecorderExistsError) as exc:
         print(f"om-flexarm: error: {exc}", file=sys.stderr)
         return 2

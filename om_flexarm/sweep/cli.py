@@ -1,0 +1,83 @@
+"""``om-flexarm sweep SWEEP.toml``: the sweep subcommand (registered by om_flexarm.cli)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from om_flexarm import CaseError
+
+EXAMPLES = """examples:
+  om-flexarm sweep studies/pareto_duration.toml                       # LocalCluster, one worker per core
+  om-flexarm sweep studies/multistart.toml --workers 2 --out results/ms
+  om-flexarm sweep studies/pareto_payload.toml --scheduler tcp://10.0.0.5:8786
+  om-flexarm sweep studies/pareto_duration.toml --simulate-only --quiet   # one simulation per point
+  om-flexarm sweep studies/pareto_duration.toml --dry-run              # list the points, run nothing
+
+Results: OUT/results.csv (one row per point), OUT/recordings/<id>.sql, OUT/points/<id>.json.
+Re-running the same command skips the points already finished; a failing point is recorded with its reason."""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("sweep", help="run a design study (sweep, Pareto front, multistart) on a Dask cluster",
+                              epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("sweep", help="sweep file (TOML): the case, the keys to vary, multistart, optimisation settings")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="results folder (default: results/NAME in the current folder)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running Dask scheduler (default: start a LocalCluster)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="LocalCluster worker processes, one thread each (default: one per core)")
+    p.add_argument("--simulate-only", action="store_true",
+                   help="simulate each point's initial design instead of optimising it")
+    p.add_argument("--retries", type=int, default=2, help="resubmissions of a task that fails inside Dask (default 2)")
+    p.add_argument("--retry-failed", action="store_true", help="also re-run points recorded as failed")
+    p.add_argument("--limit", type=int, default=None, metavar="N", help="run at most N unfinished points")
+    p.add_argument("--dry-run", action="store_true", help="print the points (id and overrides) and exit")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    return p
+
+
+def run(args) -> int:
+    from .plan import plan
+    from .spec import load_sweep
+    spec = load_sweep(args.sweep)
+    if args.workers is not None and args.workers < 1:
+        raise SweepUsageError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.dry_run:
+        points = plan(spec, args.simulate_only)
+        if args.json:
+            print(json.dumps([p.to_dict() for p in points]))
+        else:
+            for p in points:
+                print(f"{p.index:5d} {p.id}  " + " ".join(p.overrides[len(spec.fixed):]))
+            print(f"{len(points)} points", file=sys.stderr)
+        return 0
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise SweepUsageError("sweep: needs Dask: python -m pip install 'dask[distributed]' "
+                              "(or the extra: om_flexarm[sweep])") from None
+    from .runner import run_sweep
+    out = Path(args.out) if args.out else Path("results") / spec.name
+    report = run_sweep(spec, out, simulate_only=args.simulate_only, scheduler=args.scheduler,
+                       n_workers=args.workers, retries=args.retries, retry_failed=args.retry_failed,
+                       quiet=args.quiet or args.json, limit=args.limit)
+    summary = {"name": report.name, "table": str(report.table), "points": report.total, "ok": report.ok,
+               "failed": report.failed, "lost": report.lost, "ran": report.ran, "skipped": report.skipped,
+               "wall_s": report.wall_s}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"sweep {report.name}: {report.total} points, {report.ok} ok, {report.failed} failed, "
+              f"{report.lost} lost ({report.ran} run now, {report.skipped} already done) in {report.wall_s:.1f} s")
+        print(f"  table       {report.table}")
+        print(f"  recordings  {report.out_dir / 'recordings'}")
+    pending = report.total - report.ok - report.failed
+    return 0 if report.failed == 0 and pending == 0 else 1
+
+
+class SweepUsageError(CaseError):
+    """A command-line mistake of the sweep subcommand (one line)."""
