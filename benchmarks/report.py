@@ -305,6 +305,10 @@ def write(res):
             if notes.exists():
                 w(notes.read_text().strip())
                 w("")
+    sweep = HERE / "sweep_section.md"          # written by benchmarks/sweep_bench.py
+    if sweep.exists():
+        w(sweep.read_text().strip())
+        w("")
     w("## Commands")
     w("")
     w("```")
@@ -313,6 +317,7 @@ def write(res):
     w("python benchmarks/profile_sim.py        # the two profiles alone")
     w("python benchmarks/peer_exudyn.py        # the Exudyn comparison alone")
     w("python benchmarks/report.py             # re-render this page from benchmarks/results.json")
+    w("python benchmarks/sweep_bench.py        # the Dask sweep section alone")
     w("```")
     w("")
     DOC.write_text("\n".join(L))

@@ -270,7 +270,7 @@ def _start_client(scheduler, n_workers):
         return Client(scheduler), None
     n = n_workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=dict(THREAD_ENV),
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
@@ -312,7 +312,8 @@ def run_sweep(spec: SweepSpec, out_dir, *, simulate_only: bool = False, schedule
                 client, cluster = _start_client(scheduler, n_workers)
                 own = (client, cluster)
             progress.t0 = time.perf_counter()       # the estimate counts from the submission, not the start-up
-            progress.show("(started)")
+            link = getattr(client, "dashboard_link", None)
+            progress.show(f"(started; {len(todo)} tasks" + (f", dashboard {link})" if link else ")"))
             futures = {}
             for p in todo:
                 fut = client.submit(run_point, point_task(spec, p, simulate_only), key=f"om-flexarm-{p.id}",

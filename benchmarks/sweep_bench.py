@@ -1,0 +1,204 @@
+"""Sweep benchmark: parallel efficiency of a 12-point sweep on 2 Dask workers against 1, per-task overhead,
+and a scaling model for 1000 points on N workers.
+
+    python benchmarks/sweep_bench.py              # 3 runs of each (~3 min on 2 idle cores)
+    python benchmarks/sweep_bench.py --repeats 1  # one run of each
+
+Writes benchmarks/sweep_results.json and benchmarks/sweep_section.md, and puts that section into
+docs/performance.md (between the sweep-benchmark markers; benchmarks/report.py keeps it on a re-render).
+Benchmarks are not tests: nothing asserts a time.
+
+The 12 points: the paper's case with the fast integrator setting (implicit trapezoidal rule at 1.25 ms,
+N_t = 51), one ks-adaptive optimisation per point, the deviation limit varied from 0.9 to 1.1 mm (similar
+but not identical runs, as in a real sweep).  Each run starts a fresh LocalCluster (its start-up timed
+apart) with cold workers: the sweep's wall time includes each worker's first import of om_flexarm.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+
+PAPER_CASE = ROOT / "cases" / "two_link_deploy.toml"
+FAST = ['simulation.integrator="trapezoidal"', "simulation.max_step_s=1.25e-3", "simulation.n_time_points=51"]
+DOC = ROOT / "docs" / "performance.md"
+BEGIN, END = "<!-- sweep-benchmark:begin -->", "<!-- sweep-benchmark:end -->"
+
+
+def sweep_file(folder: Path) -> Path:
+    path = folder / "bench12.toml"
+    path.write_text(f'name = "bench12"\ncase = {json.dumps(str(PAPER_CASE))}\nset = {json.dumps(FAST)}\n'
+                    '[vary.keys]\n"constraints.max_deviation_m" = { start = 0.9e-3, stop = 1.1e-3, num = 12 }\n'
+                    '[optimization]\naggregation = "ks-adaptive"\n')
+    return path
+
+
+def one_run(spec, n_workers: int) -> dict:
+    from distributed import Client, LocalCluster
+    from om_flexarm.sweep.runner import THREAD_ENV, read_point, run_sweep
+    from om_flexarm.sweep.plan import plan
+    load = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, env=dict(THREAD_ENV),
+                           dashboard_address=":0")
+    client = Client(cluster)
+    startup = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as out:
+        c0 = time.process_time()
+        report = run_sweep(spec, out, client=client, quiet=True)
+        client_cpu = time.process_time() - c0
+        rows = [read_point(Path(out), p.id) for p in plan(spec)]
+    # a trivial task's round trip (submit, run, result) on the warm cluster: the scheduler's own overhead
+    futs = [client.submit(int, i, pure=False) for i in range(200)]
+    t1 = time.perf_counter()
+    client.gather(futs)
+    noop = (time.perf_counter() - t1) / len(futs)
+    t2 = time.perf_counter()
+    for i in range(50):
+        client.submit(int, i, pure=False).result()
+    noop_serial = (time.perf_counter() - t2) / 50
+    client.close()
+    cluster.close()
+    tasks = [r["task_wall_s"] for r in rows]
+    return dict(n_workers=n_workers, wall_s=report.wall_s, startup_s=startup, ok=report.ok, tasks_s=tasks,
+                sum_tasks_s=sum(tasks), client_cpu_s=client_cpu, noop_task_s=noop, noop_roundtrip_s=noop_serial,
+                workers=sorted({r["worker"] for r in rows}), load_at_start=load)
+
+
+def measure_paper_task() -> float:
+    """One ks-adaptive optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process."""
+    import contextlib
+    import io
+    import om_flexarm as fa
+    case = fa.load_case(PAPER_CASE)
+    prob = fa.build_problem(case, "ks-adaptive", recorder=None)
+    t = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        fa.run_problem(prob)
+    return time.perf_counter() - t
+
+
+def model_time(n: int, workers: int, task_s: float, overhead_s: float, startup_s: float, warm_s: float) -> float:
+    """T(n, N) = start-up + first import + ceil(n / N) rounds of (task + overhead)."""
+    return startup_s + warm_s + math.ceil(n / workers) * (task_s + overhead_s)
+
+
+def section(res: dict) -> str:
+    r1, r2 = res["runs"]["1"], res["runs"]["2"]
+    w1 = statistics.median(r["wall_s"] for r in r1)
+    w2 = statistics.median(r["wall_s"] for r in r2)
+    eff = w1 / (2 * w2)
+    task = statistics.median(t for r in r1 for t in r["tasks_s"])
+    over = statistics.median((r["wall_s"] - r["sum_tasks_s"]) / len(r["tasks_s"]) for r in r1)
+    start = statistics.median(r["startup_s"] for r in r1 + r2)
+    noop = statistics.median(r["noop_roundtrip_s"] for r in r1 + r2)
+    imbalance = statistics.median(max(r["sum_tasks_s"] / 2, max(r["tasks_s"])) for r in r2)
+    paper = res["paper_task_s"]
+    L = [BEGIN, "## Sweeps on Dask (`python benchmarks/sweep_bench.py`)", "",
+         f"Run {res['date']}, {res['repeats']} runs of each; load average at the start of the runs "
+         f"{min(r['load_at_start'] for r in r1 + r2):.1f}-{max(r['load_at_start'] for r in r1 + r2):.1f} on "
+         f"{res['nproc']} cores (the machine is shared: wall times include waiting for a core).  A 12-point sweep "
+         "(the paper's case, fast integrator setting `simulation.integrator=\"trapezoidal\" simulation.max_step_s="
+         "1.25e-3 simulation.n_time_points=51`, one ks-adaptive optimisation per point, the deviation limit "
+         "0.9-1.1 mm) on a fresh LocalCluster of single-threaded worker processes; the sweep's wall time "
+         "counts from the first submission to the last point written (cold workers: it includes each worker's "
+         "first import of om_flexarm), not the cluster start-up.", "",
+         "| measure | median | runs |", "| --- | --- | --- |",
+         f"| sweep wall, 1 worker | {w1:.2f} s | " + ", ".join(f"{r['wall_s']:.2f}" for r in r1) + " |",
+         f"| sweep wall, 2 workers | {w2:.2f} s | " + ", ".join(f"{r['wall_s']:.2f}" for r in r2) + " |",
+         f"| **parallel efficiency** T1 / (2 T2) (target >= 80 %) | **{eff * 100:.0f} %** "
+         f"({'met' if eff >= 0.8 else 'missed'}) | " + ", ".join(
+             f"{a['wall_s'] / (2 * b['wall_s']) * 100:.0f} %" for a, b in zip(r1, r2)) + " |",
+         f"| one task (one optimisation, inside the worker) | {task:.2f} s | 12 x {len(r1)} tasks on 1 worker |",
+         f"| per-task overhead on 1 worker: (sweep wall - sum of task times) / 12 | {over * 1e3:.0f} ms | "
+         + ", ".join(f"{(r['wall_s'] - r['sum_tasks_s']) / 12 * 1e3:.0f}" for r in r1) + " ms |",
+         f"| trivial task round trip (submit, run, result) on a warm cluster | {noop * 1e3:.1f} ms | |",
+         f"| LocalCluster start-up | {start:.2f} s | |",
+         f"| best possible 2-worker wall from the task times (max(sum / 2, longest task)) | {imbalance:.2f} s | |",
+         f"| one optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process | "
+         f"{paper:.1f} s | 1 |", "",
+         "The per-task overhead is the worker's first import of om_flexarm (~1-2 s, once per worker) spread "
+         "over the tasks, plus per task the pickled case and recording (~0.2-0.3 MB) through the scheduler and "
+         "the point's JSON and .sql written by the client; the scheduler's own share is the trivial round trip. "
+         "What keeps two workers from 100 % is mostly the import on each cold worker and the last round, "
+         "in which one worker may wait for the other's longer task.", "",
+         "### Scaling model: 1000 points on N workers", "",
+         "T(n, N) = start-up + first import + ceil(n / N) x (t_task + t_overhead), with the measured "
+         f"start-up {start:.1f} s, the per-task overhead {over * 1e3:.0f} ms (which already spreads the first "
+         "import, so 'first import' is taken as 1.5 s once), and t_task the task time.  It assumes equal tasks "
+         "and workers that do not share cores; the scheduler's own cost "
+         f"({noop * 1e3:.1f} ms a task, serial in the scheduler) limits the useful N to about t_task / that "
+         f"= {task / noop:.0f} workers for the fast tasks and {paper / noop:.0f} for the paper's, beyond which the "
+         "model is optimistic.  On a real cluster the start-up is the batch queue's (dask-jobqueue), not "
+         "modelled.", "",
+         f"| N workers | fast setting (t_task = {task:.2f} s) | paper's settings (t_task = {paper:.1f} s) |",
+         "| --- | --- | --- |"]
+    for n in (1, 2, 8, 32, 128, 1000):
+        a = model_time(1000, n, task, over, start, 1.5)
+        b = model_time(1000, n, paper, over, start, 1.5)
+        L.append(f"| {n} | {fmt_time(a)} | {fmt_time(b)} |")
+    L += ["", END]
+    return "\n".join(L)
+
+
+def fmt_time(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.1f} min"
+    return f"{s / 3600:.1f} h"
+
+
+def splice(doc: Path, text: str) -> None:
+    old = doc.read_text()
+    if BEGIN in old and END in old:
+        new = old[:old.index(BEGIN)] + text + old[old.index(END) + len(END):]
+    elif "\n## Commands" in old:
+        i = old.index("\n## Commands")
+        new = old[:i + 1] + text + "\n\n" + old[i + 1:]
+    else:
+        new = old.rstrip() + "\n\n" + text + "\n"
+    doc.write_text(new)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--report-only", action="store_true", help="re-render the section from sweep_results.json")
+    args = p.parse_args(argv)
+    out = HERE / "sweep_results.json"
+    if not args.report_only:
+        from om_flexarm.sweep.spec import load_sweep
+        with tempfile.TemporaryDirectory() as tmp:
+            spec = load_sweep(sweep_file(Path(tmp)))
+            runs = {"1": [], "2": []}
+            for i in range(args.repeats):          # interleaved, so that a change of load hits both alike
+                for n in (1, 2):
+                    r = one_run(spec, n)
+                    runs[str(n)].append(r)
+                    print(f"[sweep] run {i + 1}, {n} worker(s): {r['wall_s']:.2f} s (sum of tasks "
+                          f"{r['sum_tasks_s']:.2f} s, start-up {r['startup_s']:.2f} s, load {r['load_at_start']:.1f})",
+                          flush=True)
+        res = dict(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), nproc=os.cpu_count(),
+                   repeats=args.repeats, runs=runs, paper_task_s=measure_paper_task())
+        out.write_text(json.dumps(res, indent=1))
+    res = json.loads(out.read_text())
+    text = section(res)
+    (HERE / "sweep_section.md").write_text(text + "\n")
+    splice(DOC, text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
