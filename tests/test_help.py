@@ -3,7 +3,7 @@ import pytest
 
 from om_flexarm.cli import build_parser, main
 
-SUBCOMMANDS = ["simulate", "case-reference", "optimize", "table1", "plot", "animate"]
+SUBCOMMANDS = ["simulate", "case-reference", "optimize", "table1", "plot", "animate", "sweep"]
 
 
 def test_every_subcommand_is_listed_and_covered():
