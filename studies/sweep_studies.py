@@ -42,6 +42,59 @@ def run_all(args) -> dict:
     return reports
 
 
+FORMAT = """## Sweep files and results
+
+```toml
+name = "pareto_duration"                      # results/NAME/ by default
+case = "../../cases/two_link_deploy.toml"     # relative to the sweep file
+set = ["simulation.n_time_points=201"]        # fixed --set overrides for every point (optional)
+
+[vary]
+method = "grid"      # grid: every combination (first key slowest); list: the i-th values together;
+                     # lhs: a Latin hypercube of n points (seed) in { lower, upper } intervals
+# n = 20             # lhs only
+# seed = 1           # lhs only
+[vary.keys]
+"trajectory.duration_s" = { start = 0.25, stop = 1.0, num = 13 }   # grid: evenly spaced, ends included
+# "links.2.tip_mass_kg" = [0.5, 1.0, 2.0]                          # grid or list: the values
+# "constraints.max_deviation_m" = { lower = 5e-4, upper = 2e-3 }   # lhs
+
+[multistart]         # optional: n initial designs for every point (the same n designs for each)
+n = 12
+seed = 2026
+key = "design"       # every diameter; or "links.K.outer_diameters_m" (one link, or * for all alike)
+lower_m = 0.025      # default: the case's design bounds
+upper_m = 0.090
+
+[optimization]       # build_problem's settings; these are the defaults
+aggregation = "ks-adaptive"
+rho = 50.0
+derivatives = "fd-partials"
+tol = 1e-6
+maxiter = 100
+first_step_mm = 1.0
+on_failure = "penalty"
+```
+
+Every mistake is one line naming the file and the key (`om-flexarm: error: s.toml: vary.keys."trajectory.duraton_s":
+'trajectory.duraton_s' is not a case key (...)`, exit status 2); `--dry-run` lists the points and their
+overrides without running anything.  A point's id is a hash of the parsed case file, the point's overrides,
+the mode and the optimisation settings, and the Latin hypercube and initial designs come from SHA-256 of
+(seed, index), so the same sweep file gives the same points and ids on any machine.  Each task carries the
+case text and returns its recording's bytes: workers need neither the files nor a shared file system.
+
+In `results/NAME/`: `results.csv` (one row per point), `points/<id>.json` (one per finished point, written
+atomically as it finishes), `recordings/<id>.sql` (`om.CaseReader`; the final design is the problem case
+`final`), `sweep.json` (the plan).  A point's status is `ok` (converged, feasible), `failed` (ran: not
+converged or infeasible, reason in `error`), `error` (an exception: a CaseError of an invalid setting, a
+SimulationError, ...) or `lost` (its worker died more often than the scheduler allows; run again next
+time).  Re-running skips `ok`, `failed` and `error` points (`--retry-failed` re-runs the last two).  A
+worker killed mid-task is restarted by its nanny and the task rescheduled (tests/test_sweep.py, slow).
+The progress line on stderr shows points done, failed, already done, elapsed and estimated time left.
+
+""".splitlines()
+
+
 def fmt_row(cells) -> str:
     return "| " + " | ".join(cells) + " |"
 
@@ -168,6 +221,7 @@ def write_doc() -> None:
                  f"{len(ok) - len(near)} converged starts stop at heavier designs: local optima or stalls of "
                  "SLSQP, so a single start is not enough to trust the optimum in general; the best design "
                  "found is the one to report."), ""]
+    L += FORMAT
     L += ["## Reproduce", "", "```",
           "python -m pip install -e '.[sweep]'",
           "python studies/sweep_studies.py                   # all three studies, figures and this page",

@@ -9,11 +9,11 @@ from pathlib import Path
 from om_flexarm import CaseError
 
 EXAMPLES = """examples:
-  om-flexarm sweep studies/pareto_duration.toml                       # LocalCluster, one worker per core
-  om-flexarm sweep studies/multistart.toml --workers 2 --out results/ms
-  om-flexarm sweep studies/pareto_payload.toml --scheduler tcp://10.0.0.5:8786
-  om-flexarm sweep studies/pareto_duration.toml --simulate-only --quiet   # one simulation per point
-  om-flexarm sweep studies/pareto_duration.toml --dry-run              # list the points, run nothing
+  om-flexarm sweep studies/sweeps/pareto_duration.toml                       # LocalCluster, one worker per core
+  om-flexarm sweep studies/sweeps/multistart.toml --workers 2 --out results/ms
+  om-flexarm sweep studies/sweeps/pareto_payload.toml --scheduler tcp://10.0.0.5:8786
+  om-flexarm sweep studies/sweeps/pareto_duration.toml --simulate-only --quiet   # one simulation per point
+  om-flexarm sweep studies/sweeps/pareto_duration.toml --dry-run              # list the points, run nothing
 
 Results: OUT/results.csv (one row per point), OUT/recordings/<id>.sql, OUT/points/<id>.json.
 Re-running the same command skips the points already finished; a failing point is recorded with its reason."""

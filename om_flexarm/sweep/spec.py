@@ -288,6 +288,8 @@ def load_sweep(path) -> SweepSpec:
     except (ValueError, TypeError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         key = next((k for k in ("aggregation", "derivatives", "on_failure") if k in msg), "")
+        if key and msg.startswith(f"{key}: "):
+            msg = msg[len(key) + 2:]
         _fail(source, f"optimization.{key}" if key else "optimization", msg)
 
     return SweepSpec(name=name, description=description, source=source, case_path=case_path,
