@@ -92,6 +92,14 @@ time).  Re-running skips `ok`, `failed` and `error` points (`--retry-failed` re-
 worker killed mid-task is restarted by its nanny and the task rescheduled (tests/test_sweep.py, slow).
 The progress line on stderr shows points done, failed, already done, elapsed and estimated time left.
 
+Clusters: without `--scheduler` the sweep starts a LocalCluster of `--workers N` processes (default one per
+core), one thread each, with `OMP_NUM_THREADS`, `OPENBLAS_NUM_THREADS`, `MKL_NUM_THREADS` = 1 in the workers
+(one optimisation is serial; several BLAS threads per worker would only compete for the cores, and they
+change the optimum in the 11th digit).  With `--scheduler ADDRESS` (a `dask scheduler`, dask-jobqueue or a
+cloud cluster) the workers must have the same om_flexarm installed; start them single-threaded
+(`OMP_NUM_THREADS=1 dask worker ADDRESS --nthreads 1`).  The client writes every file, so only the machine
+running `om-flexarm sweep` needs the results folder.
+
 """.splitlines()
 
 
