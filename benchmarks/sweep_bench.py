@@ -71,6 +71,7 @@ def one_run(spec, n_workers: int) -> dict:
     cluster.close()
     tasks = [r["task_wall_s"] for r in rows]
     return dict(n_workers=n_workers, wall_s=report.wall_s, startup_s=startup, ok=report.ok, tasks_s=tasks,
+                tasks_cpu_s=[r["task_cpu_s"] for r in rows],
                 sum_tasks_s=sum(tasks), client_cpu_s=client_cpu, noop_task_s=noop, noop_roundtrip_s=noop_serial,
                 workers=sorted({r["worker"] for r in rows}), load_at_start=load)
 
@@ -103,6 +104,9 @@ def section(res: dict) -> str:
     start = statistics.median(r["startup_s"] for r in r1 + r2)
     noop = statistics.median(r["noop_roundtrip_s"] for r in r1 + r2)
     imbalance = statistics.median(max(r["sum_tasks_s"] / 2, max(r["tasks_s"])) for r in r2)
+    util2 = statistics.median(r["sum_tasks_s"] / (2 * r["wall_s"]) for r in r2)
+    util1 = statistics.median(r["sum_tasks_s"] / r["wall_s"] for r in r1)
+    cpu_task = statistics.median(t for r in r1 for t in r["tasks_cpu_s"])
     paper = res["paper_task_s"]
     L = [BEGIN, "## Sweeps on Dask (`python benchmarks/sweep_bench.py`)", "",
          f"Run {res['date']}, {res['repeats']} runs of each; load average at the start of the runs "
@@ -119,7 +123,10 @@ def section(res: dict) -> str:
          f"| **parallel efficiency** T1 / (2 T2) (target >= 80 %) | **{eff * 100:.0f} %** "
          f"({'met' if eff >= 0.8 else 'missed'}) | " + ", ".join(
              f"{a['wall_s'] / (2 * b['wall_s']) * 100:.0f} %" for a, b in zip(r1, r2)) + " |",
-         f"| one task (one optimisation, inside the worker) | {task:.2f} s | 12 x {len(r1)} tasks on 1 worker |",
+         f"| worker utilisation: sum of task times / (N x sweep wall), N = 1; N = 2 | {util1 * 100:.0f} %; "
+         f"{util2 * 100:.0f} % | less sensitive to other jobs on the machine |",
+         f"| one task (one optimisation, inside the worker), wall; CPU | {task:.2f} s; {cpu_task:.2f} s | "
+         f"12 x {len(r1)} tasks on 1 worker |",
          f"| per-task overhead on 1 worker: (sweep wall - sum of task times) / 12 | {over * 1e3:.0f} ms | "
          + ", ".join(f"{(r['wall_s'] - r['sum_tasks_s']) / 12 * 1e3:.0f}" for r in r1) + " ms |",
          f"| trivial task round trip (submit, run, result) on a warm cluster | {noop * 1e3:.1f} ms | |",

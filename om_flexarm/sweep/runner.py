@@ -60,7 +60,7 @@ def run_point(task: dict) -> dict:
     Returns the point's result row (JSON-able) and, under ``"_recording"``, the recording's bytes.
     """
     started = time.time()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row = {"id": task["id"], "status": "error", "error": "", "worker": _worker_name(), "pid": os.getpid(),
            "started_unix_s": started}
     recording = None
@@ -110,6 +110,7 @@ def run_point(task: dict) -> dict:
         if messages:
             row["first_warning"] = messages[0][:300]
     row["task_wall_s"] = time.perf_counter() - t0
+    row["task_cpu_s"] = time.process_time() - c0
     row["finished_unix_s"] = time.time()
     if recording is not None:
         row["_recording"] = recording
@@ -177,7 +178,7 @@ def write_table(spec: SweepSpec, points: list[Point], out_dir: Path) -> Path:
     head += ["success", "feasible", "constraint_min", "max_deviation_m", "max_abs_stress_Pa", "critical_stress_point",
              "fine_constraint_min", "fine_max_deviation_m", "fine_max_abs_stress_Pa", "fine_worst_constraint",
              "iterations", "model_evaluations", "simulations", "simulation_failures", "ks_rho", "wall_s",
-             "task_wall_s", "worker", "warnings", "error", "recording"]
+             "task_wall_s", "task_cpu_s", "worker", "warnings", "error", "recording"]
     path = out_dir / "results.csv"
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
