@@ -124,6 +124,33 @@ def front_table(rows, key, unit_label, scale=1.0) -> list[str]:
     return out
 
 
+def active_constraint_sentence(rows) -> str:
+    dev = [r["max_deviation_m"] * 1e3 for r in rows]
+    sig = [r["max_abs_stress_Pa"] / 1e6 for r in rows]
+    at_limit = all(abs(d - 1.0) < 0.01 for d in dev)
+    return (f"The deviation limit is {'the active constraint at every point' if at_limit else 'not active everywhere'}"
+            f" (max deviation {min(dev):.4f}-{max(dev):.4f} mm against 1 mm), the stresses are not "
+            f"(max |stress| {min(sig):.1f}-{max(sig):.1f} MPa against 75 MPa).")
+
+
+def kink_sentence(xs, w, rows, key, unit) -> str:
+    """Name an interval whose weight step is far below its neighbours' (a switch between designs)."""
+    steps = [abs(w[b] - w[a]) / (b - a) for a, b in zip(xs, xs[1:])]
+    out = []
+    for i in range(1, len(steps) - 1):
+        if steps[i] < 0.3 * min(steps[i - 1], steps[i + 1]):
+            a, b = xs[i], xs[i + 1]
+            ra = next(r for r in rows if r[key] == a)
+            rb = next(r for r in rows if r[key] == b)
+            labels = [k[:-3] for k in ra if k.endswith("_mm") and not k.startswith("initial_")]
+            moves = ", ".join(f"{l} {rb[l + '_mm'] - ra[l + '_mm']:+.1f} mm" for l in labels)
+            out.append(f"  Between {a:g} and {b:g} {unit} the weight changes by only {w[b] - w[a]:+.3f} N while "
+                       f"the design rearranges ({moves}): a switch between two designs of nearly equal weight "
+                       "(the curve's kink); a multistart at these values would tell whether one of them is a "
+                       "local optimum (not run).")
+    return "".join(out)
+
+
 def monotone(values, decreasing=True) -> bool:
     return all((b < a) if decreasing else (b > a) for a, b in zip(values, values[1:]))
 
@@ -161,6 +188,9 @@ def write_doc() -> None:
     # ---- motion time
     rows = tables["pareto_duration"]
     ok = [r for r in rows if r["status"] == "ok"]
+    L += ["The `task [s]` columns are wall times on the shared 2-core machine these studies ran on (load "
+          "average 5-9 from other jobs); on an idle core one such optimisation takes about 9 s "
+          "(docs/performance.md).", ""]
     L += ["## Minimum weight against the motion time T", "", "![pareto duration](figures/studies/pareto_duration.png)", ""]
     L += front_table(rows, "trajectory.duration_s", "T [s]") + [""]
     if len(ok) >= 2:
@@ -176,10 +206,10 @@ def write_doc() -> None:
         # local slope dW/dT
         ts = sorted(w)
         slopes = [(w[b] - w[a]) / (b - a) for a, b in zip(ts, ts[1:])]
+        L[-1] += kink_sentence(ts, w, rows, "trajectory.duration_s", "s")
         L += [f"The slope dW*/dT goes from {slopes[0]:.1f} N/s on the first interval to {slopes[-1]:.1f} N/s on "
-              "the last: shortening a fast motion costs much more weight than shortening a slow one.  The "
-              "deviation limit is the active constraint throughout (max deviation at 1 mm, stresses far below "
-              "75 MPa), as in the paper's case.", ""]
+              "the last: shortening a fast motion costs much more weight than shortening a slow one.  "
+              + active_constraint_sentence(ok), ""]
     # ---- payload
     rows = tables["pareto_payload"]
     ok = [r for r in rows if r["status"] == "ok"]
@@ -195,10 +225,12 @@ def write_doc() -> None:
               f"{w[ms[0]]:.2f} N at {ms[0]:g} kg to {w[ms[-1]]:.2f} N at {ms[-1]:g} kg "
               f"({'monotonically' if monotone([w[m] for m in ms], decreasing=False) else 'not monotonically'}), "
               f"on average {slope:.2f} N of arm per kg of payload (the payload's own weight is "
-              f"{9.81:.2f} N/kg, not counted in W*).", ""]
+              f"{9.81:.2f} N/kg, not counted in W*)." + kink_sentence(ms, w, rows, "links.2.tip_mass_kg", "kg"), ""]
     # ---- multistart
     rows = tables["multistart"]
     ok = [r for r in rows if r["status"] == "ok"]
+    if ok:
+        L += [active_constraint_sentence(ok), ""]
     L += ["## Multistart: is the optimum global?", "",
           "Twelve initial designs, a Latin hypercube of the four diameters in [25, 90] mm "
           "(`studies/sweeps/multistart.toml`, seed 2026); left: each start's final weight, right: the "
@@ -220,8 +252,10 @@ def write_doc() -> None:
     if ok:
         near = [r for r in ok if r["weight_N"] <= best * 1.001]
         spread = {l: (min(r[f"{l}_mm"] for r in near), max(r[f"{l}_mm"] for r in near)) for l in labels}
+        worst = max(r["weight_N"] for r in ok)
         L += [f"{len(ok)} of {len(rows)} starts converged; {len(near)} of them end within 0.1 % of the best "
-              f"weight, {best:.3f} N, with diameters within "
+              f"weight, {best:.4f} N (the heaviest converged start {worst:.4f} N, "
+              f"{(worst / best - 1) * 100:.3f} % more), with diameters within "
               + ", ".join(f"{l} {lo:.2f}-{hi:.2f}" for l, (lo, hi) in spread.items()) + " mm.  "
               + ("Every converged start reaches the same optimum: within this box no lighter feasible design "
                  "was found, evidence (not proof) that the optimum from 50 mm is the global one."

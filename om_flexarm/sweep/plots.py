@@ -84,6 +84,7 @@ def plot_multistart(table, out_png, *, title: str = "") -> Path:
     if best is not None:
         ax1.axhline(best, color="0.5", lw=0.8, ls="--", label=f"best {best:.3f} N")
         ax1.legend()
+    ax1.ticklabel_format(axis="y", useOffset=False)
     ax1.set_xlabel("start (Latin hypercube index)")
     ax1.set_ylabel("final weight [N]  (o converged, x not)")
     ax1.grid(True, alpha=0.3)

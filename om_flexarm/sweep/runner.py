@@ -188,7 +188,7 @@ def write_table(spec: SweepSpec, points: list[Point], out_dir: Path) -> Path:
                 **{k: p.inputs.get(k) for k in keys}}
         for i, l in enumerate(labels):
             if p.initial_diameters_m is not None and i < len(p.initial_diameters_m):
-                line[f"initial_{l}_mm"] = p.initial_diameters_m[i] * 1e3
+                line[f"initial_{l}_mm"] = round(p.initial_diameters_m[i] * 1e3, 6)
             d = r.get("diameters_mm") or []
             if i < len(d):
                 line[f"{l}_mm"] = d[i]
