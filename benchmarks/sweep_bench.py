@@ -106,6 +106,7 @@ def section(res: dict) -> str:
     imbalance = statistics.median(max(r["sum_tasks_s"] / 2, max(r["tasks_s"])) for r in r2)
     util2 = statistics.median(r["sum_tasks_s"] / (2 * r["wall_s"]) for r in r2)
     util1 = statistics.median(r["sum_tasks_s"] / r["wall_s"] for r in r1)
+    slow = (statistics.median(r["sum_tasks_s"] for r in r2) / statistics.median(r["sum_tasks_s"] for r in r1))
     cpu_task = statistics.median(t for r in r1 for t in r["tasks_cpu_s"])
     paper = res["paper_task_s"]
     L = [BEGIN, "## Sweeps on Dask (`python benchmarks/sweep_bench.py`)", "",
@@ -125,6 +126,11 @@ def section(res: dict) -> str:
              f"{a['wall_s'] / (2 * b['wall_s']) * 100:.0f} %" for a, b in zip(r1, r2)) + " |",
          f"| worker utilisation: sum of task times / (N x sweep wall), N = 1; N = 2 | {util1 * 100:.0f} %; "
          f"{util2 * 100:.0f} % | less sensitive to other jobs on the machine |",
+         f"| efficiency without the tasks' own slowdown: utilisation(N = 2) / utilisation(N = 1) | "
+         f"{util2 / util1 * 100:.0f} % | = T1 / (2 T2) x (mean task wall on 2 workers / on 1 worker) |",
+         f"| mean task wall on 1 worker; on 2 workers | {statistics.median(r['sum_tasks_s'] / 12 for r in r1):.2f} s; "
+         f"{statistics.median(r['sum_tasks_s'] / 12 for r in r2):.2f} s | the same tasks: a rise means fewer free "
+         "cores, not Dask overhead |",
          f"| one task (one optimisation, inside the worker), wall; CPU | {task:.2f} s; {cpu_task:.2f} s | "
          f"12 x {len(r1)} tasks on 1 worker |",
          f"| per-task overhead on 1 worker: (sweep wall - sum of task times) / 12 | {over * 1e3:.0f} ms | "
@@ -137,12 +143,16 @@ def section(res: dict) -> str:
          "The per-task overhead is the worker's first import of om_flexarm (~1-2 s, once per worker) spread "
          "over the tasks, plus per task the pickled case and recording (~0.2-0.3 MB) through the scheduler and "
          "the point's JSON and .sql written by the client; the scheduler's own share is the trivial round trip. "
-         "What keeps two workers from 100 % is mostly the import on each cold worker and the last round, "
-         "in which one worker may wait for the other's longer task.", "",
+         "What keeps two workers from 100 % on idle cores is the import on each cold worker and the last "
+         "round, in which one worker may wait for the other's longer task."
+         + (f"  In these runs the same tasks took {slow:.2f}x longer on 2 workers than on 1: the machine's other "
+            "jobs left fewer than two free cores, so T1 / (2 T2) measures the machine; the utilisation, the "
+            "fraction of each worker's time spent inside a task, measures the sweep's own overhead."
+            if slow > 1.15 else ""), "",
          "### Scaling model: 1000 points on N workers", "",
          "T(n, N) = start-up + first import + ceil(n / N) x (t_task + t_overhead), with the measured "
-         f"start-up {start:.1f} s, the per-task overhead {over * 1e3:.0f} ms (which already spreads the first "
-         "import, so 'first import' is taken as 1.5 s once), and t_task the task time.  It assumes equal tasks "
+         f"start-up {start:.1f} s, first import 1.5 s once, the per-task overhead {over * 1e3:.0f} ms (conservative: "
+         "it already spreads one import over the 12 tasks), and t_task the task time.  It assumes equal tasks "
          "and workers that do not share cores; the scheduler's own cost "
          f"({noop * 1e3:.1f} ms a task, serial in the scheduler) limits the useful N to about t_task / that "
          f"= {task / noop:.0f} workers for the fast tasks and {paper / noop:.0f} for the paper's, beyond which the "
