@@ -77,16 +77,16 @@ def one_run(spec, n_workers: int) -> dict:
 
 
 def measure_paper_task() -> float:
-    """One ks-adaptive optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process."""
+    """(wall, CPU) s of one ks-adaptive optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201)."""
     import contextlib
     import io
     import om_flexarm as fa
     case = fa.load_case(PAPER_CASE)
     prob = fa.build_problem(case, "ks-adaptive", recorder=None)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()):
         fa.run_problem(prob)
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def model_time(n: int, workers: int, task_s: float, overhead_s: float, startup_s: float, warm_s: float) -> float:
@@ -103,12 +103,14 @@ def section(res: dict) -> str:
     over = statistics.median((r["wall_s"] - r["sum_tasks_s"]) / len(r["tasks_s"]) for r in r1)
     start = statistics.median(r["startup_s"] for r in r1 + r2)
     noop = statistics.median(r["noop_roundtrip_s"] for r in r1 + r2)
+    per_task_sched = statistics.median(r["noop_task_s"] for r in r1 + r2)
     imbalance = statistics.median(max(r["sum_tasks_s"] / 2, max(r["tasks_s"])) for r in r2)
     util2 = statistics.median(r["sum_tasks_s"] / (2 * r["wall_s"]) for r in r2)
     util1 = statistics.median(r["sum_tasks_s"] / r["wall_s"] for r in r1)
     slow = (statistics.median(r["sum_tasks_s"] for r in r2) / statistics.median(r["sum_tasks_s"] for r in r1))
     cpu_task = statistics.median(t for r in r1 for t in r["tasks_cpu_s"])
-    paper = res["paper_task_s"]
+    paper_wall = res["paper_task_s"]
+    paper = res.get("paper_task_cpu_s", paper_wall)     # on an idle core, wall ~ CPU
     L = [BEGIN, "## Sweeps on Dask (`python benchmarks/sweep_bench.py`)", "",
          f"Run {res['date']}, {res['repeats']} runs of each; load average at the start of the runs "
          f"{min(r['load_at_start'] for r in r1 + r2):.1f}-{max(r['load_at_start'] for r in r1 + r2):.1f} on "
@@ -135,11 +137,12 @@ def section(res: dict) -> str:
          f"12 x {len(r1)} tasks on 1 worker |",
          f"| per-task overhead on 1 worker: (sweep wall - sum of task times) / 12 | {over * 1e3:.0f} ms | "
          + ", ".join(f"{(r['wall_s'] - r['sum_tasks_s']) / 12 * 1e3:.0f}" for r in r1) + " ms |",
-         f"| trivial task round trip (submit, run, result) on a warm cluster | {noop * 1e3:.1f} ms | |",
+         f"| trivial task round trip (submit, run, result) on a warm cluster; 200 at once, per task | "
+         f"{noop * 1e3:.1f} ms; {per_task_sched * 1e3:.2f} ms | |",
          f"| LocalCluster start-up | {start:.2f} s | |",
          f"| best possible 2-worker wall from the task times (max(sum / 2, longest task)) | {imbalance:.2f} s | |",
-         f"| one optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process | "
-         f"{paper:.1f} s | 1 |", "",
+         f"| one optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process, wall; CPU | "
+         f"{paper_wall:.1f} s; {paper:.1f} s | 1 |", "",
          "The per-task overhead is the worker's first import of om_flexarm (~1-2 s, once per worker) spread "
          "over the tasks, plus per task the pickled case and recording (~0.2-0.3 MB) through the scheduler and "
          "the point's JSON and .sql written by the client; the scheduler's own share is the trivial round trip. "
@@ -150,18 +153,20 @@ def section(res: dict) -> str:
             "fraction of each worker's time spent inside a task, measures the sweep's own overhead."
             if slow > 1.15 else ""), "",
          "### Scaling model: 1000 points on N workers", "",
-         "T(n, N) = start-up + first import + ceil(n / N) x (t_task + t_overhead), with the measured "
+         "T(n, N) = start-up + first import + ceil(n / N) x (t_task + t_overhead), for workers with a core "
+         "each, so t_task is the task's CPU time (its wall time on an idle core), with the measured "
          f"start-up {start:.1f} s, first import 1.5 s once, the per-task overhead {over * 1e3:.0f} ms (conservative: "
-         "it already spreads one import over the 12 tasks), and t_task the task time.  It assumes equal tasks "
+         "it already spreads one import over the 12 tasks), and t_task as said.  It assumes equal tasks "
          "and workers that do not share cores; the scheduler's own cost "
-         f"({noop * 1e3:.1f} ms a task, serial in the scheduler) limits the useful N to about t_task / that "
-         f"= {task / noop:.0f} workers for the fast tasks and {paper / noop:.0f} for the paper's, beyond which the "
+         f"({per_task_sched * 1e3:.2f} ms a task when 200 trivial tasks are submitted at once, serial in the "
+         f"scheduler) limits the useful N to about t_task / that = {cpu_task / per_task_sched:.0f} workers for "
+         f"the fast tasks and {paper / per_task_sched:.0f} for the paper's, beyond which the "
          "model is optimistic.  On a real cluster the start-up is the batch queue's (dask-jobqueue), not "
          "modelled.", "",
-         f"| N workers | fast setting (t_task = {task:.2f} s) | paper's settings (t_task = {paper:.1f} s) |",
+         f"| N workers | fast setting (t_task = {cpu_task:.2f} s) | paper's settings (t_task = {paper:.1f} s) |",
          "| --- | --- | --- |"]
     for n in (1, 2, 8, 32, 128, 1000):
-        a = model_time(1000, n, task, over, start, 1.5)
+        a = model_time(1000, n, cpu_task, over, start, 1.5)
         b = model_time(1000, n, paper, over, start, 1.5)
         L.append(f"| {n} | {fmt_time(a)} | {fmt_time(b)} |")
     L += ["", END]
@@ -207,7 +212,8 @@ def main(argv=None) -> int:
                           f"{r['sum_tasks_s']:.2f} s, start-up {r['startup_s']:.2f} s, load {r['load_at_start']:.1f})",
                           flush=True)
         res = dict(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), nproc=os.cpu_count(),
-                   repeats=args.repeats, runs=runs, paper_task_s=measure_paper_task())
+                   repeats=args.repeats, runs=runs)
+        res["paper_task_s"], res["paper_task_cpu_s"] = measure_paper_task()
         out.write_text(json.dumps(res, indent=1))
     res = json.loads(out.read_text())
     text = section(res)
