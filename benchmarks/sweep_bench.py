@@ -54,7 +54,7 @@ def one_run(spec, n_workers: int) -> dict:
     client = Client(cluster)
     startup = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as out:
-        c0 = time.process_time()
+        c0, u0 = time.process_time(), time.time()
         report = run_sweep(spec, out, client=client, quiet=True)
         client_cpu = time.process_time() - c0
         rows = [read_point(Path(out), p.id) for p in plan(spec)]
@@ -70,10 +70,16 @@ def one_run(spec, n_workers: int) -> dict:
     client.close()
     cluster.close()
     tasks = [r["task_wall_s"] for r in rows]
+    gaps, first = [], []        # per worker: idle time between one task's end and the next one's start
+    for w in {r["worker"] for r in rows}:
+        mine = sorted((r for r in rows if r["worker"] == w), key=lambda r: r["started_unix_s"])
+        first.append(mine[0]["started_unix_s"] - u0)
+        gaps += [b["started_unix_s"] - a["finished_unix_s"] for a, b in zip(mine, mine[1:])]
     return dict(n_workers=n_workers, wall_s=report.wall_s, startup_s=startup, ok=report.ok, tasks_s=tasks,
                 tasks_cpu_s=[r["task_cpu_s"] for r in rows],
                 sum_tasks_s=sum(tasks), client_cpu_s=client_cpu, noop_task_s=noop, noop_roundtrip_s=noop_serial,
-                workers=sorted({r["worker"] for r in rows}), load_at_start=load)
+                workers=sorted({r["worker"] for r in rows}), load_at_start=load, gaps_s=gaps,
+                first_task_start_s=first)
 
 
 def measure_paper_task() -> float:
@@ -136,7 +142,13 @@ def section(res: dict) -> str:
          f"| one task (one optimisation, inside the worker), wall; CPU | {task:.2f} s; {cpu_task:.2f} s | "
          f"12 x {len(r1)} tasks on 1 worker |",
          f"| per-task overhead on 1 worker: (sweep wall - sum of task times) / 12 | {over * 1e3:.0f} ms | "
-         + ", ".join(f"{(r['wall_s'] - r['sum_tasks_s']) / 12 * 1e3:.0f}" for r in r1) + " ms |",
+         + ", ".join(f"{(r['wall_s'] - r['sum_tasks_s']) / 12 * 1e3:.0f}" for r in r1) + " ms |"]
+    L += ([f"| gap between consecutive tasks on one worker (scheduling, transfer), median | "
+             f"{statistics.median(g for r in r1 + r2 for g in r['gaps_s']) * 1e3:.1f} ms | |",
+             f"| first task's start after the submission (each worker's import of om_flexarm), median | "
+             f"{statistics.median(f for r in r1 + r2 for f in r['first_task_start_s']):.2f} s | |"]
+            if "gaps_s" in r1[0] else [])
+    L += [
          f"| trivial task round trip (submit, run, result) on a warm cluster; 200 at once, per task | "
          f"{noop * 1e3:.1f} ms; {per_task_sched * 1e3:.2f} ms | |",
          f"| LocalCluster start-up | {start:.2f} s | |",
