@@ -16,7 +16,9 @@ EXAMPLES = """examples:
   om-flexarm sweep studies/sweeps/pareto_duration.toml --dry-run              # list the points, run nothing
 
 Results: OUT/results.csv (one row per point), OUT/recordings/<id>.sql, OUT/points/<id>.json.
-Re-running the same command skips the points already finished; a failing point is recorded with its reason."""
+Re-running the same command skips the points already finished; a failing point is recorded with its reason.
+Exit status: 0 when every point is ok, 1 when some failed (see the table's status and error), 2 for a
+mistake in the sweep file or the command line."""
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

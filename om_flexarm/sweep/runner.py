@@ -48,7 +48,7 @@ def _worker_name() -> str:
     try:
         from distributed import get_worker
         w = get_worker()
-        return f"{w.name}@{w.address}"
+        return w.address if str(w.name) == w.address else f"{w.name}@{w.address}"
     except (ImportError, ValueError):
         return f"{socket.gethostname()}:{os.getpid()}"
 
@@ -313,7 +313,7 @@ def run_sweep(spec: SweepSpec, out_dir, *, simulate_only: bool = False, schedule
                 client, cluster = _start_client(scheduler, n_workers)
                 own = (client, cluster)
             progress.t0 = time.perf_counter()       # the estimate counts from the submission, not the start-up
-            link = getattr(client, "dashboard_link", None)
+            link = getattr(client, "dashboard_link", None) if own is not None else None
             progress.show(f"(started; {len(todo)} tasks" + (f", dashboard {link})" if link else ")"))
             futures = {}
             for p in todo:
