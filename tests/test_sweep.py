@@ -253,3 +253,12 @@ def test_a_worker_killed_mid_task_has_its_task_retried(tmp_path, client):
     assert (report.ok, report.lost) == (2, 0)
     assert all(r["status"] == "ok" for r in rows)
     assert killed and killed[0] not in {r["pid"] for r in rows}
+
+
+def test_grid_values_keep_integer_keys_integer(tmp_path):
+    body = ('[vary.keys]\n"simulation.n_time_points" = { start = 51, stop = 201, num = 4 }\n'
+            '"links.2.tip_mass_kg" = { start = 0.5, stop = 1.5, num = 3 }\n')
+    points = plan(load_sweep(write_sweep(tmp_path / "ints.toml", body)))
+    assert [p.inputs["simulation.n_time_points"] for p in points[::3]] == [51, 101, 151, 201]
+    assert [p.inputs["links.2.tip_mass_kg"] for p in points[:3]] == [0.5, 1.0, 1.5]
+    assert points[0].overrides[-2:] == ("simulation.n_time_points=51", "links.2.tip_mass_kg=0.5")

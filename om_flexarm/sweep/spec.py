@@ -156,7 +156,10 @@ def _parse_vary(raw, method, source):
             if not (_number(start) and _number(stop)) or not _int(num) or num < 1:
                 _fail(source, where, f"expected numbers start, stop and an integer num >= 1, got {spec!r}")
             values = [float(start)] if num == 1 else [start + (stop - start) * i / (num - 1) for i in range(num)]
-            values = [float(v) for v in values]
+            if _int(start) and _int(stop) and all(float(v).is_integer() for v in values):
+                values = [int(round(v)) for v in values]       # integer keys, e.g. simulation.n_time_points
+            else:
+                values = [float(v) for v in values]
         elif isinstance(spec, list) and spec:
             values = [_vary_value(v, source, f"{where}[{i}]") for i, v in enumerate(spec)]
         else:
