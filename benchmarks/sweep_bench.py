@@ -113,6 +113,11 @@ def section(res: dict) -> str:
     imbalance = statistics.median(max(r["sum_tasks_s"] / 2, max(r["tasks_s"])) for r in r2)
     util2 = statistics.median(r["sum_tasks_s"] / (2 * r["wall_s"]) for r in r2)
     util1 = statistics.median(r["sum_tasks_s"] / r["wall_s"] for r in r1)
+    first = gap = None
+    if "gaps_s" in r1[0]:
+        first = statistics.median(f for r in r1 + r2 for f in r["first_task_start_s"])
+        gap = statistics.median(g for r in r1 + r2 for g in r["gaps_s"])
+    over_model = gap if gap is not None else over
     slow = (statistics.median(r["sum_tasks_s"] for r in r2) / statistics.median(r["sum_tasks_s"] for r in r1))
     cpu_task = statistics.median(t for r in r1 for t in r["tasks_cpu_s"])
     paper_wall = res["paper_task_s"]
@@ -155,9 +160,12 @@ def section(res: dict) -> str:
          f"| best possible 2-worker wall from the task times (max(sum / 2, longest task)) | {imbalance:.2f} s | |",
          f"| one optimisation at the paper case's own settings (rk4 0.1 ms, N_t = 201), in-process, wall; CPU | "
          f"{paper_wall:.1f} s; {paper:.1f} s | 1 |", "",
-         "The per-task overhead is the worker's first import of om_flexarm (~1-2 s, once per worker) spread "
-         "over the tasks, plus per task the pickled case and recording (~0.2-0.3 MB) through the scheduler and "
-         "the point's JSON and .sql written by the client; the scheduler's own share is the trivial round trip. "
+         "The per-task overhead is mostly each cold worker's first import of om_flexarm (OpenMDAO, numba's "
+         "cached kernels), spread over the tasks"
+         + (f": the first task starts {first:.1f} s after the submission, while a worker waits only "
+            f"{gap * 1e3:.0f} ms between two tasks (the next task is already queued on it; the case text and the "
+            "0.2-0.3 MB recording travel through the scheduler, the client writes the point's JSON and .sql)"
+            if first is not None else "") + ".  "
          "What keeps two workers from 100 % on idle cores is the import on each cold worker and the last "
          "round, in which one worker may wait for the other's longer task."
          + (f"  In these runs the same tasks took {slow:.2f}x longer on 2 workers than on 1: the machine's other "
@@ -167,8 +175,9 @@ def section(res: dict) -> str:
          "### Scaling model: 1000 points on N workers", "",
          "T(n, N) = start-up + first import + ceil(n / N) x (t_task + t_overhead), for workers with a core "
          "each, so t_task is the task's CPU time (its wall time on an idle core), with the measured "
-         f"start-up {start:.1f} s, first import 1.5 s once, the per-task overhead {over * 1e3:.0f} ms (conservative: "
-         "it already spreads one import over the 12 tasks), and t_task as said.  It assumes equal tasks "
+         f"start-up {start:.1f} s, first import {first if first is not None else 1.5:.1f} s once, the per-task overhead {over_model * 1e3:.0f} ms "
+         + ("(the measured gap between two tasks on a worker)" if gap is not None else
+            "(conservative: it spreads one import over the 12 tasks)") + ", and t_task as said.  It assumes equal tasks "
          "and workers that do not share cores; the scheduler's own cost "
          f"({per_task_sched * 1e3:.2f} ms a task when 200 trivial tasks are submitted at once, serial in the "
          f"scheduler) limits the useful N to about t_task / that = {cpu_task / per_task_sched:.0f} workers for "
@@ -178,8 +187,8 @@ def section(res: dict) -> str:
          f"| N workers | fast setting (t_task = {cpu_task:.2f} s) | paper's settings (t_task = {paper:.1f} s) |",
          "| --- | --- | --- |"]
     for n in (1, 2, 8, 32, 128, 1000):
-        a = model_time(1000, n, cpu_task, over, start, 1.5)
-        b = model_time(1000, n, paper, over, start, 1.5)
+        a = model_time(1000, n, cpu_task, over_model, start, first if first is not None else 1.5)
+        b = model_time(1000, n, paper, over_model, start, first if first is not None else 1.5)
         L.append(f"| {n} | {fmt_time(a)} | {fmt_time(b)} |")
     L += ["", END]
     return "\n".join(L)
