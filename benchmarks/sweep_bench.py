@@ -153,6 +153,13 @@ def section(res: dict) -> str:
              f"| first task's start after the submission (each worker's import of om_flexarm), median | "
              f"{statistics.median(f for r in r1 + r2 for f in r['first_task_start_s']):.2f} s | |"]
             if "gaps_s" in r1[0] else [])
+    if first is not None:
+        cpu2 = statistics.median(t for r in r2 for t in r["tasks_cpu_s"])
+        t2_pred = first + statistics.median(r["sum_tasks_s"] for r in r1) / 2 + 6 * gap
+        L += [f"| task CPU on 2 workers against its wall there | {cpu2:.2f} s of {statistics.median(t for r in r2 for t in r['tasks_s']):.2f} s "
+              "| CPU well below wall: the worker waited for a core |",
+              f"| predicted efficiency on two free cores: T1 / (2 (first import + sum of the 1-worker task times / 2 "
+              f"+ 6 gaps)) | {w1 / (2 * t2_pred) * 100:.0f} % | a model from the measured parts, not a measurement |"]
     L += [
          f"| trivial task round trip (submit, run, result) on a warm cluster; 200 at once, per task | "
          f"{noop * 1e3:.1f} ms; {per_task_sched * 1e3:.2f} ms | |",
