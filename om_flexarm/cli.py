@@ -21,6 +21,8 @@ from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot
 from .model import SimulationError
 from .problem import RecorderExistsError, RecordingPathError, build_problem, run_problem
 from .reproduction import run_table1, table1_text, write_reproduction
+from .sweep.cli import add_parser as add_sweep_parser
+from .sweep.cli import run as run_sweep
 
 # the vertical-plane case's optimum (`om-flexarm optimize cases/two_link_deploy.toml --json`, ks-adaptive)
 OPTIMUM_MM = "57.51,46.02,37.43,26.11"
@@ -147,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="outer diameters in mm (default: the case's initial design)")
     p.add_argument("--out-dir", default=".", help="folder for the files (default: current)")
     _add_arm_figure_arguments(p)
+    add_sweep_parser(sub)
     return parser
 
 
@@ -328,6 +331,8 @@ def main(argv=None) -> int:
             return cmd_plot(args)
         if args.command == "animate":
             return cmd_animate(args)
+        if args.command == "sweep":
+            return run_sweep(args)
     except (CaseError, SimulationError, RecorderExistsError, RecordingPathError, RecordingError) as exc:
         print(f"om-flexarm: error: {exc}", file=sys.stderr)
         return 2
