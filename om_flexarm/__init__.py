@@ -18,17 +18,34 @@ from __future__ import annotations
 
 import importlib
 
+import numpy as np
+
 from .case import Case, CaseError, load_case
 from .model import Response, SimulationError, simulate_arm
+from .model.budget import BudgetError, ModelLimitError
+from .model.recovery import ValidityError
+from .model.threads import single_threaded_blas
 
 __version__ = "0.2.0"
 
 
 def simulate(case: Case, diameters=None) -> Response:
-    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None)."""
+    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None).
+
+    Raises :class:`SimulationError` when the integration fails, :class:`BudgetError` when it would exceed
+    the work or memory budget (:mod:`om_flexarm.model.budget`), :class:`ValidityError` when the
+    deformation leaves the model's small-deformation range (``Response.check_validity``).
+    """
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
-    return simulate_arm(case.arm(diameters), case.make_trajectory(), case.simulation)
+    if diameters is not None:
+        try:
+            diameters = np.asarray(diameters, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"diameters: expected {case.n_design_variables} outer diameters in m (a sequence "
+                            f"of numbers), got {type(diameters).__name__}") from None
+    with single_threaded_blas():
+        return simulate_arm(case.arm(diameters), case.make_trajectory(), case.simulation).check_validity()
 
 
 _LAZY = {"build_problem": "om_flexarm.problem", "run_problem": "om_flexarm.problem",
@@ -48,4 +65,4 @@ def __getattr__(name):
     raise AttributeError(f"module 'om_flexarm' has no attribute {name!r}")
 
 
-__all__ = ["Case", "CaseError", "Response", "SimulationError", "load_case", "simulate", "__version__", *_LAZY]
+__all__ = ["BudgetError", "Case", "CaseError", "ModelLimitError", "Response", "SimulationError", "ValidityError", "load_case", "simulate", "__version__", *_LAZY]

@@ -21,7 +21,7 @@ from ..model.integration import SimulationOptions
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError
-from .schema import SCHEMA, CaseError, check_table
+from .schema import SCHEMA, CaseError, check_table, short_repr
 
 
 @dataclass(frozen=True)
@@ -106,12 +106,17 @@ class Case:
         return sum(3 * (link.n_elements + 1) for link in self.links)
 
     def split_diameters(self, diameters_m) -> list[np.ndarray]:
-        d = np.asarray(diameters_m, dtype=float).ravel()
+        try:
+            d = np.asarray(diameters_m, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} outer diameters in m, "
+                            f"got {short_repr(diameters_m)}") from None
         if d.size != self.n_design_variables:
             raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} values "
                             f"({', '.join(self.design_labels)}), got {d.size}")
         if not np.all(np.isfinite(d)) or np.any(d <= 0.0):
-            raise CaseError(f"{self.source}: diameters: expected positive outer diameters in m, got {d}")
+            raise CaseError(f"{self.source}: diameters: expected positive outer diameters in m, "
+                            f"got {short_repr(d.tolist())}")
         out, start = [], 0
         for link in self.links:
             n = len(link.outer_diameters_m)
@@ -184,6 +189,9 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
     sim = sections["simulation"]
+    if sim["integrator"] == "trapezoidal" and sim["kernel"] != "compiled":
+        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator 'trapezoidal' (it runs "
+                        f"in the compiled kernel only), got {sim['kernel']!r}")
     case = Case(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                 model=ModelCase(**sections["model"]), simulation=SimulationOptions(**sim),
                 constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source)

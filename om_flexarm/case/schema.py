@@ -55,16 +55,15 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("description", "str", "", "", "one-line description"),
     ),
     "links": (
-        Key("length_m", "float", "m", REQUIRED, "undeformed link length (joint to joint)", lo=0, lo_open=True,
+        Key("length_m", "float", "m", REQUIRED, "undeformed link length (joint to joint)", lo=1e-3,
             hi=1e3),
         Key("n_elements", "int", "", REQUIRED, "beam finite elements in the link (multiple of the "
             "number of diameters)", lo=1, hi=512),
-        Key("youngs_modulus_Pa", "float", "Pa", REQUIRED, "Young's modulus E", lo=0, lo_open=True, hi=1e13),
-        Key("density_kg_m3", "float", "kg/m^3", REQUIRED, "mass density rho", lo=0, lo_open=True, hi=1e6),
-        Key("wall_ratio", "float", "", 0.1, "tube wall thickness over outer diameter", lo=0, hi=0.5,
-            lo_open=True),
+        Key("youngs_modulus_Pa", "float", "Pa", REQUIRED, "Young's modulus E", lo=1e5, hi=1e13),
+        Key("density_kg_m3", "float", "kg/m^3", REQUIRED, "mass density rho", lo=1.0, hi=1e5),
+        Key("wall_ratio", "float", "", 0.1, "tube wall thickness over outer diameter", lo=1e-3, hi=0.5),
         Key("outer_diameters_m", "floats", "m", REQUIRED, "initial outer diameters of the link's "
-            "segments (the design variables)", lo=0, lo_open=True, hi=10.0),
+            "segments (the design variables)", lo=1e-4, hi=10.0),
         Key("tip_mass_kg", "float", "kg", 0.0, "point mass carried at the link tip (next actuator, "
             "or end effector and payload)", lo=0, hi=1e6),
         Key("tip_rotary_inertia_kg_m2", "float", "kg m^2", 0.0, "rotary inertia of the tip body", lo=0, hi=1e6),
@@ -76,7 +75,7 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("kind", "str", "", "cartesian_line", "'cartesian_line': straight end-effector line, two-link "
             "arms; 'joint_cycloidal': every joint cycloidal from initial to final angle",
             choices=("cartesian_line", "joint_cycloidal")),
-        Key("duration_s", "float", "s", REQUIRED, "duration T of the motion", lo=0, lo_open=True, hi=1e4),
+        Key("duration_s", "float", "s", REQUIRED, "duration T of the motion", lo=1e-3, hi=1e4),
         Key("initial_joint_angles_deg", "floats", "deg", REQUIRED, "initial relative joint angles "
             "(the elbow branch follows from them)", lo=-1e4, hi=1e4),
         Key("displacement_m", "floats", "m", [0.0, 0.0], "total end-effector displacement "
@@ -99,10 +98,10 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "(rigid inverse-dynamics torques)", choices=("prescribed", "torque")),
         Key("integrator", "str", "", "rk4", "time integrator: fixed-step 'rk4' or 'trapezoidal' (implicit, "
             "A-stable; both smooth in the design), or a SciPy solve_ivp method", choices=INTEGRATORS),
-        Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=0, lo_open=True, hi=0.1),
-        Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=0, lo_open=True, hi=1.0),
+        Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=1e-13, hi=0.1),
+        Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=1e-15, hi=1.0),
         Key("max_step_s", "float", "s", 1e-4, "rk4, trapezoidal: upper bound of the fixed step (the step "
-            "divides the output interval)", lo=0, lo_open=True, hi=1.0),
+            "divides the output interval)", lo=1e-7, hi=1.0),
         Key("kernel", "str", "", "compiled", "rk4: 'compiled' (numba) or the 'numpy' reference",
             choices=("compiled", "numpy")),
         Key("initial_state", "str", "", "static", "'static': start in gravity equilibrium; "
@@ -112,22 +111,44 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
     ),
     "constraints": (
         Key("allowable_stress_Pa", "float", "Pa", 75e6, "allowable |stress| at every fibre point",
-            lo=0, lo_open=True, hi=1e12),
-        Key("max_deviation_m", "float", "m", 1e-3, "allowable end-effector deviation", lo=0, lo_open=True, hi=1e3),
+            lo=1.0, hi=1e12),
+        Key("max_deviation_m", "float", "m", 1e-3, "allowable end-effector deviation", lo=1e-9, hi=1e3),
     ),
     "design": (
-        Key("lower_m", "float", "m", 0.005, "lower bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
-        Key("upper_m", "float", "m", 0.2, "upper bound of every outer diameter", lo=0, lo_open=True, hi=10.0),
+        Key("lower_m", "float", "m", 0.005, "lower bound of every outer diameter", lo=1e-4, hi=10.0),
+        Key("upper_m", "float", "m", 0.2, "upper bound of every outer diameter", lo=1e-4, hi=10.0),
     ),
 }
 
 
+def short_repr(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, on one line; integers too long to print are described."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):      # e.g. an integer beyond Python's digit limit, deep nesting
+        return f"a {type(value).__name__}"
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _finite_number(v) -> bool:
+    """A bool-free int or float that is finite as a float (huge integers are not)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
+
+
 def check_value(key: Key, value, where: str):
     def fail(got=value):
-        raise CaseError(f"{where}: expected {key.expectation()}, got {got!r}")
+        raise CaseError(f"{where}: expected {key.expectation()}, got {short_repr(got)}")
 
     if key.type == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not _finite_number(value):
             fail()
         value = float(value)
         values = [value]
@@ -146,8 +167,7 @@ def check_value(key: Key, value, where: str):
             fail()
         return value
     else:  # floats
-        if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float))
-                                              or not math.isfinite(v) for v in value):
+        if not isinstance(value, list) or not all(_finite_number(v) for v in value):
             fail()
         if key.length is not None and len(value) != key.length:
             fail()
@@ -164,11 +184,11 @@ def check_value(key: Key, value, where: str):
 def check_table(table, keys: tuple[Key, ...], where: str, source: str) -> dict:
     prefix = f"{source}: {where}." if where else f"{source}: "
     if not isinstance(table, dict):
-        raise CaseError(f"{source}: {where}: expected a table, got {table!r}")
+        raise CaseError(f"{source}: {where}: expected a table, got {short_repr(table)}")
     known = {k.name for k in keys}
     for name in table:
         if name not in known and not (where == "" and name in SCHEMA):
-            raise CaseError(f"{prefix}{name}: unknown key (expected one of {', '.join(sorted(known))})")
+            raise CaseError(f"{prefix}{short_repr(name, 40)}: unknown key (expected one of {', '.join(sorted(known))})")
     out = {}
     for key in keys:
         if key.name in table:

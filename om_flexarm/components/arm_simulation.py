@@ -29,10 +29,13 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
+from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError, simulate_arm
 
-# what the model raises at a design it cannot simulate (programming errors are not caught)
-MODEL_FAILURES = (SimulationError, ArithmeticError, np.linalg.LinAlgError, MemoryError)
+# what the model raises at a design it cannot simulate (programming errors are not caught): the
+# integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory
+# budget (model.budget.BudgetError) or the small-deformation range (model.recovery.ValidityError)
+MODEL_FAILURES = (SimulationError, ModelLimitError, ArithmeticError, np.linalg.LinAlgError, MemoryError)
 FD_FORMS = ("forward", "backward", "central")
 FD_STEP_CALCS = ("abs", "rel", "rel_avg", "rel_element", "rel_legacy")
 
@@ -86,7 +89,7 @@ class ArmSimulation(om.ExplicitComponent):
         try:
             case = self.options["case"]
             response = simulate_arm(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
-                                    case.simulation)
+                                    case.simulation).check_validity()
         except MODEL_FAILURES as exc:
             self.n_failures += 1
             if self.options["on_failure"] == "raise":

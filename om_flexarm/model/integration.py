@@ -27,6 +27,7 @@ from scipy.linalg import eigh
 
 from . import kernel
 from .arm import Arm
+from .budget import checked_dynamics
 from .dynamics import ArmDynamics
 from .recovery import Response, recover
 
@@ -173,7 +174,7 @@ def simulate_arm(arm: Arm, trajectory, options: SimulationOptions = SimulationOp
     trajectory then only sets the initial pose and the rigid reference path of the deviation.
     """
     start = time.perf_counter()
-    dyn = dynamics if dynamics is not None else ArmDynamics(arm)
+    dyn = checked_dynamics(arm, trajectory, options, dynamics, fixed_substeps)   # budget.py: work, memory
     t_end = trajectory.duration_s + options.settle_time_s
     t_grid = np.linspace(0.0, t_end, options.n_time_points)
     nr, nm = dyn.n_links, dyn.n_modes

@@ -15,8 +15,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import fem
+from .budget import ModelLimitError
 from .dynamics import ArmDynamics
 from .trajectory import forward_kinematics
+
+
+VALIDITY_LIMIT = 0.1   # largest elastic displacement / link length (and rotation, rad) the model stands for
+
+
+class ValidityError(ModelLimitError):
+    """The response left the model's range (small deformations, linear elasticity): not a result."""
 
 
 @dataclass
@@ -39,6 +47,26 @@ class Response:
     nodal_displacements: tuple = ()     # per link: (n_t, n_nodes, 3) [u (m), v (m), psi (rad)] in link axes
     rhs_evaluations: int = 0
     wall_s: float = 0.0
+    link_lengths_m: tuple = ()          # of each link, for the validity check
+
+    @property
+    def deformation_ratio(self) -> float:
+        """The largest elastic deformation over the task: max over links, nodes and time of the nodal
+        displacement over its link's length, and of the nodal rotation (rad)."""
+        worst = 0.0
+        for d, length in zip(self.nodal_displacements, self.link_lengths_m):
+            worst = max(worst, float(np.max(np.hypot(d[..., 0], d[..., 1]))) / length,
+                        float(np.max(np.abs(d[..., 2]))))
+        return worst
+
+    def check_validity(self, limit: float = VALIDITY_LIMIT) -> "Response":
+        """This response, or :class:`ValidityError` if the deformation exceeds ``limit`` (10 %): the model
+        is linear-elastic with small deformations, and its numbers there are not a result."""
+        ratio = self.deformation_ratio
+        if not ratio <= limit:
+            raise ValidityError(f"the elastic deformation reaches {ratio:.3g} of the link length (or rad), beyond "
+                                f"the model's small-deformation range ({limit:g}): not a result")
+        return self
 
     @property
     def max_deviation_m(self) -> float:
@@ -232,4 +260,5 @@ def recover(dyn: ArmDynamics, t, theta, eta, theta_dot, eta_dot, torques, refere
         rigid_end_effector_m=r_rigid, deviation_m=deviation(r_flex, r_rigid, deviation_mode),
         stress_Pa=stress_recovery_of(links).stresses(U, c), stress_labels=labels, torques_Nm=torques,
         weight_N=dyn.arm.weight_N, frequencies_hz=[inv.modes.frequencies_hz for inv in dyn.links],
-        nodal_displacements=nodal_displacements(dyn, eta), rhs_evaluations=rhs_evaluations, wall_s=wall_s)
+        nodal_displacements=nodal_displacements(dyn, eta), rhs_evaluations=rhs_evaluations, wall_s=wall_s,
+        link_lengths_m=tuple(link.length_m for link in links))

@@ -19,6 +19,7 @@ from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import constraint_histories, constraint_labels
 from ..model.integration import simulate_arm
+from ..model.threads import single_threaded_blas
 from .adaptive import run_driver_adaptive
 
 
@@ -87,7 +88,8 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     ``fine_max_deviation_m`` and ``fine_max_abs_stress_Pa``.
     """
     fine = fine_case(case, factor)
-    r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(), fine.simulation)
+    r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(),
+                     fine.simulation).check_validity()
     g = constraint_histories(r.stress_Pa, r.deviation_m, float(case.constraints.allowable_stress_Pa),
                              float(case.constraints.max_deviation_m))
     j, _ = np.unravel_index(np.argmin(g), g.shape)
@@ -107,9 +109,22 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     """Run the driver, record the final design as the problem case ``final_case``, close the recorders.
 
     ``progress``: a stream for the adaptive-KS round lines (default: stdout when the problem prints
-    progress lines, else silent).
+    progress lines, else silent).  BLAS runs single-threaded (:mod:`om_flexarm.model.threads`), so the
+    numbers do not depend on the thread settings.  A recorded problem runs once: a second call raises
+    RuntimeError (its recorders are closed after the first run; it would record nothing).
     """
     group = design_group(prob)
+    if getattr(prob, "_om_flexarm_finished", False):
+        raise RuntimeError("run_problem: this recorded problem has run already and its recording is closed; a "
+                           "second run would record nothing: build a new problem (om_flexarm.build_problem)")
+    recorded = bool(_recorder_files(prob))
+    with single_threaded_blas():
+        out = _run(prob, group, final_case, progress)
+    prob._om_flexarm_finished = recorded
+    return out
+
+
+def _run(prob, group, final_case, progress) -> OptimizationResult:
     p = f"{group.pathname}." if group.pathname else ""
     case, agg, settings = group.options["case"], group.aggregation, group.settings
     sim = group.simulation

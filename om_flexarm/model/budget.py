@@ -1,0 +1,170 @@
+"""The work and memory of a simulation, estimated before it starts, against a budget.
+
+:func:`checked_dynamics` runs first in :func:`om_flexarm.model.integration.simulate_arm`.  It estimates,
+from the sizes alone (no eigensolve), the memory of the output histories and of their recovery, refuses
+above the budget, then builds the arm's dynamics, counts the fixed steps the integrator will take (from
+the duration, ``simulation.max_step_s`` and the stiffest coupled frequency, as the integrator does) and
+refuses again if the steps, or the memory they need, exceed the budget.  A run estimated to take longer
+than a warning threshold warns (:class:`LongRunWarning`) before it starts.
+
+The budget (environment variables, read at every call, so that they can be set for one run):
+
+* ``OM_FLEXARM_MAX_MEMORY_BYTES``: default 4 GiB (``4294967296``), the estimated peak memory of one
+  simulation and of the arrays an optimisation keeps of it;
+* ``OM_FLEXARM_MAX_STEPS``: default 20 000 000 fixed integration steps (rk4: 4 right-hand sides each);
+* ``OM_FLEXARM_WARN_SECONDS``: default 30, the estimated wall time above which a run warns.
+
+A refusal is a :class:`BudgetError` (a :class:`ModelLimitError`, one of the model failures that take the
+``on_failure`` path during an optimisation, ``om_flexarm.components.arm_simulation.MODEL_FAILURES``), one line naming the keys that drive the
+estimate, the estimate and the budget.  The estimates are orders of magnitude (within a factor of ~2 of
+the measured peak for the cases in ``tests/test_budget.py``), not promises.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import ArmDynamics
+
+DEFAULT_MAX_MEMORY_BYTES = 4 * 1024 ** 3
+DEFAULT_MAX_STEPS = 20_000_000
+DEFAULT_WARN_SECONDS = 30.0
+ENV_MEMORY, ENV_STEPS, ENV_WARN = "OM_FLEXARM_MAX_MEMORY_BYTES", "OM_FLEXARM_MAX_STEPS", "OM_FLEXARM_WARN_SECONDS"
+SCIPY_EXPLICIT_STABILITY = 3.0     # omega h of SciPy's explicit methods at their stability limit (about)
+
+
+class ModelLimitError(RuntimeError):
+    """A case asks for more than the model can honour (a budget, or the small-deformation range)."""
+
+
+class BudgetError(ModelLimitError):
+    """The simulation would exceed the work or memory budget; one line naming the keys and the estimate."""
+
+
+class LongRunWarning(UserWarning):
+    """The simulation is estimated to take long (above ``OM_FLEXARM_WARN_SECONDS``)."""
+
+
+def _limit(name: str, default: float) -> float:
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise BudgetError(f"{name}: expected a positive number, got {text[:40]!r}")
+    return value
+
+
+def budget() -> dict:
+    """The budget in force: ``max_memory_bytes``, ``max_steps``, ``warn_seconds``."""
+    return {"max_memory_bytes": _limit(ENV_MEMORY, DEFAULT_MAX_MEMORY_BYTES),
+            "max_steps": _limit(ENV_STEPS, DEFAULT_MAX_STEPS),
+            "warn_seconds": _limit(ENV_WARN, DEFAULT_WARN_SECONDS)}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    steps: float            # fixed integration steps (0: not estimated, SciPy's implicit methods)
+    memory_bytes: float     # estimated peak memory of the simulation and its recovery
+    seconds: float          # estimated wall time (order of magnitude)
+    n_state: int
+
+
+def _sizes(arm, options):
+    n_links = len(arm.links)
+    n_modes = sum(link.n_modes for link in arm.links)
+    n_state = 2 * n_modes if options.driving == "prescribed" else 2 * (n_links + n_modes)
+    n_u = sum(3 * (link.n_elements + 1) for link in arm.links)
+    n_s = sum(4 * link.n_elements for link in arm.links)
+    n_free = max(3 * link.n_elements + 3 for link in arm.links)
+    return n_links, n_modes, n_state, n_u, n_s, n_free
+
+
+def memory_bytes(arm, options, steps: float = 0.0) -> float:
+    """Estimated peak memory (bytes) of a simulation with ``steps`` fixed steps: the prescribed motion
+    sampled at every half step, the stored states on the output grid, the recovery of displacements and
+    stresses on that grid (with its temporaries), and the finite-element eigenproblems."""
+    n_links, n_modes, n_state, n_u, n_s, n_free = _sizes(arm, options)
+    n_t = options.n_time_points
+    drive = (2.0 * steps + 1.0) * n_links * (4 if options.driving == "torque" else 3)
+    history = n_t * (2.0 * n_state + 4.0 * n_u + 12.0 * n_s + 8.0 * n_links)
+    eigen = 12.0 * n_free ** 2 + 4.0 * n_modes ** 2 * n_links
+    return 8.0 * (drive + history + eigen)
+
+
+def seconds(steps: float, n_state: int, options) -> float:
+    """Estimated wall time of ``steps`` steps (measured: ~5 us per right-hand side for 8 states)."""
+    n = n_state / 2 + 2
+    per_rhs = 3e-6 + 2e-8 * n ** 2 + 1e-9 * n ** 3 / 3.0
+    rhs_per_step = 4 if options.integrator == "rk4" else 3
+    return steps * rhs_per_step * per_rhs
+
+
+def _refuse(what: str, estimate: str, limit: str):
+    raise BudgetError(f"{what} needs {estimate}, above the budget of {limit}")
+
+
+def _gib(b: float) -> str:
+    return f"{b / 1024 ** 3:.3g} GiB"
+
+
+def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None,
+                     n_outputs: int | None = None) -> ArmDynamics:
+    """The arm's dynamics (``dynamics`` if given), after checking the estimated work and memory of
+    simulating ``trajectory`` with ``options`` against :func:`budget`; raises :class:`BudgetError`.
+
+    ``substeps(t_grid, options, dyn, trajectory)``: the integrator's fixed steps per output interval
+    (:func:`om_flexarm.model.integration.fixed_substeps`); without it the steps are not counted.
+    """
+    limits = budget()
+    n_t = options.n_time_points
+    memory = memory_bytes(arm, options)
+    if memory > limits["max_memory_bytes"]:
+        _refuse(f"simulation.n_time_points = {n_t} with {sum(l.n_elements for l in arm.links)} elements "
+                f"(links.*.n_elements) and {_sizes(arm, options)[1]} modes (links.*.bending_modes, axial_modes)",
+                f"about {_gib(memory)} of memory", f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
+    dyn = dynamics if dynamics is not None else ArmDynamics(arm)
+    t_end = trajectory.duration_s + options.settle_time_s
+    steps, driver = 0.0, ""
+    if options.integrator in ("rk4", "trapezoidal") and substeps is not None:
+        grid = np.linspace(0.0, t_end, n_t)
+        sub = substeps(grid, options, dyn, trajectory)
+        steps = float(sub) * (n_t - 1)
+        by_step = math.ceil((t_end / (n_t - 1)) / options.max_step_s - 1e-9) * (n_t - 1)
+        driver = ("simulation.max_step_s" if steps <= by_step else
+                  "the stiffest coupled frequency (diameters, links.*.youngs_modulus_Pa, density_kg_m3)")
+    elif options.integrator in ("RK45", "DOP853", "RK23"):
+        omega = _highest(dyn, trajectory, substeps, options)
+        steps = t_end * omega / SCIPY_EXPLICIT_STABILITY
+        driver = "the stiffest coupled frequency with an explicit SciPy integrator (simulation.integrator)"
+    n_state = _sizes(arm, options)[2]
+    what = (f"trajectory.duration_s + simulation.settle_time_s = {t_end:.3g} s at {driver}" if driver else "")
+    if steps > limits["max_steps"]:
+        _refuse(what, f"{steps:.3g} integration steps", f"{limits['max_steps']:.3g} steps ({ENV_STEPS})")
+    memory = memory_bytes(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
+    if memory > limits["max_memory_bytes"]:
+        _refuse(what + f" ({steps:.3g} steps)", f"about {_gib(memory)} of memory",
+                f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
+    wall = seconds(steps, n_state, options)
+    if wall > limits["warn_seconds"]:
+        warnings.warn(f"this simulation will take long: about {steps:.2g} steps of {n_state} states, "
+                      f"~{wall:.2g} s each (estimate; {ENV_WARN} sets this warning's threshold)",
+                      LongRunWarning, stacklevel=3)
+    return dyn
+
+
+def _highest(dyn, trajectory, substeps, options) -> float:
+    """The stiffest coupled circular frequency, read back from the rk4 step refinement of ``substeps``."""
+    if substeps is None or dyn.n_modes == 0:
+        return 0.0
+    probe = dataclasses.replace(options, integrator="rk4", kernel="compiled", max_step_s=1e300, n_time_points=2)
+    t_end = trajectory.duration_s + options.settle_time_s
+    return substeps(np.array([0.0, t_end]), probe, dyn, trajectory) * 2.5 / t_end
