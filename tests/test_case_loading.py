@@ -25,7 +25,7 @@ def test_paper_case_end_pose():
 
 
 @pytest.mark.parametrize("override, fragment", [
-    ("links.1.length_m=-0.6", "links.1.length_m: expected a number with 0 < value"),
+    ("links.1.length_m=-0.6", "links.1.length_m: expected a number with 0.001 <= value"),
     ("links.2.wall_ratio=0.6", "links.2.wall_ratio"),
     ("links.1.n_elements=3", "links.1.n_elements: expected a multiple"),
     ("links.1.bending_modes=5", "links.1.bending_modes: expected at most 4"),

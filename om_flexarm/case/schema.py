@@ -133,6 +133,13 @@ def short_repr(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def _key_text(name) -> str:
+    """A key name as written when it is plain (printable, short), else its cut repr."""
+    if isinstance(name, str) and name.isprintable() and len(name) <= 40:
+        return name
+    return short_repr(name, 40)
+
+
 def _finite_number(v) -> bool:
     """A bool-free int or float that is finite as a float (huge integers are not)."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -188,7 +195,7 @@ def check_table(table, keys: tuple[Key, ...], where: str, source: str) -> dict:
     known = {k.name for k in keys}
     for name in table:
         if name not in known and not (where == "" and name in SCHEMA):
-            raise CaseError(f"{prefix}{short_repr(name, 40)}: unknown key (expected one of {', '.join(sorted(known))})")
+            raise CaseError(f"{prefix}{_key_text(name)}: unknown key (expected one of {', '.join(sorted(known))})")
     out = {}
     for key in keys:
         if key.name in table:
