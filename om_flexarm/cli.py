@@ -5,7 +5,14 @@ import argparse
 import contextlib
 import io
 import json
+import math
+import os
+import re
+import signal
+import sqlite3
 import sys
+import threading
+import warnings
 import tempfile
 from pathlib import Path
 
@@ -13,10 +20,12 @@ import numpy as np
 
 from . import simulate
 from .case import CaseError, case_reference_markdown, load_case
+from .case.schema import short_repr
 from .components import AGGREGATIONS, DEFAULT_AGGREGATION, DERIVATIVES
 from .components.aggregations import aggregation_help
 from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot_runs
 from .model import SimulationError
+from .model.budget import ModelLimitError
 from .problem import RecorderExistsError, RecordingPathError, build_problem, run_problem
 from .reproduction import run_table1, table1_text, write_reproduction
 
@@ -53,12 +62,100 @@ MAIN_EPILOG = """examples:
 Recordings (.sql) read back with openmdao.api.CaseReader; see docs/recorded-cases.md."""
 
 
+NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")   # ASCII, no '_'
+
+
+def _number(text: str) -> float:
+    """A decimal number in ASCII (float() also takes '1_0', full-width digits, 'nan', 'inf')."""
+    text = text.strip()
+    if not NUMBER.fullmatch(text):
+        raise ValueError(text)
+    return float(text)
+
+
 def _diameters_mm(text: str):
     try:
-        values = [float(v) for v in text.split(",")]
+        values = [_number(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated diameters in mm, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected comma-separated diameters in mm, got {short_repr(text)}") from None
+    if not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive finite diameters in mm, got {short_repr(text)}")
     return np.asarray(values) * 1e-3
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = _number(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {short_repr(text)}")
+    return value
+
+
+MAXITER_LIMIT = 10 ** 6
+
+
+def _maxiter(text: str) -> int:
+    value = int(text) if re.fullmatch(r"[+-]?[0-9]{1,12}", text.strip()) else 0
+    if not 1 <= value <= MAXITER_LIMIT:
+        raise argparse.ArgumentTypeError(f"expected an integer from 1 to {MAXITER_LIMIT}, got {short_repr(text)}")
+    return value
+
+
+class UsageError(ValueError):
+    """A command-line option that cannot work; one line, found before any work is done."""
+
+
+def _json(obj) -> str:
+    """One JSON document: non-finite numbers become null (NaN and Infinity are not JSON)."""
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+    return json.dumps(clean(obj), allow_nan=False)
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _check_writable_dir(option: str, folder) -> None:
+    """``folder`` is, or can be created as, a writable folder."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"{option} {folder}: expected a folder, it is a file")
+    base = _nearest_existing(folder)
+    try:         # a real probe: permission bits do not tell (root, read-only mounts, /proc)
+        if not base.is_dir():
+            raise NotADirectoryError(20, "not a folder")
+        tempfile.TemporaryFile(dir=base).close()
+    except OSError as exc:
+        raise UsageError(f"{option} {folder}: cannot write there ({base}: {exc.strerror or exc})") from None
+
+
+def _check_writable_file(option: str, path) -> None:
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"{option} {path}: expected a file, it is a folder")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError(f"{option} {path}: the file is not writable")
+    _check_writable_dir(option, path.parent)
+
+
+def _note_outside_bounds(case, diameters) -> None:
+    lo, hi = case.design.lower_m, case.design.upper_m
+    outside = [f"{label} = {d * 1e3:g} mm" for label, d in zip(case.design_labels, diameters) if not lo <= d <= hi]
+    if outside:
+        print(f"om-flexarm: note: {', '.join(outside)} outside the design bounds [{lo * 1e3:g}, {hi * 1e3:g}] mm",
+              file=sys.stderr)
 
 
 def _add_case_arguments(p):
@@ -89,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--aggregation", choices=tuple(AGGREGATIONS), default=DEFAULT_AGGREGATION, metavar="NAME",
                    help=f"equivalent time-independent constraints, default {DEFAULT_AGGREGATION}; one of "
                         f"{', '.join(AGGREGATIONS)} (each described below)")
-    p.add_argument("--rho", type=float, default=50.0, help="KS aggregation factor c (default 50)")
+    p.add_argument("--rho", type=_positive_float, default=50.0, help="KS aggregation factor c (default 50)")
     p.add_argument("--record", default=None, metavar="FILE.sql",
                    help="record the run to this SQLite file (an existing file is refused, see --overwrite)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
@@ -129,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_arm_figure_arguments(p):
     p.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
-    p.add_argument("--scale", type=float, default=None,
+    p.add_argument("--scale", type=_positive_float, default=None,
                    help="magnification of the elastic deformation (default: a round number showing the largest "
                         "deflection as 5%% of the reach)")
 
@@ -137,15 +234,15 @@ def _add_arm_figure_arguments(p):
 def _add_optimizer_arguments(p):
     p.add_argument("--derivatives", choices=DERIVATIVES, default="fd-partials",
                    help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper)")
-    p.add_argument("--tol", type=float, default=1e-6, help="SLSQP tolerance on the scaled objective")
-    p.add_argument("--maxiter", type=int, default=100, help="SLSQP iteration limit")
+    p.add_argument("--tol", type=_positive_float, default=1e-6, help="SLSQP tolerance on the scaled objective")
+    p.add_argument("--maxiter", type=_maxiter, default=100, help="SLSQP iteration limit")
     p.add_argument("--quiet", action="store_true", help="no progress line per driver evaluation")
 
 
 def cmd_optimize(args) -> int:
     case = load_case(args.case, args.overrides)
     with tempfile.TemporaryDirectory() as tmp:
-        record = args.record if args.record else str(Path(tmp) / "run.sql")
+        record = args.record if args.record is not None else str(Path(tmp) / "run.sql")
         prob = build_problem(case, args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
                              recorder=record, tol=args.tol, maxiter=args.maxiter,
                              progress=not (args.quiet or args.json), overwrite=args.overwrite)
@@ -158,7 +255,7 @@ def cmd_optimize(args) -> int:
     if not args.record:
         out["recorder"] = None
     if args.json:
-        print(json.dumps({"case": case.name, **out}))
+        print(_json({"case": case.name, **out}))
     else:
         print(f"case {case.name}: {args.aggregation}" + (f" (rho = {args.rho:g})" if args.aggregation == "ks" else "")
               + f", derivatives {args.derivatives}")
@@ -180,6 +277,10 @@ def cmd_table1(args) -> int:
     case = load_case(args.case, args.overrides)
     doc = Path(args.doc)
     figures = Path(args.figures_dir) if args.figures_dir else doc.parent / "figures" / doc.stem
+    _check_writable_file("--doc", doc)
+    _check_writable_dir("--figures-dir", figures)
+    if args.record_dir:
+        _check_writable_dir("--record-dir", args.record_dir)
     command = "om-flexarm table1 " + " ".join([args.case] + [f"--set {o}" for o in args.overrides])
     with tempfile.TemporaryDirectory() as tmp:
         runs = Path(args.record_dir) if args.record_dir else Path(tmp)
@@ -190,11 +291,11 @@ def cmd_table1(args) -> int:
             for r in results.values():
                 r.recorder = None
     if args.json:
-        print(json.dumps({label: r.to_dict() for label, r in results.items()}))
+        print(_json({label: r.to_dict() for label, r in results.items()}))
     else:
         print(table1_text(results))
         print(f"wrote {doc} (figures in {figures}" + (f", recordings in {runs})" if args.record_dir else ")"))
-    return 0
+    return 0 if any(r.success for r in results.values()) else 1     # every run failed: not a reproduction
 
 
 def cmd_plot(args) -> int:
@@ -204,6 +305,7 @@ def cmd_plot(args) -> int:
     for f in args.files:
         if not Path(f).is_file():
             raise CaseError(f"{f}: no such recording file")
+    _check_writable_dir("--out-dir", args.out_dir)
     for path in plot_runs(args.files, args.out_dir, labels=labels):
         print(path)
     for f, label in zip(args.files, labels or [None] * len(args.files)):
@@ -218,6 +320,7 @@ def cmd_animate(args) -> int:
     if len(d) != len(case.initial_diameters_m):
         raise CaseError(f"--diameters-mm: expected {len(case.initial_diameters_m)} diameters "
                         f"({', '.join(case.design_labels)}), got {len(d)}")
+    _check_writable_dir("--out-dir", args.out_dir)
     title = f"{case.name}, D = " + ", ".join(f"{x * 1e3:.2f}" for x in d) + " mm"
     for path in arm_figures(case, d, args.out_dir, gif=args.gif, scale=args.scale, title=title):
         print(path)
@@ -226,12 +329,14 @@ def cmd_animate(args) -> int:
 
 def cmd_simulate(args) -> int:
     case = load_case(args.case, args.overrides)
+    if args.diameters_mm is not None:
+        _note_outside_bounds(case, args.diameters_mm)
     response = simulate(case, args.diameters_mm)
     summary = response.summary()
     diam = case.initial_diameters_m if args.diameters_mm is None else args.diameters_mm
     summary = {"case": case.name, "diameters_mm": [float(d) * 1e3 for d in diam], **summary}
     if args.json:
-        print(json.dumps(summary))
+        print(_json(summary))
     else:
         print(f"case {case.name}: {case.description}")
         print("  diameters     " + ", ".join(f"{l} = {d:.3f} mm" for l, d in
@@ -247,25 +352,90 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+ERRORS = (CaseError, SimulationError, ModelLimitError, RecorderExistsError, RecordingPathError, RecordingError,
+          UsageError, OSError)
+MAX_MESSAGE = 400      # characters of an error line (a huge repr is cut)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C (exit status 143 instead of 130)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def one_line(message) -> str:
+    text = " ".join(str(message).split())
+    return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 3] + "..."
+
+
+def _recording_state(path) -> str:
+    """What a recording file holds, read without the recorder (it may be mid-run)."""
+    path = Path(path)
+    if not path.is_file():
+        return f"{path} was not created"
     try:
-        if args.command == "simulate":
-            return cmd_simulate(args)
-        if args.command == "case-reference":
-            print(case_reference_markdown())
-            return 0
-        if args.command == "optimize":
-            return cmd_optimize(args)
-        if args.command == "table1":
-            return cmd_table1(args)
-        if args.command == "plot":
-            return cmd_plot(args)
-        if args.command == "animate":
-            return cmd_animate(args)
-    except (CaseError, SimulationError, RecorderExistsError, RecordingPathError, RecordingError) as exc:
-        print(f"om-flexarm: error: {exc}", file=sys.stderr)
+        with contextlib.closing(sqlite3.connect(path.resolve().as_uri() + "?mode=ro", uri=True, timeout=2)) as db:
+            n = db.execute("SELECT COUNT(*) FROM driver_iterations").fetchone()[0]
+            final = db.execute("SELECT COUNT(*) FROM problem_cases").fetchone()[0]
+    except sqlite3.Error:
+        return f"{path} holds no recorded case"
+    return f"{path} holds {n} driver case{'s' if n != 1 else ''}" + ("" if final else " (no final case)")
+
+
+def _interrupted(args, exc) -> str:
+    what = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+    line = f"om-flexarm: interrupted ({what})"
+    if getattr(args, "record", None):
+        line += f"; the recording {_recording_state(args.record)}"
+    elif getattr(args, "record_dir", None):
+        line += f"; the finished runs' recordings are in {args.record_dir}"
+    elif args.command in ("optimize", "table1"):
+        line += "; nothing was recorded (no --record)" if args.command == "optimize" else \
+            "; nothing was kept (no --record-dir)"
+    return line
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"om-flexarm: warning: {one_line(message)}", file=sys.stderr)
+
+
+def main(argv=None) -> int:
+    """The command line.  Every failure is one line on stderr and exit status 2; Ctrl-C (SIGINT) and SIGTERM
+    are one line saying what the recording holds, and exit status 130 and 143."""
+    args = build_parser().parse_args(argv)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return _dispatch(args)
+    except ERRORS as exc:
+        print(f"om-flexarm: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        print(_interrupted(args, exc), file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args) -> int:
+    if args.command == "simulate":
+        return cmd_simulate(args)
+    if args.command == "case-reference":
+        print(case_reference_markdown())
+        return 0
+    if args.command == "optimize":
+        return cmd_optimize(args)
+    if args.command == "table1":
+        return cmd_table1(args)
+    if args.command == "plot":
+        return cmd_plot(args)
+    if args.command == "animate":
+        return cmd_animate(args)
     return 1
 
 

@@ -101,9 +101,9 @@ def memory_bytes(arm, options, steps: float = 0.0) -> float:
 
 
 def seconds(steps: float, n_state: int, options) -> float:
-    """Estimated wall time of ``steps`` steps (measured: ~5 us per right-hand side for 8 states)."""
+    """Estimated wall time of ``steps`` steps (measured: ~7 us per right-hand side for 8 states)."""
     n = n_state / 2 + 2
-    per_rhs = 3e-6 + 2e-8 * n ** 2 + 1e-9 * n ** 3 / 3.0
+    per_rhs = 6e-6 + 2e-8 * n ** 2 + 1e-9 * n ** 3 / 3.0
     rhs_per_step = 4 if options.integrator == "rk4" else 3
     return steps * rhs_per_step * per_rhs
 
@@ -139,19 +139,20 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
         sub = substeps(grid, options, dyn, trajectory)
         steps = float(sub) * (n_t - 1)
         by_step = math.ceil((t_end / (n_t - 1)) / options.max_step_s - 1e-9) * (n_t - 1)
-        driver = ("simulation.max_step_s" if steps <= by_step else
+        driver = (f"simulation.max_step_s = {options.max_step_s:.3g} s" if steps <= by_step else
                   "the stiffest coupled frequency (diameters, links.*.youngs_modulus_Pa, density_kg_m3)")
     elif options.integrator in ("RK45", "DOP853", "RK23"):
         omega = _highest(dyn, trajectory, substeps, options)
         steps = t_end * omega / SCIPY_EXPLICIT_STABILITY
         driver = "the stiffest coupled frequency with an explicit SciPy integrator (simulation.integrator)"
     n_state = _sizes(arm, options)[2]
-    what = (f"trajectory.duration_s + simulation.settle_time_s = {t_end:.3g} s at {driver}" if driver else "")
+    what = (f"trajectory.duration_s + simulation.settle_time_s = {t_end:.3g} s, stepped by {driver}," if driver else
+            "the simulation")
     if steps > limits["max_steps"]:
         _refuse(what, f"{steps:.3g} integration steps", f"{limits['max_steps']:.3g} steps ({ENV_STEPS})")
     memory = memory_bytes(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
     if memory > limits["max_memory_bytes"]:
-        _refuse(what + f" ({steps:.3g} steps)", f"about {_gib(memory)} of memory",
+        _refuse(what + f" {steps:.3g} steps,", f"about {_gib(memory)} of memory",
                 f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
     wall = seconds(steps, n_state, options)
     if wall > limits["warn_seconds"]:

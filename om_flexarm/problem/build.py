@@ -32,6 +32,8 @@ import openmdao.api as om
 from ..case import Case
 from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import DERIVATIVES, ArmDesignGroup
+from ..model.budget import checked_dynamics
+from ..model.integration import fixed_substeps
 from .progress import ProgressReporter
 from .recording import create_recording
 
@@ -59,6 +61,8 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     (:class:`om_flexarm.problem.recording.RecorderExistsError`) unless ``overwrite=True``.
     ``progress``: print one line per SLSQP iteration (:mod:`om_flexarm.problem.progress`).
     Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
+    A case whose simulation at the initial design exceeds the work or memory budget is refused
+    (:class:`om_flexarm.BudgetError`, :mod:`om_flexarm.model.budget`).
     """
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
@@ -71,6 +75,8 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     _positive("first_step_mm", first_step_mm)
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
+    # the work and memory of one simulation at the initial design, before anything is built
+    checked_dynamics(case.arm(), case.make_trajectory(), case.simulation, None, fixed_substeps)
     settings = aggregation_settings(aggregation_options)
     model = ArmDesignGroup(case=case, aggregation=aggregation, ks_rho=float(ks_rho),
                            aggregation_options={k: v for k, v in settings.items() if k != "rho"},
