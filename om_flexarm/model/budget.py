@@ -36,6 +36,7 @@ DEFAULT_MAX_STEPS = 20_000_000
 DEFAULT_WARN_SECONDS = 30.0
 ENV_MEMORY, ENV_STEPS, ENV_WARN = "OM_FLEXARM_MAX_MEMORY_BYTES", "OM_FLEXARM_MAX_STEPS", "OM_FLEXARM_WARN_SECONDS"
 SCIPY_EXPLICIT_STABILITY = 3.0     # omega h of SciPy's explicit methods at their stability limit (about)
+IMPLICIT_SCIPY = ("LSODA", "BDF", "Radau")
 
 
 class ModelLimitError(RuntimeError):
@@ -101,10 +102,13 @@ def memory_bytes(arm, options, steps: float = 0.0) -> float:
 
 
 def seconds(steps: float, n_state: int, options) -> float:
-    """Estimated wall time of ``steps`` steps (measured: ~7 us per right-hand side for 8 states)."""
+    """Estimated wall time of ``steps`` steps (measured: ~7 us per right-hand side for 8 states in the
+    compiled kernel, ~150 us through SciPy's solve_ivp)."""
     n = n_state / 2 + 2
     per_rhs = 6e-6 + 2e-8 * n ** 2 + 1e-9 * n ** 3 / 3.0
-    rhs_per_step = 4 if options.integrator == "rk4" else 3
+    rhs_per_step = {"rk4": 4, "trapezoidal": 3}.get(options.integrator)
+    if rhs_per_step is None:          # SciPy: a Python call per right-hand side (measured ~150 us)
+        per_rhs, rhs_per_step = per_rhs + 1.5e-4, 10
     return steps * rhs_per_step * per_rhs
 
 
@@ -141,14 +145,15 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
         by_step = math.ceil((t_end / (n_t - 1)) / options.max_step_s - 1e-9) * (n_t - 1)
         driver = (f"simulation.max_step_s = {options.max_step_s:.3g} s" if steps <= by_step else
                   "the stiffest coupled frequency (diameters, links.*.youngs_modulus_Pa, density_kg_m3)")
-    elif options.integrator in ("RK45", "DOP853", "RK23"):
+    else:     # SciPy: explicit methods are held to omega h below their stability limit; the implicit ones
+        # (LSODA, BDF, Radau) are not, so for them the same count is only a guess, used for the warning
         omega = _highest(dyn, trajectory, substeps, options)
         steps = t_end * omega / SCIPY_EXPLICIT_STABILITY
-        driver = "the stiffest coupled frequency with an explicit SciPy integrator (simulation.integrator)"
+        driver = f"the stiffest coupled frequency with simulation.integrator = {options.integrator!r}"
     n_state = _sizes(arm, options)[2]
     what = (f"trajectory.duration_s + simulation.settle_time_s = {t_end:.3g} s, stepped by {driver}," if driver else
             "the simulation")
-    if steps > limits["max_steps"]:
+    if steps > limits["max_steps"] and options.integrator not in IMPLICIT_SCIPY:
         _refuse(what, f"{steps:.3g} integration steps", f"{limits['max_steps']:.3g} steps ({ENV_STEPS})")
     memory = memory_bytes(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
     if memory > limits["max_memory_bytes"]:
@@ -157,7 +162,7 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
     wall = seconds(steps, n_state, options)
     if wall > limits["warn_seconds"]:
         warnings.warn(f"this simulation will take long: about {steps:.2g} steps of {n_state} states, "
-                      f"~{wall:.2g} s each (estimate; {ENV_WARN} sets this warning's threshold)",
+                      f"about {wall:.2g} s in all (an estimate; {ENV_WARN} sets this threshold)",
                       LongRunWarning, stacklevel=3)
     return dyn
 
