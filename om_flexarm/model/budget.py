@@ -112,6 +112,12 @@ def seconds(steps: float, n_state: int, options) -> float:
     return steps * rhs_per_step * per_rhs
 
 
+def assembly_seconds(arm) -> float:
+    """Estimated time of the finite-element matrices (the dense quadrature of fem.consistent_mass: ~4 n_el
+    points times (3 n_el)^2, measured ~13 s for one 512-element link) and of the eigenproblems."""
+    return sum(1.4e-9 * (4 * link.n_elements) * (3 * link.n_elements + 3) ** 2 * 2 for link in arm.links)
+
+
 def _refuse(what: str, estimate: str, limit: str):
     raise BudgetError(f"{what} needs {estimate}, above the budget of {limit}")
 
@@ -135,6 +141,9 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
         _refuse(f"simulation.n_time_points = {n_t} with {sum(l.n_elements for l in arm.links)} elements "
                 f"(links.*.n_elements) and {_sizes(arm, options)[1]} modes (links.*.bending_modes, axial_modes)",
                 f"about {_gib(memory)} of memory", f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
+    assembly = assembly_seconds(arm) if dynamics is None else 0.0
+    if assembly > limits["warn_seconds"]:
+        _warn_long(assembly, f"the finite-element matrices of {sum(l.n_elements for l in arm.links)} elements")
     dyn = dynamics if dynamics is not None else ArmDynamics(arm)
     t_end = trajectory.duration_s + options.settle_time_s
     steps, driver = 0.0, ""
@@ -161,10 +170,13 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
                 f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
     wall = seconds(steps, n_state, options)
     if wall > limits["warn_seconds"]:
-        warnings.warn(f"this simulation will take long: about {steps:.2g} steps of {n_state} states, "
-                      f"about {wall:.2g} s in all (an estimate; {ENV_WARN} sets this threshold)",
-                      LongRunWarning, stacklevel=3)
+        _warn_long(wall, f"{steps:.2g} integration steps of {n_state} states")
     return dyn
+
+
+def _warn_long(wall: float, what: str):
+    warnings.warn(f"this simulation will take long: about {wall:.2g} s for {what} (an estimate; {ENV_WARN} "
+                  "sets this threshold)", LongRunWarning, stacklevel=4)
 
 
 def _highest(dyn, trajectory, substeps, options) -> float:
