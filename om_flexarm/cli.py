@@ -330,6 +330,7 @@ def cmd_animate(args) -> int:
 def cmd_simulate(args) -> int:
     case = load_case(args.case, args.overrides)
     if args.diameters_mm is not None:
+        case.split_diameters(args.diameters_mm)          # the count and the schema's bounds, before the note
         _note_outside_bounds(case, args.diameters_mm)
     response = simulate(case, args.diameters_mm)
     summary = response.summary()

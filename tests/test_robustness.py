@@ -224,6 +224,11 @@ def test_unwritable_places_are_one_line_before_any_work(argv, tmp_path, capsys):
     assert out == "" and "error" in line
 
 
+def test_diameters_beyond_the_schema_are_one_line(capsys):
+    out, line = one_line_error(capsys, ["simulate", CASE, "--diameters-mm", "1e9,50,50,50"])
+    assert "expected outer diameters in m from 0.0001 to 10" in line and out == ""
+
+
 def test_simulate_notes_diameters_outside_the_bounds_and_json_is_json(capsys):
     capsys.readouterr()
     assert main(["simulate", CASE, "--diameters-mm", "300,50,50,50", "--json"]) == 0

@@ -114,9 +114,10 @@ class Case:
         if d.size != self.n_design_variables:
             raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} values "
                             f"({', '.join(self.design_labels)}), got {d.size}")
-        if not np.all(np.isfinite(d)) or np.any(d <= 0.0):
-            raise CaseError(f"{self.source}: diameters: expected positive outer diameters in m, "
-                            f"got {short_repr(d.tolist())}")
+        key = next(k for k in SCHEMA["links"] if k.name == "outer_diameters_m")    # the schema's bounds
+        if not np.all(np.isfinite(d)) or np.any(d < key.lo) or np.any(d > key.hi):
+            raise CaseError(f"{self.source}: diameters: expected outer diameters in m from {key.lo:g} to "
+                            f"{key.hi:g}, got {short_repr(d.tolist())}")
         out, start = [], 0
         for link in self.links:
             n = len(link.outer_diameters_m)
