@@ -109,6 +109,8 @@ def seconds(steps: float, n_state: int, options) -> float:
     rhs_per_step = {"rk4": 4, "trapezoidal": 3}.get(options.integrator)
     if rhs_per_step is None:          # SciPy: a Python call per right-hand side (measured ~150 us)
         per_rhs, rhs_per_step = per_rhs + 1.5e-4, 10
+    elif options.kernel == "numpy":   # the reference kernel: the same Python cost per right-hand side
+        per_rhs += 1.5e-4
     return steps * rhs_per_step * per_rhs
 
 
