@@ -128,8 +128,7 @@ def _gib(b: float) -> str:
     return f"{b / 1024 ** 3:.3g} GiB"
 
 
-def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None,
-                     n_outputs: int | None = None) -> ArmDynamics:
+def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None) -> ArmDynamics:
     """The arm's dynamics (``dynamics`` if given), after checking the estimated work and memory of
     simulating ``trajectory`` with ``options`` against :func:`budget`; raises :class:`BudgetError`.
 
@@ -187,4 +186,4 @@ def _highest(dyn, trajectory, substeps, options) -> float:
         return 0.0
     probe = dataclasses.replace(options, integrator="rk4", kernel="compiled", max_step_s=1e300, n_time_points=2)
     t_end = trajectory.duration_s + options.settle_time_s
-    return substeps(np.array([0.0, t_end]), probe, dyn, trajectory) * 2.5 / t_end
+    return substeps(np.array([0.0, t_end]), probe, dyn, trajectory) * 2.5 / t_end   # 2.5: RK4_STABILITY
