@@ -117,8 +117,8 @@ def test_budget_is_overridable_and_long_runs_warn(monkeypatch):
 
 
 def test_hundred_one_element_links_warn_before_they_start(monkeypatch):
-    """100 one-element links ran 210 s with no output: now the estimate warns (here: the refusal of a
-    tight budget shows the estimate came first, without running the long simulation)."""
+    """100 one-element links ran 210 s with no output: now the estimate warns before the integration (and a
+    tight budget refuses it at once); the long simulation itself is not run here."""
     text = Path(CASE).read_text()
     head, links = text.split("[[links]]", 1)[0], "[[links]]" + text.split("[[links]]", 1)[1].split("[trajectory]")[0]
     link = links.split("[[links]]")[1]
@@ -143,6 +143,9 @@ def test_hundred_one_element_links_warn_before_they_start(monkeypatch):
     monkeypatch.delenv("OM_FLEXARM_MAX_STEPS")
     n_state = _sizes(case.arm(), case.simulation)[2]
     assert seconds(5000, n_state, case.simulation) > 30.0      # the default threshold warns for it
+    from om_flexarm.model.budget import LongRunWarning
+    with pytest.warns(LongRunWarning, match="will take long"):     # before the integration starts
+        checked_dynamics(case.arm(), case.make_trajectory(), case.simulation, None, fixed_substeps)
 
 
 def test_deformation_beyond_the_small_range_is_not_a_result(capsys):

@@ -130,7 +130,26 @@ def test_schema_ends_simulate_or_fail_in_one_line(capsys, overrides):
 @pytest.mark.slow
 def test_the_largest_mesh_simulates_or_fails_in_one_line(capsys):
     check_simulate(capsys, ["links.*.n_elements=512"])
-    check_simulate(capsys, ["links.*.n_elements=512", "links.*.bending_modes=1024", "links.*.axial_modes=512"])
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_the_largest_model_warns_before_its_eigenproblems(monkeypatch):
+    """512 elements and 1536 modes per link: valid, minutes of eigenproblems, and warned before they start
+    (the dynamics are replaced by a stop: the warning must come first)."""
+    import om_flexarm as fa
+    from om_flexarm.model import budget
+    from om_flexarm.model.integration import fixed_substeps
+    case = fa.load_case(CASE, ["links.*.n_elements=512", "links.*.bending_modes=1024", "links.*.axial_modes=512"])
+
+    def stop(arm):
+        raise _Stop
+
+    monkeypatch.setattr(budget, "ArmDynamics", stop)
+    with pytest.warns(budget.LongRunWarning, match="eigenproblems"), pytest.raises(_Stop):
+        budget.checked_dynamics(case.arm(), case.make_trajectory(), case.simulation, None, fixed_substeps)
 
 
 @pytest.mark.slow

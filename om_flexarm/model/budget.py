@@ -116,8 +116,12 @@ def seconds(steps: float, n_state: int, options) -> float:
 
 def assembly_seconds(arm) -> float:
     """Estimated time of the finite-element matrices (the dense quadrature of fem.consistent_mass: ~4 n_el
-    points times (3 n_el)^2, measured ~13 s for one 512-element link) and of the eigenproblems."""
-    return sum(1.4e-9 * (4 * link.n_elements) * (3 * link.n_elements + 3) ** 2 * 2 for link in arm.links)
+    points times (3 n_el)^2, measured ~13 s for one 512-element link), of each link's eigenproblem and of
+    the three coupled eigenproblems of the step refinement (~1e-9 n^3 s each: ~90 s for 3072 modes)."""
+    fe = sum(1.4e-9 * (4 * link.n_elements) * (3 * link.n_elements + 3) ** 2 * 2 for link in arm.links)
+    eigen = sum(1e-9 * (3 * link.n_elements) ** 3 for link in arm.links)
+    coupled = 3 * 1e-9 * sum(link.n_modes for link in arm.links) ** 3
+    return fe + eigen + coupled
 
 
 def _refuse(what: str, estimate: str, limit: str):
@@ -144,7 +148,8 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
                 f"about {_gib(memory)} of memory", f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
     assembly = assembly_seconds(arm) if dynamics is None else 0.0
     if assembly > limits["warn_seconds"]:
-        _warn_long(assembly, f"the finite-element matrices of {sum(l.n_elements for l in arm.links)} elements")
+        _warn_long(assembly, f"the finite-element matrices and eigenproblems of "
+                             f"{sum(l.n_elements for l in arm.links)} elements and {_sizes(arm, options)[1]} modes")
     dyn = dynamics if dynamics is not None else ArmDynamics(arm)
     t_end = trajectory.duration_s + options.settle_time_s
     steps, driver = 0.0, ""
