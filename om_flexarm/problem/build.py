@@ -35,6 +35,8 @@ import openmdao.api as om
 from ..case import Case
 from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import DERIVATIVES, METHODS, ArmDesignGroup
+from ..model.budget import checked_dynamics
+from ..model.integration import fixed_substeps
 from .progress import ProgressReporter
 from .recording import create_recording
 
@@ -73,6 +75,8 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     (:mod:`om_flexarm.model.postures`; the design is then checked dynamically by
     :func:`om_flexarm.run_problem`'s fine-grid check, which always simulates).
     Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
+    A case whose simulation at the initial design exceeds the work or memory budget is refused
+    (:class:`om_flexarm.BudgetError`, :mod:`om_flexarm.model.budget`).
     """
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
@@ -87,6 +91,10 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
         raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    # the work and memory of one simulation of every task at the initial design, before anything is built
+    for k in range(len(case.task_list)):
+        task = case.for_task(k)
+        checked_dynamics(task.arm(), task.make_trajectory(), task.simulation, None, fixed_substeps)
     if method != "dynamic":
         if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
             raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")
