@@ -175,7 +175,7 @@ def test_every_help_example_runs_and_does_what_its_comment_says(tmp_path, monkey
             continue
         seen.add(tuple(argv))
         code, out, err = _run(_cheap(argv), capsys)
-        assert code in ((0, 1) if sub == "optimize" else (0,)), (argv, err)
+        assert code in ((0, 1) if sub in ("optimize", "table1") else (0,)), (argv, err)   # cheap runs may not converge
         args = cli.build_parser().parse_args(argv)
         if getattr(args, "json", False):
             doc = json.loads(out)                            # exactly one JSON document on stdout

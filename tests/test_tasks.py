@@ -9,6 +9,8 @@ import om_flexarm as fa
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 FAST = ["simulation.n_time_points=101"]
+# SLSQP's line searches visit designs beyond the small-deformation range (penalty values, warned): expected here
+pytestmark = pytest.mark.filterwarnings("ignore:.*returning penalty values:RuntimeWarning")
 
 
 def _paper_as_tasks(tmp_path, copies: int):

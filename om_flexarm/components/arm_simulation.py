@@ -78,6 +78,9 @@ class ArmSimulation(om.ExplicitComponent):
                              "[u (m), v (m), psi (rad)] per node, links from the base")
         self.add_output("torque", shape=(n_t, n_l), units="N*m", desc="joint torque histories")
         self.add_output("failed", val=0.0, units=None, desc="1 if the simulation failed (penalty values downstream)")
+        act = case.actuators
+        limits = [max(p, r) for p, r in zip(act.peak_torque_Nm or [0.0] * n_l, act.rms_torque_Nm or [0.0] * n_l)]
+        self._penalty_torque = 10.0 * np.asarray(limits)            # 0 where a joint has no limit
         opts = self.options
         self.declare_partials(["theta", "nodal_displacements", "torque"], "D",
                               method="fd", step=opts["fd_step"], form=opts["fd_form"],
@@ -116,7 +119,7 @@ class ArmSimulation(om.ExplicitComponent):
         if response is None:
             outputs["theta"] = 0.0
             outputs["nodal_displacements"] = 0.0
-            outputs["torque"] = 0.0
+            outputs["torque"] = self._penalty_torque     # violates every torque limit, as the recovery does
             outputs["failed"] = 1.0
         else:
             outputs["theta"] = response.theta_rad
