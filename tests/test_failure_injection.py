@@ -1,5 +1,5 @@
-"""A failure injected at each stage of the model (modes, invariants, integration, recovery, the budget, the
-validity check) during an optimisation takes the on_failure path: 'penalty' goes on and ends with a result,
+"""A failure injected at each stage of the model (modes, invariants, integration, recovery, the budget)
+during an optimisation takes the on_failure path: 'penalty' goes on and ends with a result,
 'raise' stops with om.AnalysisError naming the design and the reason (docs/robustness.md)."""
 import warnings
 
@@ -25,8 +25,20 @@ STAGES = {
     "integration": (integration, "_simulate_compiled", fa.SimulationError("rk4 integration failed: overflow")),
     "recovery": (integration, "recover", MemoryError("Unable to allocate 7.5 GiB")),
     "budget": (integration, "checked_dynamics", fa.BudgetError("needs 1e11 integration steps, above the budget")),
-    "validity": (recovery.Response, "check_validity", fa.ValidityError("deformation beyond the small range")),
 }
+
+
+def test_a_final_design_outside_the_validity_range_is_not_a_success(monkeypatch):
+    """The small-deformation check applies to the optimum (run_problem's fine-grid check), not to SLSQP's
+    trial designs: a final design outside the range ends 'not converged', naming the reason."""
+    case = fa.load_case(CASE)
+    prob = fa.build_problem(case, "ks", maxiter=2)
+    monkeypatch.setattr(recovery.Response, "check_validity",
+                        _raiser(fa.ValidityError("deformation beyond the small range")))
+    result = fa.run_problem(prob)
+    assert not result.success
+    assert "deformation beyond the small range" in result.message
+    assert "deformation beyond the small range" in result.fine_validity
 
 
 @pytest.mark.parametrize("stage", list(STAGES))

@@ -35,7 +35,9 @@ from ..model.postures import POSTURE_METHODS, posture_response
 
 # what the model raises at a design it cannot simulate (programming errors are not caught): the
 # integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory
-# budget (model.budget.BudgetError) or the small-deformation range (model.recovery.ValidityError)
+# budget (model.budget.BudgetError) or the small-deformation range (model.recovery.ValidityError; checked
+# on the final design by run_problem, not on SLSQP's trial designs, whose large deviations already violate
+# the deviation constraint and so steer the optimiser back: their values are kept, as in 0.1)
 MODEL_FAILURES = (SimulationError, ModelLimitError, ArithmeticError, np.linalg.LinAlgError, MemoryError)
 FD_FORMS = ("forward", "backward", "central")
 FD_STEP_CALCS = ("abs", "rel", "rel_avg", "rel_element", "rel_legacy")
@@ -100,7 +102,6 @@ class ArmSimulation(om.ExplicitComponent):
             else:
                 response = posture_response(arm, case.make_trajectory(), case.simulation.n_time_points,
                                             self.options["method"], case.simulation.deviation)
-            response = response.check_validity()
         except MODEL_FAILURES as exc:
             self.n_failures += 1
             if self.options["on_failure"] == "raise":

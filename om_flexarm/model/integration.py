@@ -45,7 +45,11 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class SimulationOptions:
-    """How to integrate and sample the response (SI units)."""
+    """How to integrate and sample the response (SI units).
+
+    Its values are validated where every case option is, by the case schema (``[simulation]`` in
+    :mod:`om_flexarm.case.schema`, one wording for every error); a hand-built SimulationOptions is taken
+    as given."""
 
     n_time_points: int = 201
     settle_time_s: float = 0.0
@@ -57,27 +61,6 @@ class SimulationOptions:
     kernel: str = "compiled"               # "compiled" (numba) | "numpy" (reference, slow)
     initial_state: str = "static"          # "static" (gravity equilibrium) | "undeformed"
     deviation: str = "position"            # "position" | "displacement" (since t = 0)
-
-    def __post_init__(self):
-        if self.driving not in ("prescribed", "torque"):
-            raise ValueError(f"simulation.driving: expected 'prescribed' or 'torque', got {self.driving!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"simulation.integrator: expected one of {INTEGRATORS}, got {self.integrator!r}")
-        if self.initial_state not in ("static", "undeformed"):
-            raise ValueError(f"simulation.initial_state: expected 'static' or 'undeformed', "
-                             f"got {self.initial_state!r}")
-        if self.deviation not in ("position", "displacement"):
-            raise ValueError(f"simulation.deviation: expected 'position' or 'displacement', "
-                             f"got {self.deviation!r}")
-        if self.kernel not in ("compiled", "numpy"):
-            raise ValueError(f"simulation.kernel: expected 'compiled' or 'numpy', got {self.kernel!r}")
-        if self.integrator == "trapezoidal" and self.kernel != "compiled":
-            raise ValueError("simulation.kernel: the trapezoidal integrator runs in the compiled kernel only, "
-                             "expected 'compiled'")
-        if not self.max_step_s > 0.0:
-            raise ValueError(f"simulation.max_step_s: expected > 0, got {self.max_step_s}")
-        if self.n_time_points < 2:
-            raise ValueError(f"simulation.n_time_points: expected >= 2, got {self.n_time_points}")
 
 
 @dataclass

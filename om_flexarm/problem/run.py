@@ -24,6 +24,7 @@ from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
                                     torque_labels)
 from ..model.integration import simulate_arm
+from ..model.recovery import ValidityError
 from ..model.threads import single_threaded_blas
 from .adaptive import run_driver_adaptive
 from .progress import BannerFilter
@@ -61,6 +62,7 @@ class OptimizationResult:
     fine_max_abs_stress_Pa: float | None = None
     fine_active_constraints: dict = field(default_factory=dict)   # label -> margin, active or violated
     fine_near_constraints: dict = field(default_factory=dict)     # label -> margin, within 5 % of the limit
+    fine_validity: str = ""          # why the final design is outside the model's validity range ("" if inside)
     rho_history: list = field(default_factory=list)   # ks-adaptive: rho of each SLSQP round
     critical_task: str = ""                           # the task with the smallest equivalent constraint
     task_constraint_min: dict = field(default_factory=dict)   # task name -> its smallest equivalent constraint
@@ -121,9 +123,13 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     critical constraints whose margin is below :data:`ACTIVE_MARGIN` (active, or violated when < 0).
     """
     fine = fine_case(case, factor)
-    r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(),
-                     fine.simulation).check_validity()
+    r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(), fine.simulation)
     g, labels = response_constraints(case, r)
+    try:
+        r.check_validity()
+        validity = ""
+    except ValidityError as exc:        # the margins are still reported (they say what is violated)
+        validity = str(exc)
     j, _ = np.unravel_index(np.argmin(g), g.shape)
     row_min = g.min(axis=1)
     active = [k for k in np.argsort(row_min) if row_min[k] < ACTIVE_MARGIN][:8]
@@ -134,7 +140,8 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
             "fine_active_constraints": {labels[k]: float(row_min[k]) for k in active},
             "fine_near_constraints": {labels[k]: float(row_min[k]) for k in near},
             "fine_max_deviation_m": float(np.max(r.deviation_m)),
-            "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa)))}
+            "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa))),
+            "fine_validity": validity}
 
 
 def _recorder_files(prob: om.Problem) -> list[str]:
@@ -224,8 +231,15 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
                 fine["fine_max_abs_stress_Pa"] = max(c["fine_max_abs_stress_Pa"] for c in checks)
                 for key in ("fine_active_constraints", "fine_near_constraints"):
                     fine[key] = {f"{n}: {label}": v for n, c in zip(names, checks) for label, v in c[key].items()}
-        except MODEL_FAILURES as exc:
+                fine["fine_validity"] = "; ".join(f"{n}: {c['fine_validity']}" for n, c in zip(names, checks)
+                                                  if c["fine_validity"])
+        except MODEL_FAILURES as exc:      # e.g. the final design is outside the small-deformation range
             fine = {"fine_worst_constraint": f"not checked: the fine-grid simulation failed ({exc})"}
+            success = False
+            message += f"; the final design cannot be checked: {exc}"
+    if fine.get("fine_validity"):
+        success = False
+        message += f"; the final design is outside the model's range: {fine['fine_validity']}"
     response = sims[k_crit].last_response
     violated = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_active_constraints", {}).items() if v < 0]
     if violated:
