@@ -25,10 +25,11 @@ __version__ = "0.2.0"
 
 
 def simulate(case: Case, diameters=None) -> Response:
-    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None)."""
+    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None); a
+    spatial case (``[model] kind = "spatial"``) gives the spatial response (docs/spatial.md)."""
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
-    return simulate_arm(case.arm(diameters), case.make_trajectory(), case.simulation)
+    return case.simulate(diameters)
 
 
 _LAZY = {"build_problem": "om_flexarm.problem", "run_problem": "om_flexarm.problem",

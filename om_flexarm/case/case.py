@@ -18,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..model.arm import Arm, Link
-from ..model.integration import SimulationOptions
+from ..model.integration import SimulationOptions, simulate_arm
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
@@ -87,6 +87,7 @@ class ModelCase:
     geometric_stiffening: bool
     rayleigh_alpha_1_s: float
     rayleigh_beta_s: float
+    kind: str = "planar"
 
 
 @dataclass(frozen=True)
@@ -135,6 +136,19 @@ class Case:
         links = self.links[:-1] + (replace(self.links[-1], tip_mass_kg=self.links[-1].tip_mass_kg + t.payload_kg),)
         return replace(self, name=f"{self.name}:{t.name}" if self.tasks else self.name, links=links,
                        trajectory=t.trajectory, tasks=(t,) if self.tasks else ())
+
+    @property
+    def is_spatial(self) -> bool:
+        """A spatial case (``[model] kind = "spatial"``, :class:`om_flexarm.case.spatial.SpatialCase`)."""
+        return False
+
+    def simulate(self, diameters_m=None):
+        """The simulated response of the case's (first) task for the given diameters (m; initial if None)."""
+        return simulate_arm(self.arm(diameters_m), self.make_trajectory(), self.simulation)
+
+    def weight_N(self, diameters_m=None) -> float:
+        """Structural weight of the arm at the given diameters (m), N."""
+        return self.arm(diameters_m).weight_N
 
     @property
     def n_design_variables(self) -> int:
@@ -221,7 +235,9 @@ def trajectory_of(tr: TrajectoryCase, lengths_m: tuple[float, ...]):
 
 
 def case_from_dict(data: dict, source: str = "<case>") -> Case:
-    """Validate a parsed TOML document and build the :class:`Case`."""
+    """Validate a parsed TOML document and build the :class:`Case` (a spatial one for ``model.kind``)."""
+    if isinstance(data.get("model"), dict) and data["model"].get("kind") == "spatial":
+        return spatial_case_from_dict(data, source)
     top = check_table(data, SCHEMA[""], "", source)
     raw_links = data.get("links")
     if not isinstance(raw_links, list) or not raw_links:
@@ -345,3 +361,5 @@ def _check_trajectory(tr: TrajectoryCase, n: int, source: str, where: str) -> No
                         f"got {len(tr.final_joint_angles_deg)}")
 
 
+# spatial cases (model.kind = "spatial") build their Case in their own module, which imports this one
+from .spatial import spatial_case_from_dict  # noqa: E402

@@ -99,6 +99,9 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "(zero velocity and acceleration at both ends)", choices=("cycloidal", "quintic")),
     ),
     "model": (
+        Key("kind", "str", "", "planar", "'planar': the paper's planar arm (the [[links]] and [model] keys of "
+            "this reference); 'spatial': a 3-D arm of 12-DOF beams (the 'spatial' tables below, "
+            "docs/spatial.md)", choices=("planar", "spatial")),
         Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0], "gravity vector in the plane of motion "
             "(zero: horizontal plane)", length=2, lo=-1e3, hi=1e3),
         Key("geometric_stiffening", "bool", "", False, "centrifugal geometric stiffness of each link"),
@@ -125,7 +128,8 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "since t = 0", choices=("position", "displacement")),
     ),
     "constraints": (
-        Key("allowable_stress_Pa", "float", "Pa", 75e6, "allowable |stress| at every fibre point",
+        Key("allowable_stress_Pa", "float", "Pa", 75e6, "allowable |stress| at every fibre point "
+            "(spatial: the von Mises equivalent stress at every ring point)",
             lo=0, lo_open=True, hi=1e12),
         Key("max_deviation_m", "float", "m", 1e-3, "allowable end-effector deviation", lo=0, lo_open=True, hi=1e3),
     ),
@@ -140,6 +144,56 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "limit; empty: no limits)", lo=0, hi=1e9),
     ),
 }
+# A spatial case (``[model] kind = "spatial"``, om_flexarm/case/spatial.py) reads its [[links]] and [model]
+# tables with these keys instead; the other tables are shared.  Keys of the same meaning are the planar ones.
+_SHARED_LINK_KEYS = ("length_m", "n_elements", "youngs_modulus_Pa", "density_kg_m3", "tip_mass_kg", "axial_modes",
+                     "modes_include_attached")
+_VECTOR = dict(length=3, lo=-1e4, hi=1e4)
+SCHEMA["spatial links"] = tuple(k for k in SCHEMA["links"] if k.name in _SHARED_LINK_KEYS[:4]) + (
+    Key("poisson_ratio", "float", "", 0.3, "Poisson's ratio nu (shear modulus G = E / 2 (1 + nu))", lo=-1.0,
+        hi=0.5, lo_open=True, hi_open=True),
+    Key("section", "str", "", "tube", "cross-section: 'tube' (hollow circle, outer diameter D, wall "
+        "wall_ratio D) or 'rectangular' (hollow rectangle, outer height D along the link's y, width "
+        "aspect_ratio D along z, wall wall_ratio D; Bredt torsion)", choices=("tube", "rectangular")),
+    Key("outer_diameters_m", "floats", "m", REQUIRED, "initial outer dimension D of each segment (tube: "
+        "diameter; rectangular: height), the design variables", lo=0, lo_open=True, hi=10.0),
+    Key("wall_ratio", "float", "", 0.1, "wall thickness over D (rectangular: below half the smaller side)",
+        lo=0, hi=0.5, lo_open=True),
+    Key("aspect_ratio", "float", "", 1.0, "rectangular: outer width over outer height", lo=0.05, hi=20.0),
+    Key("n_ring", "int", "", 8, "tube: stress points on the outer circle ('top' = +y, 'bottom', 'a045', ...; "
+        "even, >= 8); a rectangle has 8 (mid-sides and corners)", lo=8, hi=360),
+    Key("joint_axis", "floats", "", [0.0, 0.0, 1.0], "axis of the link's revolute joint, in the joint's offset "
+        "frame (non-zero; normalised)", **_VECTOR),
+    Key("joint_offset_m", "floats", "m", [0.0, 0.0, 0.0], "position of the joint in the frame at the previous "
+        "link's (deformed) tip, the base frame for link 1", **_VECTOR),
+    Key("joint_offset_axis", "floats", "", [0.0, 0.0, 1.0], "axis of the joint's fixed offset rotation (in the "
+        "previous tip frame)", **_VECTOR),
+    Key("joint_offset_angle_deg", "float", "deg", 0.0, "angle of the joint's fixed offset rotation", lo=-360.0,
+        hi=360.0),
+    Key("bending_z_modes", "int", "", 2, "clamped-free bending modes in the link's x-y plane (deflection v, "
+        "the planar model's bending; <= 2 n_elements)", lo=0, hi=1024),
+    Key("bending_y_modes", "int", "", 2, "clamped-free bending modes in the x-z plane (deflection w, out of "
+        "a planar arm's plane; <= 2 n_elements)", lo=0, hi=1024),
+) + tuple(k for k in SCHEMA["links"] if k.name == "axial_modes") + (
+    Key("torsion_modes", "int", "", 1, "clamped-free torsion modes (<= n_elements)", lo=0, hi=512),
+) + tuple(k for k in SCHEMA["links"] if k.name in ("modes_include_attached", "tip_mass_kg")) + (
+    Key("tip_inertia_kg_m2", "matrix", "kg m^2", [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+        "inertia tensor of the tip body about its centre of mass, in tip-frame axes (3x3, symmetric, positive "
+        "semi-definite)", lo=-1e6, hi=1e6),
+    Key("tip_offset_m", "floats", "m", [0.0, 0.0, 0.0], "centre of mass of the tip body from the tip node, "
+        "tip-frame axes", **_VECTOR),
+)
+SCHEMA["spatial model"] = tuple(k for k in SCHEMA["model"] if k.name == "kind") + (
+    Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0, -9.81], "gravity, a global 3-vector", length=3, lo=-1e3,
+        hi=1e3),
+    Key("base_position_m", "floats", "m", [0.0, 0.0, 0.0], "position of the base frame (global)", **_VECTOR),
+    Key("base_axis", "floats", "", [0.0, 0.0, 1.0], "axis of the base frame's rotation from the global axes "
+        "(the mounting)", **_VECTOR),
+    Key("base_angle_deg", "float", "deg", 0.0, "angle of the base frame's rotation", lo=-360.0, hi=360.0),
+    Key("end_effector_offset_m", "floats", "m", [0.0, 0.0, 0.0], "end effector (the deviation's point) in the "
+        "last link's tip frame", **_VECTOR),
+) + tuple(k for k in SCHEMA["model"] if k.name != "kind" and k.name != "gravity_m_s2")
+
 # [[tasks]]: a duty cycle of several moves; each task is a trajectory (the keys of [trajectory]) with a
 # name and a payload carried at the end effector.  Without [[tasks]] the case has one task, [trajectory].
 SCHEMA["tasks"] = (
@@ -229,7 +283,10 @@ def case_reference_markdown() -> str:
              ""]
     titles = {"": "Top level", "links": "`[[links]]` (one table per link, from the base)",
               "tasks": "`[[tasks]]` (optional: several tasks in one design; each also takes every "
-                       "`[trajectory]` key)"}
+                       "`[trajectory]` key)",
+              "spatial links": '`[[links]]` of a spatial case (`[model] kind = "spatial"`, one table per link '
+                               'from the base; docs/spatial.md)',
+              "spatial model": '`[model]` of a spatial case (`kind = "spatial"`)'}
     for table, keys in SCHEMA.items():
         lines += [f"## {titles.get(table, f'`[{table}]`')}", "",
                   "| key | unit | default | allowed | meaning |", "| --- | --- | --- | --- | --- |"]

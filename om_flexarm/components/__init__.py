@@ -10,6 +10,8 @@ In the order of the paper's steps (section 2, then section 3):
 * the aggregations over time (aggregations.py is their registry): :class:`MostCritical` (MCC, eq. 11),
   ``om.KSComp`` (KS, eq. 10), :class:`CriticalPoints`, :class:`InducedExponential`,
   :class:`ViolationIntegral`;
+* spatial cases: :class:`SpatialSectionGeometry`, :class:`SpatialResponseRecovery` (von Mises stresses at the
+  ring points, 3-D deviation); :class:`ArmSimulation` simulates either kind;
 * :class:`ArmDesignGroup` (arm_design_group.py) wires them into the design problem of one case.
 """
 from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, Aggregation, aggregation, aggregation_settings
@@ -21,8 +23,10 @@ from .induced_exponential import InducedExponential
 from .most_critical import MostCritical
 from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
+from .spatial_response_recovery import SpatialResponseRecovery
+from .spatial_section_geometry import SpatialSectionGeometry
 from .violation_integral import ViolationIntegral
 
 __all__ = ["AGGREGATIONS", "Aggregation", "ArmDesignGroup", "ArmSimulation", "ConstraintHistories", "CriticalPoints",
            "DEFAULT_AGGREGATION", "DERIVATIVES", "InducedExponential", "MostCritical", "ResponseRecovery",
-           "SectionGeometry", "ViolationIntegral", "aggregation", "aggregation_settings", "objective_ref"]
+           "SectionGeometry", "SpatialResponseRecovery", "SpatialSectionGeometry", "ViolationIntegral", "aggregation", "aggregation_settings", "objective_ref"]

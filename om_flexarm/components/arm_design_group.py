@@ -30,6 +30,8 @@ from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
 from .constraint_histories import ConstraintHistories
 from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
+from .spatial_response_recovery import SpatialResponseRecovery
+from .spatial_section_geometry import SpatialSectionGeometry
 
 DERIVATIVES = ("fd-partials", "fd-totals")
 METHODS = ("dynamic",) + POSTURE_METHODS
@@ -53,7 +55,7 @@ def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
     for i in range(d0.size):
         e = np.zeros(d0.size)
         e[i] = h
-        grad[i] = (case.arm(d0 + e).weight_N - case.arm(d0 - e).weight_N) / (2 * h) * 1e-3  # N/mm
+        grad[i] = (case.weight_N(d0 + e) - case.weight_N(d0 - e)) / (2 * h) * 1e-3  # N/mm
     ref_mm = d0 * 1e3
     return float(np.linalg.norm(ref_mm**2 * grad) / first_step_mm)
 
@@ -63,10 +65,12 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
     its inputs ``simulation.D`` (m) and ``recovery.c`` are connected by the caller.  ``opts`` holds the
     simulation's :data:`SIMULATION_OPTIONS`."""
     n_t = case.simulation.n_time_points
+    if case.is_spatial and opts["method"] != "dynamic":
+        raise ValueError(f"method: expected 'dynamic' for a spatial case, got {opts['method']!r}")
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                     fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
                                                     method=opts["method"]))
-    group.add_subsystem("recovery", ResponseRecovery(case=case))
+    group.add_subsystem("recovery", (SpatialResponseRecovery if case.is_spatial else ResponseRecovery)(case=case))
     act = case.actuators
     hist = group.add_subsystem("histories", ConstraintHistories(
         n_time_points=n_t, stress_labels=case.stress_labels,
@@ -175,7 +179,8 @@ class ArmDesignGroup(om.Group):
         design = self.add_subsystem("design", om.IndepVarComp())
         design.add_output("D", val=case.initial_diameters_m * 1e3, units="mm",
                           desc="outer diameters of the design segments (" + ", ".join(case.design_labels) + ")")
-        self.add_subsystem("geometry", SectionGeometry(case=case))
+        self.add_subsystem("geometry", (SpatialSectionGeometry if case.is_spatial else SectionGeometry)(case=case))
+        recovery_design_input = ("design.D", "D") if case.is_spatial else ("geometry.c", "c")
         if case.is_multi_task:
             tasks = self.add_subsystem("tasks", om.ParallelGroup())
             for k, task in enumerate(case.task_list):
@@ -184,11 +189,11 @@ class ArmDesignGroup(om.Group):
                     simulation_options={k_: opts[k_] for k_ in SIMULATION_OPTIONS},
                     declare_problem=opts["declare_problem"]))
                 self.connect("design.D", f"tasks.{task.name}.simulation.D")
-                self.connect("geometry.c", f"tasks.{task.name}.recovery.c")
+                self.connect(recovery_design_input[0], f"tasks.{task.name}.recovery." + recovery_design_input[1])
         else:
             add_task_chain(self, case.for_task(0), opts, agg, settings, opts["declare_problem"])
             self.connect("design.D", "simulation.D")
-            self.connect("geometry.c", "recovery.c")
+            self.connect(recovery_design_input[0], "recovery." + recovery_design_input[1])
         self.connect("design.D", "geometry.D")
         if opts["declare_problem"]:
             d0_mm = case.initial_diameters_m * 1e3

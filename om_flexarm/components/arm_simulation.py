@@ -29,7 +29,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from ..model.integration import SimulationError, simulate_arm
+from ..model.integration import SimulationError
 from ..model.postures import POSTURE_METHODS, posture_response
 
 # what the model raises at a design it cannot simulate (programming errors are not caught)
@@ -88,12 +88,12 @@ class ArmSimulation(om.ExplicitComponent):
         self.n_simulations += 1
         try:
             case = self.options["case"]
-            arm = case.arm(np.array(diameters_m, dtype=float))
-            if self.options["method"] == "dynamic":
-                response = simulate_arm(arm, case.make_trajectory(), case.simulation)
+            if self.options["method"] == "dynamic":      # planar or spatial (SpatialCase.simulate)
+                response = case.simulate(np.array(diameters_m, dtype=float))
             else:
-                response = posture_response(arm, case.make_trajectory(), case.simulation.n_time_points,
-                                            self.options["method"], case.simulation.deviation)
+                response = posture_response(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
+                                            case.simulation.n_time_points, self.options["method"],
+                                            case.simulation.deviation)
         except MODEL_FAILURES as exc:
             self.n_failures += 1
             if self.options["on_failure"] == "raise":

@@ -19,7 +19,6 @@ from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
                                     torque_labels)
-from ..model.integration import simulate_arm
 from .adaptive import run_driver_adaptive
 
 
@@ -87,7 +86,8 @@ def fine_case(case: Case, factor: int = 10) -> Case:
 def response_constraints(case: Case, response) -> tuple[np.ndarray, tuple[str, ...]]:
     """Every normalised constraint of ``case`` on a response (feasible when >= 0) and its labels: the
     histories (stresses, deviation, peak torques) and the RMS torques (constant rows)."""
-    g = constraint_histories(response.stress_Pa, response.deviation_m, float(case.constraints.allowable_stress_Pa),
+    stress = response.equivalent_stress_Pa if case.is_spatial else response.stress_Pa   # von Mises in 3-D
+    g = constraint_histories(stress, response.deviation_m, float(case.constraints.allowable_stress_Pa),
                              float(case.constraints.max_deviation_m))
     labels = constraint_labels(case.stress_labels)
     act = case.actuators
@@ -115,7 +115,7 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     critical constraints whose margin is below :data:`ACTIVE_MARGIN` (active, or violated when < 0).
     """
     fine = fine_case(case, factor)
-    r = simulate_arm(fine.arm(np.asarray(diameters_m, dtype=float)), fine.make_trajectory(), fine.simulation)
+    r = fine.simulate(np.asarray(diameters_m, dtype=float))
     g, labels = response_constraints(case, r)
     j, _ = np.unravel_index(np.argmin(g), g.shape)
     row_min = g.min(axis=1)
@@ -127,7 +127,7 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
             "fine_active_constraints": {labels[k]: float(row_min[k]) for k in active},
             "fine_near_constraints": {labels[k]: float(row_min[k]) for k in near},
             "fine_max_deviation_m": float(np.max(r.deviation_m)),
-            "fine_max_abs_stress_Pa": float(np.max(np.abs(r.stress_Pa)))}
+            "fine_max_abs_stress_Pa": float(r.max_abs_stress_Pa)}
 
 
 def _recorder_files(prob: om.Problem) -> list[str]:

@@ -1,0 +1,163 @@
+"""SpatialResponseRecovery: joint angles, nodal displacements and the design -> equivalent stresses and the 3-D
+deviation of a spatial case (``[model] kind = "spatial"``).
+
+The spatial form of :class:`~om_flexarm.components.ResponseRecovery`, a thin wrapper of
+:class:`om_flexarm.model.spatial.nodal.NodalRecovery`:
+
+* ``stress``: the von Mises equivalent stress ``sqrt(sigma^2 + 3 tau^2)`` at every ring point of both nodes
+  of every element (``sigma = E (u' - y v'' - z w'')`` from axial force and biaxial bending, ``tau = G r_t
+  rx'`` the torsional shear), labels ``L{k}E{e}N{n}-{point}``; the constraint histories compare it with the
+  allowable (their lower rows, ``1 + s / s_allow``, are then never active);
+* ``deviation``: the norm of the 3-D vector from the rigid path (the forward kinematics of the prescribed
+  joint motion, computed once) to the flexible end effector.
+
+The ring points and the shear radius scale with each segment's outer dimension D, so the input is ``D`` (m)
+(the planar component takes ``c = D / 2``).  Partials are analytic and sparse (checked by complex step,
+``set_check_partial_options``): per time point, each stress depends on the 12 DOF of its element and on its
+segment's D; the end effector on the joint angles and the tip nodes' six DOF (revolute Jacobian of the chain
+of joints and tip rotations).  A failed simulation gives ``penalty_factor`` times the allowables and zero
+partials, as the planar component.
+"""
+from __future__ import annotations
+
+import numpy as np
+import openmdao.api as om
+
+from ..case import Case
+
+
+def _argmax_real(a):
+    return int(np.argmax(np.real(a)))
+
+
+class SpatialResponseRecovery(om.ExplicitComponent):
+    """Von Mises stresses at every ring point and the end effector's 3-D deviation from the rigid path."""
+
+    def initialize(self):
+        self.options.declare("case", types=Case, desc="the validated spatial case (SpatialCase)")
+        self.options.declare("penalty_factor", types=float, default=10.0,
+                             desc="outputs of a failed simulation, in allowables")
+
+    def setup(self):
+        case = self.options["case"]
+        if not case.is_spatial:
+            raise ValueError(f"{case.source}: SpatialResponseRecovery needs a spatial case (model.kind = 'spatial')")
+        n_t, n_l, n_u, n_d = case.simulation.n_time_points, len(case.links), case.n_nodal_dofs, case.n_design_variables
+        self._rec = rec = case.nodal_recovery()
+        self._deviation_mode = case.simulation.deviation
+        theta_ref = case.make_trajectory().joint_motion(case.time_grid_s)[0]
+        self._r_rigid = rec.end_effector(np.asarray(theta_ref, dtype=float), np.zeros((n_t, n_u)))
+        self.stress_labels = rec.labels
+        n_s = rec.n_points
+        self._sizes = (n_t, n_l, n_u, n_s, n_d)
+
+        self.add_input("theta", shape=(n_t, n_l), units="rad", desc="relative joint angle histories")
+        self.add_input("nodal_displacements", shape=(n_t, n_u), units=None,
+                       desc="nodal displacements [u, v, w (m), rx, ry, rz (rad)] of every link in its own frame")
+        self.add_input("D", val=case.initial_diameters_m, units="m", desc="outer dimension of each design segment")
+        self.add_input("failed", val=0.0, units=None, desc="1 if the simulation failed")
+        self.add_output("stress", shape=(n_t, n_s), units="Pa",
+                        desc="von Mises equivalent stress history at every ring point of every node")
+        self.add_output("end_effector", shape=(n_t, 3), units="m", desc="global end-effector position")
+        self.add_output("deviation", shape=n_t, units="m", desc="norm of the 3-D deviation from the rigid path")
+        self.add_output("max_deviation", val=0.0, units="m", desc="maximum of the deviation over the grid")
+        self.add_output("max_abs_stress", val=0.0, units="Pa", desc="maximum equivalent stress over time and points")
+
+        tt, pp = np.meshgrid(np.arange(n_t), np.arange(n_s), indexing="ij")
+        row = (tt * n_s + pp).ravel()
+        self.declare_partials("stress", "nodal_displacements", rows=np.repeat(row, 12),
+                              cols=(tt[..., None] * n_u + rec.dofs[pp]).ravel())
+        self.declare_partials("stress", "D", rows=row, cols=rec.segment[pp].ravel())
+        tip = rec.tip_columns.ravel()
+        self._tip = tip
+        ee_rows = np.arange(n_t * 3)
+        self.declare_partials("end_effector", "theta", rows=np.repeat(ee_rows, n_l),
+                              cols=np.repeat(np.arange(n_t), 3 * n_l) * n_l + np.tile(np.arange(n_l), 3 * n_t))
+        self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
+                              cols=np.repeat(np.arange(n_t), 3 * tip.size) * n_u + np.tile(tip, 3 * n_t))
+        r_th, c_th, r_u, c_u = [], [], [], []
+        for k in range(n_t):
+            for s in ([k] if (self._deviation_mode == "position" or k == 0) else [k, 0]):
+                r_th += [k] * n_l
+                c_th += list(s * n_l + np.arange(n_l))
+                r_u += [k] * tip.size
+                c_u += list(s * n_u + tip)
+        self.declare_partials("deviation", "theta", rows=r_th, cols=c_th)
+        self.declare_partials("deviation", "nodal_displacements", rows=r_u, cols=c_u)
+        self.declare_partials("max_deviation", ["theta", "nodal_displacements"])
+        self.declare_partials("max_abs_stress", ["nodal_displacements", "D"])
+        self.set_check_partial_options(wrt="*", method="cs")
+
+    def _failed(self, inputs) -> bool:
+        return bool(np.real(inputs["failed"]) > 0.5)
+
+    def _diff(self, theta, U):
+        diff = self._rec.end_effector(theta, U) - self._r_rigid
+        return diff - diff[0] if self._deviation_mode == "displacement" else diff
+
+    def compute(self, inputs, outputs):
+        if self._failed(inputs):
+            c = self.options["case"].constraints
+            k = self.options["penalty_factor"]
+            outputs["stress"] = k * c.allowable_stress_Pa
+            outputs["deviation"] = k * c.max_deviation_m
+            outputs["end_effector"] = self._r_rigid
+        else:
+            U, theta = inputs["nodal_displacements"], inputs["theta"]
+            outputs["stress"] = self._rec.stresses(U, inputs["D"])[2]
+            outputs["end_effector"] = self._rec.end_effector(theta, U)
+            diff = self._diff(theta, U)
+            outputs["deviation"] = np.sqrt(np.sum(diff**2, axis=1))
+        dev, stress = outputs["deviation"], outputs["stress"]
+        outputs["max_deviation"] = dev[_argmax_real(dev)]
+        outputs["max_abs_stress"] = stress.ravel()[_argmax_real(stress.ravel())]
+
+    def compute_partials(self, inputs, partials):
+        n_t, n_l, n_u, n_s, n_d = self._sizes
+        if self._failed(inputs):
+            for key in partials:
+                partials[key] = 0.0
+            return
+        U, theta, D = inputs["nodal_displacements"], inputs["theta"], inputs["D"]
+        rec = self._rec
+        d_u, d_d = rec.equivalent_partials(U, D)
+        partials["stress", "nodal_displacements"] = d_u.ravel()
+        partials["stress", "D"] = d_d.ravel()
+        d_theta, d_tip = rec.end_effector_jacobians(theta, U)       # (n_t, 3, N), (n_t, 3, N, 6)
+        d_tip = d_tip.reshape(n_t, 3, -1)
+        partials["end_effector", "theta"] = d_theta.ravel()
+        partials["end_effector", "nodal_displacements"] = d_tip.ravel()
+
+        diff = self._diff(theta, U)
+        dev = np.sqrt(np.sum(diff**2, axis=1))
+        e = np.divide(diff, dev[:, None], out=np.zeros_like(diff), where=np.abs(dev[:, None]) > 1e-300)
+        g_th = np.einsum("ti,tik->tk", e, d_theta)
+        g_u = np.einsum("ti,tik->tk", e, d_tip)
+        vals_th, vals_u = [], []
+        for k in range(n_t):
+            vals_th.append(g_th[k])
+            vals_u.append(g_u[k])
+            if self._deviation_mode == "displacement" and k > 0:
+                vals_th.append(-e[k] @ d_theta[0])
+                vals_u.append(-e[k] @ d_tip[0])
+        partials["deviation", "theta"] = np.concatenate(vals_th)
+        partials["deviation", "nodal_displacements"] = np.concatenate(vals_u)
+
+        k = _argmax_real(dev)
+        row_th, row_u = np.zeros((n_t, n_l), dtype=g_th.dtype), np.zeros((n_t, n_u), dtype=g_u.dtype)
+        row_th[k] = g_th[k]
+        row_u[k, self._tip] = g_u[k]
+        if self._deviation_mode == "displacement" and k > 0:
+            row_th[0] -= e[k] @ d_theta[0]
+            row_u[0, self._tip] -= e[k] @ d_tip[0]
+        partials["max_deviation", "theta"] = row_th.ravel()[None, :]
+        partials["max_deviation", "nodal_displacements"] = row_u.ravel()[None, :]
+
+        stress = rec.stresses(U, D)[2]
+        t, p = divmod(_argmax_real(stress.ravel()), n_s)
+        row_u = np.zeros((n_t, n_u), dtype=d_u.dtype)
+        np.add.at(row_u[t], rec.dofs[p], d_u[t, p])
+        row_d = np.zeros(n_d, dtype=d_d.dtype)
+        row_d[rec.segment[p]] = d_d[t, p]
+        partials["max_abs_stress", "nodal_displacements"] = row_u.ravel()[None, :]
+        partials["max_abs_stress", "D"] = row_d[None, :]
