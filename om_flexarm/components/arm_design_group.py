@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..case import Case
+from ..case import Case, CaseError
 from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, aggregation, aggregation_settings
 from ..model.postures import POSTURE_METHODS
 from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
@@ -66,7 +66,8 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
     simulation's :data:`SIMULATION_OPTIONS`."""
     n_t = case.simulation.n_time_points
     if case.is_spatial and opts["method"] != "dynamic":
-        raise ValueError(f"method: expected 'dynamic' for a spatial case, got {opts['method']!r}")
+        raise CaseError(f"{case.source}: method: expected 'dynamic' for a spatial case (the posture methods are "
+                        f"planar), got {opts['method']!r}")
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                     fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
                                                     method=opts["method"]))
