@@ -63,18 +63,32 @@ def test_example_builds_and_runs_one_model_evaluation(name):
     case = load_case(CASES / f"{name}.toml", FAST)
     prob = fa.build_problem(case)
     prob.run_model()
-    assert np.isfinite(prob.get_val("aggregate.KS")).all() if "aggregate.KS" in prob.model._var_allprocs_abs2meta[
-        "output"] else True
+    assert np.all(np.isfinite(prob.get_val(prob.model.aggregation.output)))
     assert prob.get_val("simulation.failed")[0] == 0.0
     assert prob.get_val("recovery.max_deviation")[0] > 0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, weight_N", [("scara_pick", 6.395), ("articulated_3dof", None)])
+@pytest.mark.parametrize("name, weight_N", [("scara_pick", 6.395), ("articulated_3dof", 26.55)])
 def test_example_optimisation(name, weight_N):
     case = load_case(CASES / f"{name}.toml")
     result = fa.run_problem(fa.build_problem(case))
     assert result.success and result.fine_constraint_min > -1e-3
     assert result.max_deviation_m == pytest.approx(case.constraints.max_deviation_m, rel=2e-3)
-    if weight_N is not None:
-        assert result.weight_N == pytest.approx(weight_N, rel=5e-3)
+    assert result.weight_N == pytest.approx(weight_N, rel=5e-3)      # docs/spatial.md
+
+
+def test_spatial_case_with_several_tasks():
+    """[[tasks]] in a spatial case: one chain per task, the payload on the last tip body."""
+    case = load_case(CASES / "scara_pick.toml", FAST)
+    import dataclasses
+    from om_flexarm.case.case import TaskCase
+    back = dataclasses.replace(case.trajectory, initial_joint_angles_deg=case.trajectory.final_joint_angles_deg,
+                               final_joint_angles_deg=case.trajectory.initial_joint_angles_deg)
+    multi = dataclasses.replace(case, tasks=(TaskCase("pick", 0.5, case.trajectory), TaskCase("back", 0.0, back)))
+    prob = fa.build_problem(multi)
+    prob.run_model()
+    loaded = fa.simulate(multi.for_task(0))
+    assert multi.for_task(0).links[-1].tip_mass_kg == pytest.approx(1.5)
+    assert prob.get_val("tasks.pick.recovery.max_deviation")[0] == pytest.approx(loaded.max_deviation_m, rel=1e-12)
+    assert prob.get_val("tasks.back.recovery.max_deviation")[0] > 0
