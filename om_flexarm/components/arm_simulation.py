@@ -1,7 +1,8 @@
 """ArmSimulation: outer diameters -> joint-angle, nodal-displacement and joint-torque histories of the task.
 
 The paper's dynamic simulation (section 2, eqs. 2-9, then the modal transformation of eta): a thin wrapper
-of :func:`om_flexarm.model.simulate_arm`.  Stresses and the deviation are recovered downstream, by
+of :func:`om_flexarm.model.simulate_arm` (a spatial case: of ``SpatialCase.simulate``, the spatial core; its
+nodal displacements are then ``[u, v, w, rx, ry, rz]`` per node).  Stresses and the deviation are recovered downstream, by
 :class:`~om_flexarm.components.ResponseRecovery`, with analytic partials.  Its partials are finite differences
 (the paper's "overall finite differences" restricted to the one expensive discipline); ``fd_step``,
 ``fd_form`` and ``fd_step_calc`` are options.
@@ -29,7 +30,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from ..model.integration import SimulationError
+from ..model.integration import SimulationError, simulate_arm
 from ..model.postures import POSTURE_METHODS, posture_response
 
 # what the model raises at a design it cannot simulate (programming errors are not caught)
@@ -88,8 +89,11 @@ class ArmSimulation(om.ExplicitComponent):
         self.n_simulations += 1
         try:
             case = self.options["case"]
-            if self.options["method"] == "dynamic":      # planar or spatial (SpatialCase.simulate)
+            if self.options["method"] == "dynamic" and case.is_spatial:     # om_flexarm.case.spatial
                 response = case.simulate(np.array(diameters_m, dtype=float))
+            elif self.options["method"] == "dynamic":
+                response = simulate_arm(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
+                                        case.simulation)
             else:
                 response = posture_response(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
                                             case.simulation.n_time_points, self.options["method"],
