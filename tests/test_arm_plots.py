@@ -7,21 +7,24 @@ import pytest
 from PIL import Image
 
 import om_flexarm as fa
-from om_flexarm.constraints import constraint_histories, mcc
+from om_flexarm.constraints import mcc
 from om_flexarm.cli import main
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.figures.filmstrip import animation_gif, snapshot_indices
 from om_flexarm.figures.margin_map import margins
 from om_flexarm.model.shapes import arm_shape, auto_scale
 
-ROOT = Path(__file__).resolve().parents[1]
-CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")
 D_MCC = [0.046444, 0.037669, 0.032495, 0.022944]
 
 
 @pytest.fixture(scope="module")
-def run():
-    case = fa.load_case(CASE)
+def case_file(horizontal_case_path):
+    return str(horizontal_case_path)
+
+
+@pytest.fixture(scope="module")
+def run(horizontal_case):
+    case = horizontal_case
     return case, ArmDynamics(case.arm(D_MCC)), fa.simulate(case, D_MCC)
 
 
@@ -49,8 +52,11 @@ def test_margin_rows_and_mcc_points(run):
     m, g = margins(r.stress_Pa, r.deviation_m, c.allowable_stress_Pa, c.max_deviation_m)
     assert m.shape == (r.stress_Pa.shape[1] + 1, len(r.t_s))
     np.testing.assert_allclose(m[:-1], 1 - np.abs(r.stress_Pa.T) / c.allowable_stress_Pa)
-    np.testing.assert_allclose(g, constraint_histories(r.stress_Pa, r.deviation_m, c.allowable_stress_Pa,
-                                                       c.max_deviation_m))
+    np.testing.assert_allclose(m[-1], 1 - r.deviation_m / c.max_deviation_m)
+    # g from the definitions (margins() calls constraint_histories(), so comparing the two could not fail):
+    # upper stress limits, lower stress limits, deviation
+    sigma = r.stress_Pa.T / c.allowable_stress_Pa
+    np.testing.assert_allclose(g, np.vstack([1 - sigma, 1 + sigma, 1 - r.deviation_m / c.max_deviation_m]))
     value, index = mcc(g)
     assert np.argmin(value) == g.shape[0] - 1                   # the deviation is the active constraint
     assert r.t_s[index[-1]] == pytest.approx(r.time_of_max_deviation_s)
@@ -63,20 +69,20 @@ def test_gif_has_the_frames(run, tmp_path):
         assert im.n_frames == 5
 
 
-def test_animate_command(tmp_path, capsys):
-    assert main(["animate", CASE, "--out-dir", str(tmp_path), "--scale", "20"]) == 0
+def test_animate_command(tmp_path, capsys, case_file):
+    assert main(["animate", case_file, "--out-dir", str(tmp_path), "--scale", "20"]) == 0
     written = capsys.readouterr().out.split()
     assert [Path(p).name for p in written] == ["filmstrip.png", "margin_map.png"]
     for p in written:
         with Image.open(p) as im:
             assert im.size[0] > 800 and im.size[1] > 400
-    assert main(["animate", CASE, "--diameters-mm", "50,50"]) == 2
+    assert main(["animate", case_file, "--diameters-mm", "50,50", "--out-dir", str(tmp_path / "none")]) == 2
     assert "expected 4 diameters" in capsys.readouterr().err
 
 
-def test_plot_of_an_interrupted_recording(tmp_path, capsys):
+def test_plot_of_an_interrupted_recording(tmp_path, capsys, horizontal_case):
     """A recording without its 'final' case (a killed run) still plots its last recorded design."""
-    case = fa.load_case(CASE)
+    case = horizontal_case
     path = tmp_path / "cut.sql"
     prob = fa.build_problem(case, "ks", ks_rho=10.0, recorder=path, maxiter=2)
     prob.run_driver()

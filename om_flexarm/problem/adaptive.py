@@ -4,9 +4,12 @@ Poon and Martins (2007) raise rho during the optimisation so that the KS error s
 SLSQP is run with a fixed rho (each run sees one smooth problem), then rho is raised to
 ``rho * error / adaptive_tol`` (at most x10 per round, at most ``adaptive_rho_max``) from the KS error
 ``min g - g_KS`` of the most critical history at that optimum, and SLSQP is restarted from it, until the
-error is below ``adaptive_tol`` (default 1e-3, i.e. 1 um of deviation) or the rounds run out.  The
-driver's iteration counter is not reset between rounds, so every recorded evaluation is its own case, in
-order.
+error is below ``adaptive_tol`` (default 1e-3, i.e. 1 um of deviation) or the rounds run out.
+
+Recorded case names: ``ScipyOptimizeDriver.run`` starts its own counter at 0 on every run, whatever
+``run_driver(reset_iter_counts=...)`` says, so the cases of round k >= 2 carry the prefix ``round{k}``
+(``round2_rank0:ScipyOptimize_SLSQP|0``, ...): every recorded evaluation is its own case, and
+``om.CaseReader.list_cases('driver')`` lists them in the order they ran (the 50 mm start first).
 """
 from __future__ import annotations
 
@@ -30,6 +33,11 @@ def ks_error(prob: om.Problem, group) -> float:
     return error
 
 
+def round_prefix(round_: int) -> str | None:
+    """The case prefix of SLSQP round ``round_`` (0-based): none for the first, ``round2``, ... after."""
+    return None if round_ == 0 else f"round{round_ + 1}"
+
+
 def _prefix(group) -> str:
     return f"{group.pathname}." if group.pathname else ""
 
@@ -48,7 +56,7 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
     for round_ in range(settings["adaptive_max_rounds"]):
         rho = float(aggregates[0].options["rho"])
         totals.rho_history.append(rho)
-        result = prob.run_driver(reset_iter_counts=round_ == 0)
+        result = prob.run_driver(case_prefix=round_prefix(round_), reset_iter_counts=round_ == 0)
         scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
         totals.model_evals += int(result.model_evals)
         totals.deriv_evals += int(result.deriv_evals)
@@ -61,8 +69,9 @@ def run_driver_adaptive(prob: om.Problem, group, settings: dict, progress=None):
             break
         new_rho = float(min(rho * min(error / tol, 10.0), rho_max))
         if progress is not None:
-            print(f"  ks-adaptive: KS error {error:.2e} > {tol:g} at rho = {rho:g}; SLSQP restarted with "
-                  f"rho = {new_rho:g}", file=progress if progress is not True else sys.stdout, flush=True)
+            print(f"  ks-adaptive: SLSQP round {round_ + 1} at rho = {rho:g} ended ({totals.message.rstrip('.')}) "
+                  f"with KS error {error:.2e} > {tol:g}; restarted from there with rho = {new_rho:g}",
+                  file=progress if progress is not True else sys.stdout, flush=True)
         for ks in aggregates:
             ks.options["rho"] = new_rho
     return totals

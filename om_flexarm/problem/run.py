@@ -7,12 +7,15 @@ driver (its result and recorders), so a Problem built by hand works as well as o
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import openmdao.api as om
+from openmdao.utils.record_util import create_local_meta
 
 from ..case import Case
 from ..components.arm_design_group import ArmDesignGroup
@@ -20,6 +23,7 @@ from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
                                     torque_labels)
 from .adaptive import run_driver_adaptive
+from .progress import BannerFilter
 
 
 @dataclass
@@ -135,8 +139,21 @@ def _recorder_files(prob: om.Problem) -> list[str]:
     return [str(r._filepath) for r in prob.driver._rec_mgr if isinstance(r, om.SqliteRecorder)]
 
 
+def _record_final(prob: om.Problem, name: str, success: bool, message: str):
+    """Record the problem case ``name`` with the run's outcome in the case's own ``success`` and ``msg``
+    fields (``om.CaseReader(...).get_case('final').success``), which Problem.record leaves at 1 and ''."""
+    meta = create_local_meta(name)
+    meta["success"], meta["msg"] = int(success), message
+    prob._get_recorder_metadata = lambda case_name: meta      # the instance hook Problem.record asks
+    try:
+        prob.record(name)
+    finally:
+        del prob._get_recorder_metadata
+
+
 def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> OptimizationResult:
-    """Run the driver, record the final design as the problem case ``final_case``, close the recorders.
+    """Run the driver, record the final design as the problem case ``final_case`` (its ``success`` and
+    ``msg`` fields say whether the run converged), close the recorders.
 
     ``progress``: a stream for the adaptive-KS round lines (default: stdout when the problem prints
     progress lines, else silent).
@@ -150,15 +167,16 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     if progress is None and any(type(r).__name__ == "ProgressReporter" for r in prob.driver._rec_mgr):
         progress = True
     start = time.perf_counter()
-    if agg.adaptive:
-        result = run_driver_adaptive(prob, group, settings, progress=progress)
-    else:
-        result = prob.run_driver()
+    # ScipyOptimizeDriver prints its own 'Optimization FAILED.' banner; the result says it once, in our words
+    with contextlib.redirect_stdout(BannerFilter(sys.stdout)):
+        if agg.adaptive:
+            result = run_driver_adaptive(prob, group, settings, progress=progress)
+        else:
+            result = prob.run_driver()
+        sys.stdout.flush()
     wall = time.perf_counter() - start
     # leave the model at the optimum (SLSQP's last evaluation may be a line-search trial point)
     prob.run_model(reset_iter_counts=False)
-    if recorders:
-        prob.record(final_case)
     scipy_result = getattr(prob.driver, "_scipy_optimize_result", None)
     names, n_t = group.task_names, case.simulation.n_time_points
     margins = {}
@@ -170,6 +188,10 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     critical = min(margins, key=margins.get)
     k_crit = names.index(critical)
     failed = any(prob.get_val(f"{p}{t}simulation.failed")[0] > 0 for t in group.task_prefixes)
+    success = bool(result.success) and not failed
+    message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
+    if recorders:
+        _record_final(prob, final_case, success, message)
     if failed:
         fine = {"fine_worst_constraint": "not checked: the simulation failed at the final design"}
     else:
@@ -187,7 +209,6 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
         except MODEL_FAILURES as exc:
             fine = {"fine_worst_constraint": f"not checked: the fine-grid simulation failed ({exc})"}
     response = sims[k_crit].last_response
-    message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
     violated = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_active_constraints", {}).items() if v < 0]
     if violated:
         message += "; infeasible at the final design: " + ", ".join(violated)
@@ -197,8 +218,7 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
-        success=bool(result.success) and not failed, exit_status=str(result.exit_status),
-        message=message,
+        success=success, exit_status=str(result.exit_status), message=message,
         weight_N=float(prob.get_val(f"{p}geometry.weight", units="N")[0]),
         diameters_mm=[float(d) for d in prob.get_val(f"{p}design.D", units="mm")],
         iterations=int(getattr(result, "nit", getattr(scipy_result, "nit", -1))),
