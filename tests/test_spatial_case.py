@@ -141,10 +141,10 @@ def test_rectangular_section_and_joint_waypoints_simulate():
     assert case.weight_N() == pytest.approx(2700.0 * A * 0.4 * 9.81, rel=1e-12)
 
 
-def test_cli_simulate_spatial_case():
+def test_cli_simulate_spatial_case(tmp_path):
     out = subprocess.run([sys.executable, "-m", "om_flexarm", "simulate", str(CASES / "scara_pick.toml"),
                           "--set", "simulation.n_time_points=21", "--json"], capture_output=True, text=True,
-                         cwd=ROOT, check=True).stdout
+                         cwd=tmp_path, check=True).stdout
     import json
     summary = json.loads(out)
     assert summary["case"] == "scara_pick" and summary["max_deviation_m"] > 0 and summary["max_abs_stress_Pa"] > 0
