@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..case import CaseError
 from ..model.dynamics import ArmDynamics
 from ..model.integration import simulate_arm
 from .filmstrip import animation_gif, filmstrip
@@ -21,6 +22,9 @@ from .recordings import recorded_design
 def arm_figures(case, diameters_m=None, out_dir=".", prefix: str = "", gif: bool = False,
                 scale: float | None = None, title: str = "", response=None) -> list[Path]:
     """Filmstrip, margin map (and GIF) of ``case`` at ``diameters_m`` (m; the initial design if None)."""
+    if case.is_spatial:
+        raise CaseError(f"{case.source}: the arm figures (filmstrip, margin map, animation) are planar; not yet "
+                        "for a spatial case (docs/spatial.md)")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     dyn = ArmDynamics(case.arm(diameters_m))
