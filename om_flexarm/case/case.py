@@ -23,7 +23,7 @@ from ..model.invariants import stress_points_of
 from ..model.sections import Tube
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
 from ..model.waypoints import CartesianWaypoints, JointWaypoints
-from .schema import SCHEMA, CaseError, check_table
+from .schema import SCHEMA, CaseError, check_table, short_repr
 
 
 @dataclass(frozen=True)
@@ -184,12 +184,18 @@ class Case:
         return sum(3 * (link.n_elements + 1) for link in self.links)
 
     def split_diameters(self, diameters_m) -> list[np.ndarray]:
-        d = np.asarray(diameters_m, dtype=float).ravel()
+        try:
+            d = np.asarray(diameters_m, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} outer diameters in m, "
+                            f"got {short_repr(diameters_m)}") from None
         if d.size != self.n_design_variables:
             raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} values "
                             f"({', '.join(self.design_labels)}), got {d.size}")
-        if not np.all(np.isfinite(d)) or np.any(d <= 0.0):
-            raise CaseError(f"{self.source}: diameters: expected positive outer diameters in m, got {d}")
+        key = next(k for k in SCHEMA["links"] if k.name == "outer_diameters_m")    # the schema's bounds
+        if not np.all(np.isfinite(d)) or np.any(d < key.lo) or np.any(d > key.hi):
+            raise CaseError(f"{self.source}: diameters: expected outer diameters in m from {key.lo:g} to "
+                            f"{key.hi:g}, got {short_repr(d.tolist())}")
         out, start = [], 0
         for link in self.links:
             n = len(link.outer_diameters_m)
@@ -280,6 +286,9 @@ def case_from_dict(data: dict, source: str = "<case>") -> Case:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
     sim = sections["simulation"]
+    if sim["integrator"] == "trapezoidal" and sim["kernel"] != "compiled":
+        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator 'trapezoidal' (it runs "
+                        f"in the compiled kernel only), got {sim['kernel']!r}")
     case = Case(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                 model=ModelCase(**sections["model"]), simulation=SimulationOptions(**sim),
                 constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source,

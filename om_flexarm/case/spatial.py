@@ -30,6 +30,7 @@ from ..model.spatial.simulate import SimulationOptions as SpatialSimulationOptio
 from ..model.spatial.simulate import SimulationError as SpatialSimulationError
 from ..model.spatial.simulate import simulate as spatial_simulate
 from ..model.integration import SimulationError, SimulationOptions
+from ..model.recovery import VALIDITY_LIMIT, ValidityError
 from ..model.trajectory import UnreachablePathError
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryCase, _check_trajectory, _tasks)
 from .schema import SCHEMA, CaseError, check_table
@@ -110,6 +111,25 @@ class SpatialCaseResponse(SpatialResponse):
     planar ``Response`` (``max_abs_stress_Pa`` there is the largest von Mises equivalent stress)."""
 
     weight_N: float = 0.0
+    link_lengths_m: tuple = ()
+
+    @property
+    def deformation_ratio(self) -> float:
+        """The largest elastic deformation over the task: max over links, nodes and time of the nodal
+        displacement (3-D) over its link's length, and of the nodal rotations (rad)."""
+        worst = 0.0
+        for d, length in zip(self.nodal_displacements, self.link_lengths_m):
+            worst = max(worst, float(np.max(np.linalg.norm(d[..., :3], axis=-1))) / length,
+                        float(np.max(np.abs(d[..., 3:]))))
+        return worst
+
+    def check_validity(self, limit: float = VALIDITY_LIMIT) -> "SpatialCaseResponse":
+        """This response, or :class:`ValidityError` beyond the small-deformation range (as the planar one)."""
+        ratio = self.deformation_ratio
+        if not ratio <= limit:
+            raise ValidityError(f"the elastic deformation reaches {ratio:.3g} of the link length (or rad), beyond "
+                                f"the model's small-deformation range ({limit:g}): not a result")
+        return self
 
     @property
     def time_of_max_deviation_s(self) -> float:
@@ -185,7 +205,8 @@ class SpatialCase(Case):
         except SpatialSimulationError as exc:
             raise SimulationError(str(exc)) from exc
         return SpatialCaseResponse(**{f.name: getattr(r, f.name) for f in fields(SpatialResponse)},
-                                   weight_N=arm.structural_mass_kg * STANDARD_GRAVITY)
+                                   weight_N=arm.structural_mass_kg * STANDARD_GRAVITY,
+                                   link_lengths_m=tuple(link.length_m for link in self.links))
 
     def weight_N(self, diameters_m=None) -> float:
         d = self.initial_diameters_m if diameters_m is None else np.asarray(diameters_m, dtype=float)

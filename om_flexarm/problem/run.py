@@ -11,6 +11,7 @@ import contextlib
 import dataclasses
 import sys
 import time
+import weakref
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import MODEL_FAILURES
 from ..constraints.histories import (constraint_histories, constraint_labels, rms_torque, torque_histories,
                                     torque_labels)
+from ..model.threads import single_threaded_blas
 from .adaptive import run_driver_adaptive
 from .progress import BannerFilter
 
@@ -119,7 +121,7 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10) -> dict:
     critical constraints whose margin is below :data:`ACTIVE_MARGIN` (active, or violated when < 0).
     """
     fine = fine_case(case, factor)
-    r = fine.simulate(np.asarray(diameters_m, dtype=float))
+    r = fine.simulate(np.asarray(diameters_m, dtype=float)).check_validity()
     g, labels = response_constraints(case, r)
     j, _ = np.unravel_index(np.argmin(g), g.shape)
     row_min = g.min(axis=1)
@@ -151,14 +153,31 @@ def _record_final(prob: om.Problem, name: str, success: bool, message: str):
         del prob._get_recorder_metadata
 
 
+_FINISHED = weakref.WeakSet()      # recorded problems that have run (their recorders are closed)
+
+
 def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> OptimizationResult:
     """Run the driver, record the final design as the problem case ``final_case`` (its ``success`` and
     ``msg`` fields say whether the run converged), close the recorders.
 
     ``progress``: a stream for the adaptive-KS round lines (default: stdout when the problem prints
-    progress lines, else silent).
+    progress lines, else silent).  BLAS runs single-threaded (:mod:`om_flexarm.model.threads`), so the
+    numbers do not depend on the thread settings.  A recorded problem runs once: a second call raises
+    RuntimeError (its recorders are closed after the first run; it would record nothing).
     """
     group = design_group(prob)
+    if prob in _FINISHED:
+        raise RuntimeError("run_problem: this recorded problem has run already and its recording is closed; a "
+                           "second run would record nothing: build a new problem (om_flexarm.build_problem)")
+    recorded = bool(_recorder_files(prob))
+    with single_threaded_blas():
+        out = _run(prob, group, final_case, progress)
+    if recorded:
+        _FINISHED.add(prob)
+    return out
+
+
+def _run(prob, group, final_case, progress) -> OptimizationResult:
     p = f"{group.pathname}." if group.pathname else ""
     case, agg, settings = group.options["case"], group.aggregation, group.settings
     sims = group.task_subsystems("simulation")
@@ -190,8 +209,6 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
     failed = any(prob.get_val(f"{p}{t}simulation.failed")[0] > 0 for t in group.task_prefixes)
     success = bool(result.success) and not failed
     message = str(getattr(result, "message", getattr(scipy_result, "message", "")))
-    if recorders:
-        _record_final(prob, final_case, success, message)
     if failed:
         fine = {"fine_worst_constraint": "not checked: the simulation failed at the final design"}
     else:
@@ -215,6 +232,8 @@ def run_problem(prob: om.Problem, final_case: str = "final", progress=None) -> O
         near = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_near_constraints", {}).items()]
         if near:
             message += "; near their limits there: " + ", ".join(near)
+    if recorders:
+        _record_final(prob, final_case, success, message)
     out = OptimizationResult(
         aggregation=agg.name, derivatives=group.options["derivatives"],
         ks_rho=float(group.task_subsystems("aggregate")[0].options["rho"]) if agg.uses_rho else None,
