@@ -94,7 +94,8 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     # the work and memory of one simulation of every task at the initial design, before anything is built
     for k in range(len(case.task_list)):
         task = case.for_task(k)
-        checked_dynamics(task.arm(), task.make_trajectory(), task.simulation, None, fixed_substeps)
+        if not task.is_spatial:       # the budget's estimates are the planar model's (spatial: not checked yet)
+            checked_dynamics(task.arm(), task.make_trajectory(), task.simulation, None, fixed_substeps)
     if method != "dynamic":
         if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
             raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")
