@@ -30,7 +30,8 @@ __version__ = "0.2.0"
 
 
 def simulate(case: Case, diameters=None) -> Response:
-    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None).
+    """Simulate the case's task for outer diameters ``diameters`` (m; the case's initial design if None); a
+    spatial case (``[model] kind = "spatial"``) gives the spatial response (docs/spatial.md).
 
     Raises :class:`SimulationError` when the integration fails, :class:`BudgetError` when it would exceed
     the work or memory budget (:mod:`om_flexarm.model.budget`), :class:`ValidityError` when the
@@ -45,6 +46,8 @@ def simulate(case: Case, diameters=None) -> Response:
             raise TypeError(f"diameters: expected {case.n_design_variables} outer diameters in m (a sequence "
                             f"of numbers), got {type(diameters).__name__}") from None
     with single_threaded_blas():
+        if case.is_spatial:
+            return case.simulate(diameters).check_validity()
         return simulate_arm(case.arm(diameters), case.make_trajectory(), case.simulation).check_validity()
 
 

@@ -1,7 +1,8 @@
 """ArmSimulation: outer diameters -> joint-angle, nodal-displacement and joint-torque histories of the task.
 
 The paper's dynamic simulation (section 2, eqs. 2-9, then the modal transformation of eta): a thin wrapper
-of :func:`om_flexarm.model.simulate_arm`.  Stresses and the deviation are recovered downstream, by
+of :func:`om_flexarm.model.simulate_arm` (a spatial case: of ``SpatialCase.simulate``, the spatial core; its
+nodal displacements are then ``[u, v, w, rx, ry, rz]`` per node).  Stresses and the deviation are recovered downstream, by
 :class:`~om_flexarm.components.ResponseRecovery`, with analytic partials.  Its partials are finite differences
 (the paper's "overall finite differences" restricted to the one expensive discipline); ``fd_step``,
 ``fd_form`` and ``fd_step_calc`` are options.
@@ -96,12 +97,15 @@ class ArmSimulation(om.ExplicitComponent):
         self.n_simulations += 1
         try:
             case = self.options["case"]
-            arm = case.arm(np.array(diameters_m, dtype=float))
-            if self.options["method"] == "dynamic":
-                response = simulate_arm(arm, case.make_trajectory(), case.simulation)
+            if self.options["method"] == "dynamic" and case.is_spatial:     # om_flexarm.case.spatial
+                response = case.simulate(np.array(diameters_m, dtype=float))
+            elif self.options["method"] == "dynamic":
+                response = simulate_arm(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
+                                        case.simulation)
             else:
-                response = posture_response(arm, case.make_trajectory(), case.simulation.n_time_points,
-                                            self.options["method"], case.simulation.deviation)
+                response = posture_response(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
+                                            case.simulation.n_time_points, self.options["method"],
+                                            case.simulation.deviation)
         except MODEL_FAILURES as exc:
             self.n_failures += 1
             if self.options["on_failure"] == "raise":
