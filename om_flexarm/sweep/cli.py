@@ -15,7 +15,7 @@ from .spec import load_sweep
 EXAMPLES = """examples:
   om-flexarm sweep studies/sweeps/pareto_duration.toml                       # LocalCluster, one worker per core
   om-flexarm sweep studies/sweeps/multistart.toml --workers 2 --out results/ms
-  om-flexarm sweep studies/sweeps/pareto_payload.toml --scheduler tcp://10.0.0.5:8786
+  om-flexarm sweep studies/sweeps/pareto_payload.toml --scheduler tcp://127.0.0.1:8786   # a running scheduler
   om-flexarm sweep studies/sweeps/pareto_duration.toml --simulate-only --quiet   # one simulation per point
   om-flexarm sweep studies/sweeps/pareto_duration.toml --dry-run              # list the points, run nothing
 
