@@ -24,6 +24,22 @@ from ..model.recovery import deviation, end_effector_kinematics_of, stress_recov
 from ..model.trajectory import forward_kinematics
 
 
+def declare_deviation_partials(comp: om.ExplicitComponent, n_t: int, n_l: int, n_u: int, tip, mode: str):
+    """Declare the sparse partials of ``deviation`` (and dense ones of ``max_deviation``) with respect to
+    ``theta`` (n_t, n_l) and ``nodal_displacements`` (n_t, n_u): each deviation sample depends on the joint
+    angles and the tip columns ``tip`` of its own time, and with ``mode='displacement'`` of t = 0 too."""
+    r_th, c_th, r_u, c_u = [], [], [], []
+    for k in range(n_t):
+        for s in ([k] if (mode == "position" or k == 0) else [k, 0]):
+            r_th += [k] * n_l
+            c_th += list(s * n_l + np.arange(n_l))
+            r_u += [k] * len(tip)
+            c_u += list(s * n_u + np.asarray(tip))
+    comp.declare_partials("deviation", "theta", rows=r_th, cols=c_th)
+    comp.declare_partials("deviation", "nodal_displacements", rows=r_u, cols=c_u)
+    comp.declare_partials("max_deviation", ["theta", "nodal_displacements"])
+
+
 def _argmax_real(a):
     return int(np.argmax(np.real(a)))
 
@@ -77,17 +93,7 @@ class ResponseRecovery(om.ExplicitComponent):
                               cols=(np.repeat(np.arange(n_t), 2 * n_l) * n_l + np.tile(np.arange(n_l), 2 * n_t)))
         self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
                               cols=(np.repeat(np.arange(n_t), 2 * tip.size) * n_u + np.tile(tip, 2 * n_t)))
-        d_rows_th, d_cols_th, d_rows_u, d_cols_u = [], [], [], []
-        for k in range(n_t):
-            times = [k] if (self._deviation_mode == "position" or k == 0) else [k, 0]
-            for s in times:
-                d_rows_th += [k] * n_l
-                d_cols_th += list(s * n_l + np.arange(n_l))
-                d_rows_u += [k] * tip.size
-                d_cols_u += list(s * n_u + tip)
-        self.declare_partials("deviation", "theta", rows=d_rows_th, cols=d_cols_th)
-        self.declare_partials("deviation", "nodal_displacements", rows=d_rows_u, cols=d_cols_u)
-        self.declare_partials("max_deviation", ["theta", "nodal_displacements"])
+        declare_deviation_partials(self, n_t, n_l, n_u, tip, self._deviation_mode)
         self.declare_partials("max_abs_stress", ["nodal_displacements", "c"])
         self.set_check_partial_options(wrt="*", method="cs")
 

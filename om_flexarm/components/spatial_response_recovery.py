@@ -24,6 +24,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
+from .response_recovery import declare_deviation_partials
 
 
 def _argmax_real(a):
@@ -75,16 +76,7 @@ class SpatialResponseRecovery(om.ExplicitComponent):
                               cols=np.repeat(np.arange(n_t), 3 * n_l) * n_l + np.tile(np.arange(n_l), 3 * n_t))
         self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
                               cols=np.repeat(np.arange(n_t), 3 * tip.size) * n_u + np.tile(tip, 3 * n_t))
-        r_th, c_th, r_u, c_u = [], [], [], []
-        for k in range(n_t):
-            for s in ([k] if (self._deviation_mode == "position" or k == 0) else [k, 0]):
-                r_th += [k] * n_l
-                c_th += list(s * n_l + np.arange(n_l))
-                r_u += [k] * tip.size
-                c_u += list(s * n_u + tip)
-        self.declare_partials("deviation", "theta", rows=r_th, cols=c_th)
-        self.declare_partials("deviation", "nodal_displacements", rows=r_u, cols=c_u)
-        self.declare_partials("max_deviation", ["theta", "nodal_displacements"])
+        declare_deviation_partials(self, n_t, n_l, n_u, tip, self._deviation_mode)
         self.declare_partials("max_abs_stress", ["nodal_displacements", "D"])
         self.set_check_partial_options(wrt="*", method="cs")
 
