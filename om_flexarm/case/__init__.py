@@ -2,7 +2,8 @@
 
 Imports only the physics core (:mod:`om_flexarm.model`): no OpenMDAO, no matplotlib.
 """
-from .case import Case, ConstraintsCase, DesignCase, LinkCase, ModelCase, TrajectoryCase, case_from_dict
+from .case import Case, ConstraintsCase, DesignCase, LinkCase, ModelCase, TrajectoryCase
+from .document import case_from_dict
 from .loading import apply_overrides, load_case, parse_override
 from .schema import SCHEMA, CaseError, Key, case_reference_markdown
 

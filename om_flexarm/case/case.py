@@ -240,10 +240,9 @@ def trajectory_of(tr: TrajectoryCase, lengths_m: tuple[float, ...]):
                               tr.blend)
 
 
-def case_from_dict(data: dict, source: str = "<case>") -> Case:
-    """Validate a parsed TOML document and build the :class:`Case` (a spatial one for ``model.kind``)."""
-    if isinstance(data.get("model"), dict) and data["model"].get("kind") == "spatial":
-        return spatial_case_from_dict(data, source)
+def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
+    """Validate a parsed TOML document of a planar arm and build its :class:`Case`
+    (:func:`om_flexarm.case.document.case_from_dict` chooses between planar and spatial)."""
     top = check_table(data, SCHEMA[""], "", source)
     raw_links = data.get("links")
     if not isinstance(raw_links, list) or not raw_links:
@@ -368,7 +367,3 @@ def _check_trajectory(tr: TrajectoryCase, n: int, source: str, where: str) -> No
     if tr.kind == "joint_cycloidal" and len(tr.final_joint_angles_deg) != n:
         raise CaseError(f"{source}: {where}.final_joint_angles_deg: expected {n} angles, "
                         f"got {len(tr.final_joint_angles_deg)}")
-
-
-# spatial cases (model.kind = "spatial") build their Case in their own module, which imports this one
-from .spatial import spatial_case_from_dict  # noqa: E402

@@ -8,7 +8,8 @@ import stat
 import tomllib
 from pathlib import Path
 
-from .case import Case, case_from_dict
+from .case import Case
+from .document import case_from_dict
 from .schema import CaseError, short_repr
 
 MAX_CASE_BYTES = 1024 * 1024     # a case file is a few kB; anything above 1 MiB is not one
