@@ -7,7 +7,8 @@ import openmdao.api as om
 
 EXPECTED = {
     "openmdao_component": {"SectionGeometry", "ArmSimulation", "ResponseRecovery", "ConstraintHistories", "MostCritical",
-                           "CriticalPoints", "InducedExponential", "ViolationIntegral"},
+                           "CriticalPoints", "InducedExponential", "ViolationIntegral", "SpatialSectionGeometry",
+                           "SpatialResponseRecovery"},
     "openmdao_group": {"ArmDesignGroup"},
 }
 
