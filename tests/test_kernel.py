@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.model import kernel
+from om_flexarm.model import integration, kernel
 from om_flexarm.model.arm import Arm, Link
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.model.invariants import LinkInvariants
@@ -134,3 +134,17 @@ def test_trapezoidal_is_second_order_and_stable_beyond_rk4s_step(case_of, MCC_M)
     # 1.25 ms steps, 12 x the rk4 stability limit set by the 2.2-2.7 kHz axial modes: bounded and within 1 %
     r = fa.simulate(case_of(*base, 'simulation.integrator="trapezoidal"', "simulation.max_step_s=1.25e-3"), MCC_M)
     assert abs(r.max_deviation_m / ref.max_deviation_m - 1.0) < 1e-2
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+@pytest.mark.parametrize("driving", ["prescribed", "torque"])
+def test_chunked_drive_gives_the_same_numbers(integrator, driving, monkeypatch, case_with):
+    """A long run is integrated in chunks of output intervals (the drive held for one chunk at a time): the
+    same steps, so the same numbers to the bit as one chunk."""
+    case = case_with(f'simulation.integrator="{integrator}"', f'simulation.driving="{driving}"',
+                     "simulation.n_time_points=41")
+    whole = fa.simulate(case)
+    monkeypatch.setattr(integration, "DRIVE_CHUNK_SAMPLES", 700)     # several chunks of a few output intervals
+    chunked = fa.simulate(case)
+    for name in ("theta_rad", "eta", "eta_dot", "deviation_m", "stress_Pa", "torques_Nm"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name), err_msg=name)

@@ -89,13 +89,17 @@ def _sizes(arm, options):
     return n_links, n_modes, n_state, n_u, n_s, n_free
 
 
+DRIVE_CHUNK_SAMPLES = 2**18   # drive samples the integration holds at once (model.integration integrates in chunks)
+
+
 def memory_bytes(arm, options, steps: float = 0.0) -> float:
     """Estimated peak memory (bytes) of a simulation with ``steps`` fixed steps: the prescribed motion
-    sampled at every half step, the stored states on the output grid, the recovery of displacements and
+    sampled at every half step (one chunk of at most :data:`DRIVE_CHUNK_SAMPLES` at a time), the stored
+    states on the output grid, the recovery of displacements and
     stresses on that grid (with its temporaries), and the finite-element eigenproblems."""
     n_links, n_modes, n_state, n_u, n_s, n_free = _sizes(arm, options)
     n_t = options.n_time_points
-    drive = (2.0 * steps + 1.0) * n_links * (4 if options.driving == "torque" else 3)
+    drive = min(2.0 * steps + 1.0, 2.0 * DRIVE_CHUNK_SAMPLES) * n_links * (4 if options.driving == "torque" else 3)
     history = n_t * (2.0 * n_state + 4.0 * n_u + 12.0 * n_s + 8.0 * n_links)
     eigen = 12.0 * n_free ** 2 + 4.0 * n_modes ** 2 * n_links
     return 8.0 * (drive + history + eigen)

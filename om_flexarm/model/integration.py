@@ -29,7 +29,7 @@ from scipy.linalg import eigh
 
 from . import kernel
 from .arm import Arm
-from .budget import checked_dynamics
+from .budget import DRIVE_CHUNK_SAMPLES, checked_dynamics
 from .dynamics import ArmDynamics
 from .recovery import Response, recover
 
@@ -235,41 +235,62 @@ def _rate_functions(dyn: ArmDynamics, options: SimulationOptions):
     return prescribed, torque
 
 
+def _sample_times(t0: float, t1: float, n: int, start: int, stop: int):
+    """Samples ``start:stop`` of ``np.linspace(t0, t1, n)``, to the bit, without building the whole grid."""
+    step = (t1 - t0) / (n - 1)
+    t = np.arange(start, stop) * step + t0
+    if stop == n:
+        t[-1] = t1
+    return t
+
+
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
                        torques=None):
     """The rk4 or trapezoidal integration inside the compiled kernel; the drive is sampled at every half step
-    (rk4) or every step (trapezoidal)."""
+    (rk4) or every step (trapezoidal), for at most :data:`DRIVE_CHUNK_SAMPLES` samples at a time: a long run
+    is integrated chunk after chunk of output intervals (the same steps and numbers), so that memory grows
+    with the output grid only."""
     sub = fixed_substeps(t_grid, options, dyn, trajectory)
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     h = (t_grid[-1] - t_grid[0]) / total
-    t_half = np.linspace(t_grid[0], t_grid[-1], 2 * total + 1)
-    if options.integrator == "trapezoidal":     # the drive at every step suffices
-        t_half = t_half[::2]
-    TH, THD, THDD = (np.ascontiguousarray(a, dtype=float) for a in trajectory.joint_motion(t_half))
+    stride = 2 if options.integrator == "trapezoidal" else 1         # the trapezoidal rule needs whole steps only
+    per = 2 * sub // stride                                           # drive samples per output interval
+    chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
     arm = kernel.pack(dyn)
     nr, nm = dyn.n_links, dyn.n_modes
-    # samples of the drive at the output times
-    out_every = sub if options.integrator == "trapezoidal" else 2 * sub
+    prescribed = options.driving == "prescribed"
+    x = (np.concatenate([eta0, np.zeros(nm)]) if prescribed else np.concatenate([theta0, eta0, np.zeros(nr + nm)]))
+    pieces = []
     with np.errstate(all="ignore"):
-        if options.driving == "prescribed":
-            drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
-            x0 = np.concatenate([eta0, np.zeros(nm)])
-            states = _fixed_step(dyn, arm, drive, True, x0, h, sub, n_out, options)
-            theta, theta_dot = TH[::out_every], THD[::out_every]
-            torques = kernel.prescribed_torques(arm, kernel.Drive(theta, theta_dot, THDD[::out_every], drive.tau),
-                                                states)
-            eta, eta_dot = states[:, :nm], states[:, nm:]
-        else:
-            if torques is None:
-                TAU = kernel.rigid_torque_series(arm, kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr))))
+        for i0 in range(0, n_out - 1, chunk):
+            i1 = min(i0 + chunk, n_out - 1)
+            t_drive = _sample_times(t_grid[0], t_grid[-1], 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
+            TH, THD, THDD = (np.ascontiguousarray(v, dtype=float) for v in trajectory.joint_motion(t_drive))
+            if prescribed:
+                drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
+                states = _fixed_step(dyn, arm, drive, True, x, h, sub, i1 - i0 + 1, options)
+                out = slice(None, None, per)
+                tau = kernel.prescribed_torques(arm, kernel.Drive(TH[out], THD[out], THDD[out], drive.tau), states)
+                piece = (TH[out], THD[out], states, tau)
             else:
-                TAU = np.ascontiguousarray(np.broadcast_to(torques(t_half), (len(t_half), nr)), dtype=float)
-            x0 = np.concatenate([theta0, eta0, np.zeros(nr + nm)])
-            states = _fixed_step(dyn, arm, kernel.Drive(TH, THD, THDD, TAU), False, x0, h, sub, n_out, options)
-            torques = TAU[::out_every]
-            theta, eta = states[:, :nr], states[:, nr:nr + nm]
-            theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+                if torques is None:
+                    TAU = kernel.rigid_torque_series(arm, kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr))))
+                else:
+                    TAU = np.ascontiguousarray(np.broadcast_to(torques(t_drive), (len(t_drive), nr)), dtype=float)
+                states = _fixed_step(dyn, arm, kernel.Drive(TH, THD, THDD, TAU), False, x, h, sub, i1 - i0 + 1,
+                                     options)
+                piece = (None, None, states, TAU[::per])
+            pieces.append(piece if not pieces else tuple(None if v is None else v[1:] for v in piece))
+            x = np.ascontiguousarray(states[-1])
+    states = np.concatenate([p[2] for p in pieces])
+    torques = np.concatenate([p[3] for p in pieces])
+    if prescribed:
+        theta, theta_dot = np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
+        eta, eta_dot = states[:, :nm], states[:, nm:]
+    else:
+        theta, eta = states[:, :nr], states[:, nr:nr + nm]
+        theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
     calls = 4 * total if options.integrator == "rk4" else (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
     return theta, eta, theta_dot, eta_dot, torques, calls
 
