@@ -240,17 +240,23 @@ def trajectory_of(tr: TrajectoryCase, lengths_m: tuple[float, ...]):
                               tr.blend)
 
 
-def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
-    """Validate a parsed TOML document of a planar arm and build its :class:`Case`
-    (:func:`om_flexarm.case.document.case_from_dict` chooses between planar and spatial)."""
+def checked_top_and_links(data: dict, links_table: str, source: str):
+    """The checked top-level keys of a case document and its ``[[links]]`` tables checked against
+    ``SCHEMA[links_table]``, as ``(top, [(where, values), ...])``."""
     top = check_table(data, SCHEMA[""], "", source)
     raw_links = data.get("links")
     if not isinstance(raw_links, list) or not raw_links:
-        raise CaseError(f"{source}: links: expected one or more [[links]] tables, got {raw_links!r}")
+        raise CaseError(f"{source}: links: expected one or more [[links]] tables, got {short_repr(raw_links)}")
+    return top, [(f"links.{k + 1}", check_table(raw, SCHEMA[links_table], f"links.{k + 1}", source))
+                 for k, raw in enumerate(raw_links)]
+
+
+def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
+    """Validate a parsed TOML document of a planar arm and build its :class:`Case`
+    (:func:`om_flexarm.case.document.case_from_dict` chooses between planar and spatial)."""
+    top, tables = checked_top_and_links(data, "links", source)
     links = []
-    for k, raw in enumerate(raw_links):
-        where = f"links.{k + 1}"
-        values = check_table(raw, SCHEMA["links"], where, source)
+    for where, values in tables:
         link = LinkCase(**{LINK_KEY_TO_FIELD.get(key, key): value for key, value in values.items()})
         n_d = len(link.outer_diameters_m)
         if n_d == 0 or link.n_elements % n_d:

@@ -32,7 +32,8 @@ from ..model.spatial.simulate import simulate as spatial_simulate
 from ..model.integration import SimulationError, SimulationOptions
 from ..model.recovery import VALIDITY_LIMIT, ValidityError
 from ..model.trajectory import UnreachablePathError
-from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryCase, _check_trajectory, _tasks)
+from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryCase, _check_trajectory, _tasks,
+                   checked_top_and_links)
 from .schema import SCHEMA, CaseError, check_table
 
 SPATIAL_INTEGRATORS = ("rk4",) + SCIPY_METHODS
@@ -274,14 +275,9 @@ def _check_link(link: SpatialLinkCase, where: str, source: str) -> None:
 
 def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
     """Validate a parsed spatial case document (``[model] kind = "spatial"``) and build the :class:`SpatialCase`."""
-    top = check_table(data, SCHEMA[""], "", source)
-    raw_links = data.get("links")
-    if not isinstance(raw_links, list) or not raw_links:
-        raise CaseError(f"{source}: links: expected one or more [[links]] tables, got {raw_links!r}")
+    top, tables = checked_top_and_links(data, "spatial links", source)
     links = []
-    for k, raw in enumerate(raw_links):
-        where = f"links.{k + 1}"
-        values = check_table(raw, SCHEMA["spatial links"], where, source)
+    for where, values in tables:
         values["tip_inertia_kg_m2"] = tuple(tuple(row) for row in values["tip_inertia_kg_m2"])
         link = SpatialLinkCase(**values)
         _check_link(link, where, source)

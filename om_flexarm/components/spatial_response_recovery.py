@@ -24,11 +24,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from .response_recovery import declare_deviation_partials
-
-
-def _argmax_real(a):
-    return int(np.argmax(np.real(a)))
+from .response_recovery import _argmax_real, declare_deviation_partials
 
 
 class SpatialResponseRecovery(om.ExplicitComponent):
