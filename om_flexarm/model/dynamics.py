@@ -36,7 +36,36 @@ def rot(angle):
     return np.array([[c, -s], [s, c]])
 
 
-class ArmDynamics:
+class KaneSolutions:
+    """The equations of motion ``M y_dot = f + [tau, 0]`` solved three ways, for any model with
+    ``mass_and_forces(theta, eta, theta_dot, eta_dot) -> (M, f)``, ``n_links`` and ``n_modes`` (the planar
+    :class:`ArmDynamics` and the spatial ``SpatialDynamics``)."""
+
+    def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
+        """Modal accelerations and joint torques for prescribed joint motion."""
+        nr = self.n_links
+        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
+        eta_ddot = np.linalg.solve(M[nr:, nr:], f[nr:] - M[nr:, :nr] @ theta_ddot)
+        tau = M[:nr, :nr] @ theta_ddot + M[:nr, nr:] @ eta_ddot - f[:nr]
+        return eta_ddot, tau
+
+    def accelerations_torque(self, theta, theta_dot, eta, eta_dot, tau):
+        """Joint and modal accelerations for given joint torques."""
+        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
+        f[: self.n_links] += tau
+        ydot = np.linalg.solve(M, f)
+        return ydot[: self.n_links], ydot[self.n_links:]
+
+    def rigid_torques(self, theta, theta_dot, theta_ddot):
+        """Inverse dynamics of the rigid arm (all modal coordinates held at zero)."""
+        zero = np.zeros(self.n_modes)
+        nr = self.n_links
+        M, f = self.mass_and_forces(theta, zero, theta_dot, zero)
+        return M[:nr, :nr] @ theta_ddot - f[:nr]
+
+
+
+class ArmDynamics(KaneSolutions):
     """Invariants of one design and the equations of motion built from them."""
 
     def __init__(self, arm: Arm):
@@ -140,29 +169,6 @@ class ArmDynamics:
             om += inv.c_tip @ qd
             phi += inv.c_tip @ q
         return M, f
-
-    # ------------------------------------------------------------------ right-hand sides
-    def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
-        """Modal accelerations and joint torques for prescribed joint motion."""
-        nr = self.n_links
-        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
-        eta_ddot = np.linalg.solve(M[nr:, nr:], f[nr:] - M[nr:, :nr] @ theta_ddot)
-        tau = M[:nr, :nr] @ theta_ddot + M[:nr, nr:] @ eta_ddot - f[:nr]
-        return eta_ddot, tau
-
-    def accelerations_torque(self, theta, theta_dot, eta, eta_dot, tau):
-        """Joint and modal accelerations for given joint torques."""
-        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
-        f[: self.n_links] += tau
-        ydot = np.linalg.solve(M, f)
-        return ydot[: self.n_links], ydot[self.n_links:]
-
-    def rigid_torques(self, theta, theta_dot, theta_ddot):
-        """Inverse dynamics of the rigid arm (all modal coordinates held at zero)."""
-        zero = np.zeros(self.n_modes)
-        nr = self.n_links
-        M, f = self.mass_and_forces(theta, zero, theta_dot, zero)
-        return M[:nr, :nr] @ theta_ddot - f[:nr]
 
     def static_deflection(self, theta, iterations: int = 8):
         """Modal coordinates of static equilibrium under gravity at a pose (zero without gravity)."""

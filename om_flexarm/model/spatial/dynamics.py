@@ -43,6 +43,7 @@ import numpy as np
 
 from .arm import Arm
 from .invariants import LinkInvariants, link_invariants
+from ..dynamics import KaneSolutions
 
 EX = np.array([1.0, 0.0, 0.0])
 EYE3 = np.eye(3)
@@ -121,7 +122,7 @@ class _Frame:
         self.Fv, self.Fo = Fv, Fo
 
 
-class SpatialDynamics:
+class SpatialDynamics(KaneSolutions):
     """Invariants of one design and the equations of motion built from them."""
 
     def __init__(self, arm: Arm):
@@ -264,29 +265,6 @@ class SpatialDynamics:
         T = np.vstack([F.Fv[:, :n], F.Fo[:, :n]])
         M += T.T @ Mb @ T
         f += T.T @ force
-
-    # ------------------------------------------------------------------ right-hand sides
-    def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
-        """Modal accelerations and the joint torques for prescribed joint motion."""
-        nr = self.n_links
-        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
-        eta_ddot = np.linalg.solve(M[nr:, nr:], f[nr:] - M[nr:, :nr] @ theta_ddot)
-        tau = M[:nr, :nr] @ theta_ddot + M[:nr, nr:] @ eta_ddot - f[:nr]
-        return eta_ddot, tau
-
-    def accelerations_torque(self, theta, theta_dot, eta, eta_dot, tau):
-        """Joint and modal accelerations for given joint torques."""
-        M, f = self.mass_and_forces(theta, eta, theta_dot, eta_dot)
-        f[: self.n_links] += tau
-        ydot = np.linalg.solve(M, f)
-        return ydot[: self.n_links], ydot[self.n_links:]
-
-    def rigid_torques(self, theta, theta_dot, theta_ddot):
-        """Inverse dynamics of the rigid arm (all modal coordinates held at zero)."""
-        zero = np.zeros(self.n_modes)
-        nr = self.n_links
-        M, f = self.mass_and_forces(theta, zero, theta_dot, zero)
-        return M[:nr, :nr] @ theta_ddot - f[:nr]
 
     def static_deflection(self, theta, tol=1e-14, max_iterations=50):
         """Modal coordinates of static equilibrium under gravity at a pose (fixed-point iteration
