@@ -224,14 +224,24 @@ def _rate_functions(dyn: ArmDynamics, options: SimulationOptions):
             kernel.torque_rates(arm, work, x, tau, out)
             return out
     else:
-        def prescribed(th, thd, thdd, x):
-            eta_ddot, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
-            return np.concatenate([x[nm:], eta_ddot])
+        prescribed, torque = reference_rates(dyn)
+    return prescribed, torque
 
-        def torque(x, tau):
-            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
-            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, tau)
-            return np.concatenate([thd, qd, thdd, qdd])
+
+def reference_rates(dyn):
+    """State-rate functions ``(prescribed(th, thd, thdd, x), torque(x, tau))`` of the numpy reference, for any
+    model with :class:`~om_flexarm.model.dynamics.KaneSolutions` (planar or spatial); states
+    ``[eta, eta_dot]`` (prescribed) and ``[theta, eta, theta_dot, eta_dot]`` (torque-driven)."""
+    nr, nm = dyn.n_links, dyn.n_modes
+
+    def prescribed(th, thd, thdd, x):
+        eta_ddot, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
+        return np.concatenate([x[nm:], eta_ddot])
+
+    def torque(x, tau):
+        th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
+        thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, tau)
+        return np.concatenate([thd, qd, thdd, qdd])
     return prescribed, torque
 
 

@@ -15,29 +15,16 @@ equations of motion keep the body's full inertia).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eigh
 
 from .fem import RX, RY, RZ, U, V, W
+from ..modes import Modes   # shapes phi (n_free, m), frequencies, the family of each mode
 
 FAMILIES = ("bending_z", "bending_y", "axial", "torsion")
 FAMILY_DOFS = {"bending_z": (V, RZ), "bending_y": (W, RY), "axial": (U,), "torsion": (RX,)}
 FAMILY_TIP_DOF = {"bending_z": V, "bending_y": W, "axial": U, "torsion": RX}
-
-
-@dataclass(frozen=True)
-class Modes:
-    """Mode shapes ``phi`` (n_free, m), circular frequencies (rad/s) and family of each mode."""
-
-    phi: np.ndarray
-    omega_rad_s: np.ndarray
-    kinds: tuple[str, ...]
-
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        return self.omega_rad_s / (2.0 * np.pi)
 
 
 def skew(c) -> np.ndarray:

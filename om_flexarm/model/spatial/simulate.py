@@ -25,7 +25,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from ..integration import rk4_fixed
+from ..integration import reference_rates, rk4_fixed
 from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
 from .arm import Arm
@@ -203,14 +203,7 @@ def _rate_functions(dyn: SpatialDynamics, compiled: bool):
             th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (th, thd, thdd))
             return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
     else:
-        def prescribed(th, thd, thdd, x):
-            qdd, _ = dyn.accelerations_prescribed(th, thd, thdd, x[:nm], x[nm:])
-            return np.concatenate([x[nm:], qdd])
-
-        def torque(x, tau):
-            th, q, thd, qd = x[:nr], x[nr:nr + nm], x[nr + nm:2 * nr + nm], x[2 * nr + nm:]
-            thdd, qdd = dyn.accelerations_torque(th, thd, q, qd, tau)
-            return np.concatenate([thd, qd, thdd, qdd])
+        prescribed, torque = reference_rates(dyn)
 
         def prescribed_torques(states, TH, THD, THDD):
             return np.array([dyn.accelerations_prescribed(TH[i], THD[i], THDD[i], x[:nm], x[nm:])[1]
