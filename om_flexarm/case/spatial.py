@@ -30,7 +30,7 @@ from ..model.spatial.simulate import SimulationOptions as SpatialSimulationOptio
 from ..model.spatial.simulate import SimulationError as SpatialSimulationError
 from ..model.spatial.simulate import simulate as spatial_simulate
 from ..model.integration import SimulationError, SimulationOptions
-from ..model.recovery import VALIDITY_LIMIT, ValidityError
+from ..model.recovery import VALIDITY_LIMIT, require_small_deformation
 from ..model.trajectory import UnreachablePathError
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryCase, _check_trajectory, _tasks,
                    checked_top_and_links)
@@ -126,11 +126,7 @@ class SpatialCaseResponse(SpatialResponse):
 
     def check_validity(self, limit: float = VALIDITY_LIMIT) -> "SpatialCaseResponse":
         """This response, or :class:`ValidityError` beyond the small-deformation range (as the planar one)."""
-        ratio = self.deformation_ratio
-        if not ratio <= limit:
-            raise ValidityError(f"the elastic deformation reaches {ratio:.3g} of the link length (or rad), beyond "
-                                f"the model's small-deformation range ({limit:g}): not a result")
-        return self
+        return require_small_deformation(self, limit)
 
     @property
     def time_of_max_deviation_s(self) -> float:

@@ -27,6 +27,17 @@ class ValidityError(ModelLimitError):
     """The response left the model's range (small deformations, linear elasticity): not a result."""
 
 
+def require_small_deformation(response, limit: float = VALIDITY_LIMIT):
+    """``response`` (planar or spatial, with its ``deformation_ratio``), or :class:`ValidityError` when its
+    elastic deformation exceeds ``limit`` of the link length (or rad): the model is linear-elastic with small
+    deformations, and its numbers beyond are not a result."""
+    ratio = response.deformation_ratio
+    if not ratio <= limit:
+        raise ValidityError(f"the elastic deformation reaches {ratio:.3g} of the link length (or rad), beyond "
+                            f"the model's small-deformation range ({limit:g}): not a result")
+    return response
+
+
 @dataclass
 class Response:
     """Time histories of one simulation on the uniform output grid ``t_s`` (SI units)."""
@@ -62,11 +73,7 @@ class Response:
     def check_validity(self, limit: float = VALIDITY_LIMIT) -> "Response":
         """This response, or :class:`ValidityError` if the deformation exceeds ``limit`` (10 %): the model
         is linear-elastic with small deformations, and its numbers there are not a result."""
-        ratio = self.deformation_ratio
-        if not ratio <= limit:
-            raise ValidityError(f"the elastic deformation reaches {ratio:.3g} of the link length (or rad), beyond "
-                                f"the model's small-deformation range ({limit:g}): not a result")
-        return self
+        return require_small_deformation(self, limit)
 
     @property
     def max_deviation_m(self) -> float:
