@@ -21,6 +21,7 @@ from ..model.arm import Arm, Link
 from ..model.integration import SimulationOptions, simulate_arm
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
+from ..model.sensitivity import SectionTangent
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
 from ..model.waypoints import CartesianWaypoints, JointWaypoints
 from .schema import SCHEMA, CaseError, check_table, short_repr
@@ -215,6 +216,23 @@ class Case:
                               n_axial_modes=link.n_axial_modes, modes_include_attached=link.modes_include_attached))
         m = self.model
         return Arm(tuple(links), m.gravity_m_s2, m.geometric_stiffening, m.rayleigh_alpha_1_s, m.rayleigh_beta_s)
+
+    def section_tangents(self, diameters_m=None) -> list:
+        """The derivative of every link's element sections with respect to each design variable, in the order
+        of :attr:`design_labels`: one list of :class:`~om_flexarm.model.sensitivity.SectionTangent` (one per
+        link) per design variable, for :func:`~om_flexarm.model.sensitivity.simulate_with_sensitivities`."""
+        diameters = self.split_diameters(self.initial_diameters_m if diameters_m is None else diameters_m)
+        tangents = []
+        for k, (link, d) in enumerate(zip(self.links, diameters)):
+            per = link.n_elements // len(d)
+            dA, dI, dc = Tube(link.wall_ratio).derivatives(d)
+            for s in range(len(d)):
+                direction = [SectionTangent(*(np.zeros(other.n_elements) for _ in range(3))) for other in self.links]
+                own = slice(s * per, (s + 1) * per)
+                for values, rate in zip(direction[k], (dA[s], dI[s], dc[s])):
+                    values[own] = rate
+                tangents.append(direction)
+        return tangents
 
     def make_trajectory(self):
         """The trajectory of the case's (first) task; built once per trajectory and arm geometry."""

@@ -33,9 +33,9 @@ from .section_geometry import SectionGeometry
 from .spatial_response_recovery import SpatialResponseRecovery
 from .spatial_section_geometry import SpatialSectionGeometry
 
-DERIVATIVES = ("fd-partials", "fd-totals")
+DERIVATIVES = ("fd-partials", "fd-totals", "exact")
 METHODS = ("dynamic",) + POSTURE_METHODS
-SIMULATION_OPTIONS = ("fd_step", "fd_form", "fd_step_calc", "on_failure", "method")
+SIMULATION_OPTIONS = ("fd_step", "fd_form", "fd_step_calc", "on_failure", "method", "derivatives")
 
 
 def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
@@ -70,7 +70,8 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
                         f"planar), got {opts['method']!r}")
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                     fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
-                                                    method=opts["method"]))
+                                                    method=opts["method"],
+                                                    derivatives="exact" if opts["derivatives"] == "exact" else "fd"))
     group.add_subsystem("recovery", (SpatialResponseRecovery if case.is_spatial else ResponseRecovery)(case=case))
     act = case.actuators
     hist = group.add_subsystem("histories", ConstraintHistories(
@@ -124,7 +125,8 @@ class ArmDesignGroup(om.Group):
         self.options.declare("aggregation_options", types=dict, default={},
                              desc="settings of the aggregation (see aggregation_settings)")
         self.options.declare("derivatives", values=DERIVATIVES, default="fd-partials",
-                             desc="fd-partials: FD of the simulation only; fd-totals: overall FD (the paper)")
+                             desc="fd-partials: FD of the simulation only; fd-totals: overall FD (the paper); "
+                                  "exact: the simulation's exact partials (model.sensitivity), no FD")
         self.options.declare("fd_step", types=float, default=1e-6, desc="finite-difference step")
         self.options.declare("fd_form", values=FD_FORMS, default="forward", desc="finite-difference form")
         self.options.declare("fd_step_calc", values=FD_STEP_CALCS, default="rel_element",

@@ -5,7 +5,10 @@ of :func:`om_flexarm.model.simulate_arm` (a spatial case: of ``SpatialCase.simul
 nodal displacements are then ``[u, v, w, rx, ry, rz]`` per node).  Stresses and the deviation are recovered downstream, by
 :class:`~om_flexarm.components.ResponseRecovery`, with analytic partials.  Its partials are finite differences
 (the paper's "overall finite differences" restricted to the one expensive discipline); ``fd_step``,
-``fd_form`` and ``fd_step_calc`` are options.
+``fd_form`` and ``fd_step_calc`` are options.  With ``derivatives='exact'`` they are instead the exact
+derivatives of the computed histories (:func:`om_flexarm.model.sensitivity.simulate_with_sensitivities`:
+Nelson's method for the modes and the tangent of the fixed-step time integration), computed only when
+OpenMDAO asks for partials (at SLSQP's iterates, not at its line-search trials).
 
 Why the input is the diameters and not (A, I, c): the core builds the sections itself, and differencing the
 simulation with respect to the n_d diameters costs n_d simulations per gradient, against 3 n_elements for
@@ -33,6 +36,7 @@ from ..case import Case
 from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError, simulate_arm
 from ..model.postures import POSTURE_METHODS, posture_response
+from ..model.sensitivity import simulate_with_sensitivities
 
 # what the model raises at a design it cannot simulate (programming errors are not caught): the
 # integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory
@@ -59,6 +63,9 @@ class ArmSimulation(om.ExplicitComponent):
                                   "(or quasi-static) postures at the case's N_t instants (model.postures)")
         self.options.declare("on_failure", values=("penalty", "raise"), default="penalty",
                              desc="what a failed simulation does (see the module docstring)")
+        self.options.declare("derivatives", values=("fd", "exact"), default="fd",
+                             desc="'fd': finite-difference partials; 'exact': exact partials of the computed "
+                                  "histories (planar dynamic cases, rk4 or trapezoidal)")
         self.options.declare("cache_size", types=int, default=4,
                              desc="responses kept by design, so that repeated designs are not re-simulated")
 
@@ -85,9 +92,19 @@ class ArmSimulation(om.ExplicitComponent):
         limits = [max(p, r) for p, r in zip(act.peak_torque_Nm or [0.0] * n_l, act.rms_torque_Nm or [0.0] * n_l)]
         self._penalty_torque = 10.0 * np.asarray(limits)            # 0 where a joint has no limit
         opts = self.options
-        self.declare_partials(["theta", "nodal_displacements", "torque"], "D",
-                              method="fd", step=opts["fd_step"], form=opts["fd_form"],
-                              step_calc=opts["fd_step_calc"])
+        self._sensitivities = (None, None)
+        if opts["derivatives"] == "exact":
+            if case.is_spatial or opts["method"] != "dynamic":
+                raise ValueError(f"{self.msginfo}: derivatives: 'exact' needs a planar case and method 'dynamic', "
+                                 f"got {'a spatial case' if case.is_spatial else 'method ' + repr(opts['method'])}")
+            if case.simulation.integrator not in ("rk4", "trapezoidal") or case.simulation.kernel != "compiled":
+                raise ValueError(f"{case.source}: simulation.integrator: derivatives 'exact' need the compiled rk4 "
+                                 f"or trapezoidal integrator, got {case.simulation.integrator!r}")
+            self.declare_partials(["theta", "nodal_displacements", "torque"], "D")
+        else:
+            self.declare_partials(["theta", "nodal_displacements", "torque"], "D",
+                                  method="fd", step=opts["fd_step"], form=opts["fd_form"],
+                                  step_calc=opts["fd_step_calc"])
 
     def _response(self, diameters_m):
         key = np.asarray(diameters_m, dtype=float).tobytes()
@@ -134,3 +151,33 @@ class ArmSimulation(om.ExplicitComponent):
             outputs["failed"] = 0.0
             if not self.under_approx:
                 self.last_response = response
+
+    def compute_partials(self, inputs, partials):
+        """Exact partials (``derivatives='exact'``) of the histories at the current diameters."""
+        if self.options["derivatives"] != "exact":
+            return
+        sens = self.sensitivities(inputs["D"])
+        for name, value in (("theta", None if sens is None else sens.theta_rad),
+                            ("nodal_displacements", None if sens is None else sens.nodal_displacements),
+                            ("torque", None if sens is None else sens.torques_Nm)):
+            partials[name, "D"] = 0.0 if value is None else value.reshape(-1, value.shape[-1])
+
+    def sensitivities(self, diameters_m):
+        """The exact :class:`~om_flexarm.model.sensitivity.Sensitivities` at ``diameters_m`` (m), or None if
+        the simulation failed there (its penalty values do not depend on the design)."""
+        key = np.asarray(diameters_m, dtype=float).tobytes()
+        if self._sensitivities[0] == key:
+            return self._sensitivities[1]
+        response = self._response(diameters_m)
+        sens = None
+        if response is not None:
+            case = self.options["case"]
+            d = np.array(diameters_m, dtype=float)
+            try:
+                _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
+                                                      case.simulation, response=response)
+            except MODEL_FAILURES as exc:
+                warnings.warn(f"{self.pathname}: sensitivities failed at D = {d * 1e3} mm ({exc}); partials set "
+                              "to zero", RuntimeWarning, stacklevel=2)
+        self._sensitivities = (key, sens)
+        return sens

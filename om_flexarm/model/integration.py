@@ -255,12 +255,16 @@ def _sample_times(t0: float, t1: float, n: int, start: int, stop: int):
 
 
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
-                       torques=None):
+                       torques=None, stepped=None):
     """The rk4 or trapezoidal integration inside the compiled kernel; the drive is sampled at every half step
     (rk4) or every step (trapezoidal), for at most :data:`DRIVE_CHUNK_SAMPLES` samples at a time: a long run
     is integrated chunk after chunk of output intervals (the same steps and numbers), so that memory grows
-    with the output grid only."""
+    with the output grid only.
+
+    ``stepped``: the model whose invariants are integrated, if not ``dyn`` (a complex-step copy of it, with
+    complex ``eta0``: :mod:`om_flexarm.model.sensitivity`); ``dyn`` still sets the steps."""
     sub = fixed_substeps(t_grid, options, dyn, trajectory)
+    dyn, design = (dyn, dyn) if stepped is None else (stepped, dyn)
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     h = (t_grid[-1] - t_grid[0]) / total
@@ -268,9 +272,10 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
     per = 2 * sub // stride                                           # drive samples per output interval
     chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
     arm = kernel.pack(dyn)
-    nr, nm = dyn.n_links, dyn.n_modes
+    nr, nm = design.n_links, design.n_modes
     prescribed = options.driving == "prescribed"
     x = (np.concatenate([eta0, np.zeros(nm)]) if prescribed else np.concatenate([theta0, eta0, np.zeros(nr + nm)]))
+    x = x.astype(arm.m.dtype)
     pieces = []
     with np.errstate(all="ignore"):
         for i0 in range(0, n_out - 1, chunk):
@@ -315,7 +320,7 @@ def _fixed_step(dyn: ArmDynamics, arm: kernel.ArmInvariants, drive: kernel.Drive
         return kernel.rk4(arm, drive, prescribed, x0, h, sub, n_out)
     # stiffness and damping of the integrated coordinates (joint angles, if free, carry none)
     m = x0.size // 2
-    stiffness, damping = np.zeros((m, m)), np.zeros((m, m))
+    stiffness, damping = np.zeros((m, m), dtype=dyn.K.dtype), np.zeros((m, m), dtype=dyn.K.dtype)
     modes = slice(0 if prescribed else dyn.n_links, m)
     stiffness[modes, modes] = dyn.K
     damping[modes, modes] = dyn.D

@@ -88,7 +88,7 @@ def link_matrices(link: Link):
 def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, x):
     """Axial force P(x) = int_x^L rho A s ds + m_tip L per unit squared angular rate (N s^2)."""
     nodes = mesh.node_x
-    mu = np.asarray(mass_per_length, dtype=float)
+    mu = np.asarray(mass_per_length)       # real, or complex under a complex step (model.sensitivity)
     seg = mu * 0.5 * (nodes[1:] ** 2 - nodes[:-1] ** 2)
     beyond = np.concatenate([np.cumsum(seg[::-1])[::-1][1:], [0.0]])   # elements strictly after e
     e = np.minimum((x // mesh.element_length).astype(int), mesh.n_elements - 1)
@@ -104,15 +104,15 @@ def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray):
     n_el, l = mesh.n_elements, mesh.element_length
     _, _, ddh = fem.hermite(np.array([0.0, 1.0]))
     E = link.youngs_modulus_Pa
-    c = link.section.fibre_distance_m
-    rows = np.zeros((n_el, 4, 6))
+    c = np.asarray(link.section.fibre_distance_m)
+    rows = np.zeros((n_el, 4, 6), dtype=np.result_type(c, phi))
     for end in range(2):
         strain = np.array([-1.0, 0, 0, 1.0, 0, 0]) / l
         curvature = np.zeros(6)
         curvature[[1, 2, 4, 5]] = ddh[end] * np.array([1.0, l, 1.0, l]) / l**2
         rows[:, 2 * end] = E * (strain[None] - c[:, None] * curvature[None])
         rows[:, 2 * end + 1] = E * (strain[None] + c[:, None] * curvature[None])
-    full = np.zeros((n_el * 4, mesh.n_free + 3))
+    full = np.zeros((n_el * 4, mesh.n_free + 3), dtype=rows.dtype)
     cols = mesh.element_dofs() + 3
     full[np.arange(n_el * 4).reshape(n_el, 4)[:, :, None], cols[:, None, :]] = rows
     return full[:, 3:] @ phi
@@ -129,6 +129,18 @@ def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool
     mesh, K, M, q = link_matrices(link)
     modes = clamped_free_modes(K, M, link.n_bending_modes, link.n_axial_modes, link.tip_mass_kg,
                                link.tip_rotary_inertia_kg_m2, link.modes_include_attached)
+    return contracted_invariants(link, link_number, mesh, K, q, modes, geometric_stiffening, rayleigh_alpha_1_s,
+                                 rayleigh_beta_s)
+
+
+def contracted_invariants(link: Link, link_number: int, mesh: fem.LinkMesh, K, q: fem.QuadraturePoints,
+                          modes: Modes, geometric_stiffening: bool = False, rayleigh_alpha_1_s: float = 0.0,
+                          rayleigh_beta_s: float = 0.0) -> LinkInvariants:
+    """The invariants of one link from its free-DOF stiffness ``K``, quadrature ``q`` and ``modes``.
+
+    Every value is a polynomial in the quadrature weights, the mode shapes, ``K`` and the section, with no
+    real-only operation: complex inputs (a complex step of the design, :mod:`om_flexarm.model.sensitivity`)
+    give complex invariants whose imaginary parts carry the exact derivatives."""
     phi = modes.phi
     tip = fem.node_selector(mesh, -1)
     # the tip body is one more mass point, at x = L
@@ -144,15 +156,17 @@ def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool
     J = link.tip_rotary_inertia_kg_m2
     Kmod = phi.T @ K @ phi
     if geometric_stiffening:
-        mu = link.density_kg_m3 * link.section.area_m2
+        mu = link.density_kg_m3 * np.asarray(link.section.area_m2)
         P = centrifugal_axial_force(mesh, mu, link.tip_mass_kg, q.x)
         KG = phi.T @ fem.geometric_stiffness(q, P) @ phi
     else:
         KG = np.zeros_like(Kmod)
     D = rayleigh_alpha_1_s * MNN + rayleigh_beta_s * Kmod
     stress = stress_recovery(link, mesh, phi)
+    real = not np.iscomplexobj(w)
     return LinkInvariants(
-        length_m=link.length_m, modes=modes, m=float(w.sum()), sx=float(w @ x), I0=float(w @ x**2),
+        length_m=link.length_m, modes=modes, m=float(w.sum()) if real else w.sum(),
+        sx=float(w @ x) if real else w @ x, I0=float(w @ x**2) if real else w @ x**2,
         J_rot=float(J), SN=SN, g1=np.einsum("p,p,pm->m", w, x, Nx), gJ=np.einsum("p,p,pm->m", w, x, Ny),
         MNN=MNN, Y=Y, r_psi=J * c_tip, R_psi=J * np.outer(c_tip, c_tip), N_tip=tip[:2] @ phi, c_tip=c_tip,
         K=Kmod, KG=KG, D=D, stress=stress, stress_points=stress_points_of(link_number, link.n_elements))

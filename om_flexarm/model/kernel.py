@@ -96,14 +96,17 @@ def pack(dyn) -> ArmInvariants:
     links = dyn.links
     N = len(links)
     mm = max(1, max(inv.n_modes for inv in links))
+    # complex invariants carry a complex step (om_flexarm.model.sensitivity): every array is then complex
+    dt = np.result_type(*(np.asarray(getattr(inv, name)) for inv in links for name in ArmInvariants._fields
+                          if hasattr(inv, name)), np.float64)
 
     def scalars(name):
-        return np.array([float(getattr(inv, name)) for inv in links])
+        return np.array([getattr(inv, name) for inv in links], dtype=dt)
 
     def padded(name, shape):
-        out = np.zeros((N,) + shape)
+        out = np.zeros((N,) + shape, dtype=dt)
         for k, inv in enumerate(links):
-            a = np.asarray(getattr(inv, name), dtype=float)
+            a = np.asarray(getattr(inv, name), dtype=dt)
             out[(k,) + tuple(slice(0, s) for s in a.shape)] = a
         return out
 
@@ -114,7 +117,7 @@ def pack(dyn) -> ArmInvariants:
         SN=padded("SN", (2, mm)), N_tip=padded("N_tip", (2, mm)), **vectors, **matrices,
         n_modes=np.array([inv.n_modes for inv in links], dtype=np.int64),
         eta_start=np.array([sl.start for sl in dyn.eta_slices], dtype=np.int64),
-        gravity=np.asarray(dyn.gravity, dtype=float))
+        gravity=np.asarray(dyn.gravity, dtype=dt))
 
 
 @njit(cache=True)
@@ -126,7 +129,9 @@ def workspace_size(n, mm):
 @njit(cache=True)
 def workspace(arm, n):
     """A :class:`Workspace` for ``n`` generalised speeds of ``arm`` (an :class:`ArmInvariants`)."""
-    return Workspace(np.zeros((n, n)), np.zeros(n), np.zeros(workspace_size(n, arm.SN.shape[2])))
+    dt = arm.m.dtype     # float64, or complex128 for a complex-step (om_flexarm.model.sensitivity)
+    return Workspace(np.zeros((n, n), dtype=dt), np.zeros(n, dtype=dt),
+                     np.zeros(workspace_size(n, arm.SN.shape[2]), dtype=dt))
 
 
 
@@ -357,7 +362,7 @@ def chol_solve(A, b, lo, hi, ws, x):
         d = A[lo + i, lo + i]
         for p in range(i):
             d -= ws[i * m + p] * ws[i * m + p] * ws[p * m + p]
-        if not d > 0.0:
+        if not d.real > 0.0:
             for r in range(m):
                 x[r] = np.nan
             return
@@ -403,7 +408,7 @@ def prescribed_joint_torques(arm, work, x, theta, theta_dot, theta_ddot, out):
     M = work.M
     f = work.f
     eta_ddot = out[nm:]
-    tau = np.empty(N)
+    tau = np.empty(N, dtype=f.dtype)
     for j in range(N):
         s = -f[j]
         for c in range(N):
@@ -452,14 +457,15 @@ def rk4(arm, drive, prescribed, x0, h, sub, n_out):
     """
     ns = x0.shape[0]
     work = workspace(arm, _n_speeds(arm, prescribed, ns))
-    out = np.zeros((n_out, ns))
+    dt = x0.dtype
+    out = np.zeros((n_out, ns), dtype=dt)
     x = x0.copy()
     out[0] = x
-    k1 = np.zeros(ns)
-    k2 = np.zeros(ns)
-    k3 = np.zeros(ns)
-    k4 = np.zeros(ns)
-    xs = np.zeros(ns)
+    k1 = np.zeros(ns, dtype=dt)
+    k2 = np.zeros(ns, dtype=dt)
+    k3 = np.zeros(ns, dtype=dt)
+    k4 = np.zeros(ns, dtype=dt)
+    xs = np.zeros(ns, dtype=dt)
     step = 0
     for i in range(1, n_out):
         for j in range(sub):
@@ -497,17 +503,18 @@ def trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping, n
     lo = arm.length_m.shape[0] if prescribed else 0     # the free coordinates' first row in M
     work = workspace(arm, _n_speeds(arm, prescribed, ns))
     M = work.M
-    S = np.zeros((m, m))
-    wsS = np.zeros(m * m)
-    out = np.zeros((n_out, ns))
+    dt = x0.dtype
+    S = np.zeros((m, m), dtype=dt)
+    wsS = np.zeros(m * m, dtype=dt)
+    out = np.zeros((n_out, ns), dtype=dt)
     x = x0.copy()
     out[0] = x
-    f0 = np.zeros(ns)
-    f1 = np.zeros(ns)
-    x1 = np.zeros(ns)
-    G = np.zeros(ns)
-    b = np.zeros(m)
-    dv = np.zeros(m)
+    f0 = np.zeros(ns, dtype=dt)
+    f1 = np.zeros(ns, dtype=dt)
+    x1 = np.zeros(ns, dtype=dt)
+    G = np.zeros(ns, dtype=dt)
+    b = np.zeros(m, dtype=dt)
+    dv = np.zeros(m, dtype=dt)
     a = 0.5 * h
     step = 0
     _stage(arm, work, drive, prescribed, x, 0, f0)
@@ -542,8 +549,8 @@ def prescribed_torques(arm, drive, states):
     """Joint torques along a prescribed-motion solution; ``drive`` holds one row per row of ``states``."""
     N = arm.length_m.shape[0]
     work = workspace(arm, _n_speeds(arm, True, states.shape[1]))
-    out = np.zeros(states.shape[1])
-    tau = np.zeros((states.shape[0], N))
+    out = np.zeros(states.shape[1], dtype=states.dtype)
+    tau = np.zeros((states.shape[0], N), dtype=states.dtype)
     for i in range(states.shape[0]):
         tau[i] = prescribed_joint_torques(arm, work, states[i], drive.theta[i], drive.theta_dot[i],
                                           drive.theta_ddot[i], out)
@@ -560,9 +567,9 @@ def rigid_torque_series(arm, drive):
     work = workspace(arm, N + n_modes)
     M = work.M
     f = work.f
-    zero = np.zeros(n_modes)
+    zero = np.zeros(n_modes, dtype=arm.m.dtype)
     theta_ddot = drive.theta_ddot
-    tau = np.zeros((theta_ddot.shape[0], N))
+    tau = np.zeros((theta_ddot.shape[0], N), dtype=arm.m.dtype)
     for i in range(theta_ddot.shape[0]):
         eom(arm, drive.theta[i], zero, drive.theta_dot[i], zero, work)
         for j in range(N):

@@ -32,19 +32,12 @@ def clamped_free_modes(K, M, n_bending, n_axial, tip_mass_kg=0.0, tip_rotary_ine
     """Lowest bending and axial modes of a link's free-DOF matrices ``K``, ``M`` (DOF order u, v, psi)."""
     n_free = K.shape[0]
     n_el = n_free // 3
-    M = np.array(M, dtype=float)
-    if include_attached:
-        M[-3, -3] += tip_mass_kg
-        M[-2, -2] += tip_mass_kg
-        M[-1, -1] += tip_rotary_inertia_kg_m2
-    axial = np.arange(0, n_free, 3)
-    bending = np.sort(np.concatenate([axial + 1, axial + 2]))
+    M = eigenproblem_mass(M, tip_mass_kg, tip_rotary_inertia_kg_m2, include_attached)
     if n_bending > 2 * n_el or n_axial > n_el:
         raise ValueError(f"modes: {n_el} elements have {2 * n_el} bending and {n_el} axial modes, "
                          f"asked for {n_bending} and {n_axial}")
     shapes, omegas, kinds = [], [], []
-    for dofs, count, kind, tip_dof in ((bending, n_bending, "bending", n_free - 2),
-                                       (axial, n_axial, "axial", n_free - 3)):
+    for dofs, count, kind, tip_dof in _families(n_free, n_bending, n_axial):
         if count == 0:
             continue
         lam, vec = eigh(K[np.ix_(dofs, dofs)], M[np.ix_(dofs, dofs)], subset_by_index=[0, count - 1])
@@ -58,3 +51,57 @@ def clamped_free_modes(K, M, n_bending, n_axial, tip_mass_kg=0.0, tip_rotary_ine
     if not shapes:
         return Modes(np.zeros((n_free, 0)), np.zeros(0), ())
     return Modes(np.hstack(shapes), np.concatenate(omegas), tuple(kinds))
+
+
+def eigenproblem_mass(M, tip_mass_kg=0.0, tip_rotary_inertia_kg_m2=0.0, include_attached=False):
+    """The mass matrix of the modal eigenproblem: the beam's, plus the tip body if ``include_attached``."""
+    M = np.array(M, dtype=float)
+    if include_attached:
+        M[-3, -3] += tip_mass_kg
+        M[-2, -2] += tip_mass_kg
+        M[-1, -1] += tip_rotary_inertia_kg_m2
+    return M
+
+
+def _families(n_free, n_bending, n_axial):
+    """(free DOF, count, kind, tip DOF) of the bending and the axial eigenproblem, in the order of the modes."""
+    axial = np.arange(0, n_free, 3)
+    bending = np.sort(np.concatenate([axial + 1, axial + 2]))
+    return ((bending, n_bending, "bending", n_free - 2), (axial, n_axial, "axial", n_free - 3))
+
+
+def mode_derivatives(K, M, dK, dM, modes: Modes):
+    """Exact derivatives ``(dphi, domega)`` of ``modes`` (from :func:`clamped_free_modes` of ``K``, ``M``, with
+    ``M`` the eigenproblem's mass, :func:`eigenproblem_mass`) along a design change ``dK``, ``dM``.
+
+    Nelson's method (Nelson, AIAA J. 14, 1976), family by family, for the normalisation phi^T M phi = 1 and
+    distinct eigenvalues (those of a clamped-free beam family are): with F = dK - lambda dM,
+    dlambda = phi^T F phi, and dphi = v + c phi, where v solves (K - lambda M) v = (dlambda M - F) phi with its
+    entry of the largest |phi| held at zero, and c = -phi^T M v - phi^T dM phi / 2.  The sign convention
+    (positive tip displacement) is locally constant, so it does not enter the derivative.
+    """
+    phi, omega = modes.phi, modes.omega_rad_s
+    n_free = K.shape[0]
+    n_bending = sum(kind == "bending" for kind in modes.kinds)
+    n_axial = len(modes.kinds) - n_bending
+    dphi = np.zeros_like(phi)
+    domega = np.zeros_like(omega)
+    col = 0
+    for dofs, count, _, _ in _families(n_free, n_bending, n_axial):
+        if count == 0:
+            continue
+        ix = np.ix_(dofs, dofs)
+        Kf, Mf, dKf, dMf = K[ix], M[ix], dK[ix], dM[ix]
+        for i in range(col, col + count):
+            p = phi[dofs, i]
+            lam = omega[i] ** 2
+            F = dKf - lam * dMf
+            dlam = p @ F @ p
+            rhs = dlam * (Mf @ p) - F @ p
+            keep = np.arange(len(dofs)) != np.argmax(np.abs(p))
+            v = np.zeros_like(p)
+            v[keep] = np.linalg.solve((Kf - lam * Mf)[np.ix_(keep, keep)], rhs[keep])
+            dphi[dofs, i] = v - (p @ Mf @ v + 0.5 * p @ dMf @ p) * p
+            domega[i] = dlam / (2.0 * omega[i])
+        col += count
+    return dphi, domega

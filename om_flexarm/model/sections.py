@@ -57,6 +57,11 @@ class Tube:
             raise ValueError(f"tube outer diameter: expected positive values in m, got {d}")
         return SectionProperties(self.area_factor() * d**2, self.inertia_factor() * d**4, 0.5 * d)
 
+    def derivatives(self, outer_diameters_m):
+        """``(dA/dD, dI/dD, dc/dD)`` per element at the given outer diameters (m)."""
+        d = np.asarray(outer_diameters_m, dtype=float)
+        return 2.0 * self.area_factor() * d, 4.0 * self.inertia_factor() * d**3, np.full_like(d, 0.5)
+
 
 @dataclass(frozen=True)
 class GivenSection:
