@@ -48,6 +48,7 @@ EXAMPLES = {
   om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql  # KS-30, recorded
   om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # paper's MCC
   om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet   # one JSON object only
+  om-flexarm optimize cases/two_link_deploy.toml --derivatives exact     # exact gradients: the same 16.87 N
 
 The paper's MCC (--aggregation mcc) finds the optimum of the horizontal-plane case, but not of the
 default (vertical) case: there the deviation has two tied peaks at the optimum, the most critical
@@ -267,7 +268,8 @@ def _add_arm_figure_arguments(p):
 
 def _add_optimizer_arguments(p):
     p.add_argument("--derivatives", choices=DERIVATIVES, default="fd-partials",
-                   help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper)")
+                   help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper); "
+                        "exact: exact derivatives of the simulation (no FD; planar cases, rk4 or trapezoidal)")
     p.add_argument("--tol", type=_positive_float, default=1e-6, help="SLSQP tolerance on the scaled objective")
     p.add_argument("--maxiter", type=_maxiter, default=100, help="SLSQP iteration limit")
     p.add_argument("--quiet", action="store_true",

@@ -12,7 +12,9 @@ Derivatives (``derivatives=``):
 
 * ``'fd-partials'``: only the simulation is differenced (its FD partials); geometry, recovery, constraint
   histories and the aggregation have analytic partials and OpenMDAO chains them;
-* ``'fd-totals'``: the paper's "overall finite differences" (the group's ``approx_totals``).
+* ``'fd-totals'``: the paper's "overall finite differences" (the group's ``approx_totals``);
+* ``'exact'``: no finite differences anywhere: the simulation's partials are the exact derivatives of the
+  computed histories (:mod:`om_flexarm.model.sensitivity`; planar cases, rk4 or trapezoidal).
 
 With MCC the two differ where the critical time jumps between grid points: FD totals blend the left and
 right derivatives (the paper's argument), FD partials take the derivative at the current critical point.

@@ -1,0 +1,123 @@
+"""Cost of the design gradient: exact sensitivities against forward finite differences (issue 14).
+
+    python benchmarks/sensitivity_bench.py            # ~2 min on a 2-core machine
+    python benchmarks/sensitivity_bench.py --repeats 3 --segments 1,2,4
+
+For the paper's case (cases/two_link_deploy.toml, prescribed joint motion, 201 output points) with 8 elements per
+link and 1, 2, 4, 8 design segments per link (2 to 16 design variables), each at the case's rk4 and at the
+trapezoidal rule (1.25 ms steps), it times (medians of ``--repeats`` runs, after a warm-up that compiles):
+
+* one simulation (``simulate_arm``);
+* the gradient of every output history by forward differences: one more simulation per design variable;
+* the exact gradient (``simulate_with_sensitivities`` given the response, so the simulation is not repeated).
+
+It writes benchmarks/sensitivity_results.json and docs/figures/sensitivity_scaling.png.  A benchmark, not a test:
+nothing here asserts a time; the ratios are measured in the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+
+import om_flexarm as fa                                               # noqa: E402
+from om_flexarm.model.integration import simulate_arm                # noqa: E402
+from om_flexarm.model.sensitivity import simulate_with_sensitivities  # noqa: E402
+from om_flexarm.model.threads import single_threaded_blas             # noqa: E402
+
+SETTINGS = {"rk4": dict(integrator="rk4", max_step_s=1e-4),
+            "trapezoidal": dict(integrator="trapezoidal", max_step_s=1.25e-3)}
+
+
+def case_with_segments(base, segments: int, elements: int = 8):
+    links = tuple(dataclasses.replace(link, n_elements=elements, outer_diameters_m=(0.05,) * segments)
+                  for link in base.links)
+    return dataclasses.replace(base, links=links)
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def measure(case, repeats: int) -> dict:
+    d = case.initial_diameters_m
+    arm, trajectory, options = case.arm(d), case.make_trajectory(), case.simulation
+    tangents = case.section_tangents(d)
+    response = simulate_arm(arm, trajectory, options)
+    simulate_with_sensitivities(arm, trajectory, tangents, options, response=response)     # warm-up (compile)
+    sim = median_time(lambda: simulate_arm(case.arm(d), trajectory, options), repeats)
+
+    def forward_differences():
+        for j in range(d.size):
+            step = d.copy()
+            step[j] *= 1.0 + 1e-6
+            simulate_arm(case.arm(step), trajectory, options)
+
+    def exact():
+        simulate_with_sensitivities(case.arm(d), trajectory, case.section_tangents(d), options, response=response)
+    fd = median_time(forward_differences, repeats)
+    ex = median_time(exact, repeats)
+    return dict(n_design_variables=int(d.size), simulation_s=sim, fd_gradient_s=fd, exact_gradient_s=ex,
+                fd_over_simulation=fd / sim, exact_over_simulation=ex / sim)
+
+
+def plot(results, out_path):
+    from om_flexarm.figures.style import new_figure, save
+    fig = new_figure((6.4, 4.2))
+    ax = fig.add_subplot(111)
+    for k, (name, rows) in enumerate(results.items()):
+        n = [r["n_design_variables"] for r in rows]
+        ax.plot(n, [r["fd_over_simulation"] for r in rows], "o--", color=f"C{k}", label=f"forward FD, {name}")
+        ax.plot(n, [r["exact_over_simulation"] for r in rows], "s-", color=f"C{k}", label=f"exact, {name}")
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("design variables (1, 2, 4, 8 segments per link)")
+    ax.set_ylabel("gradient time / one simulation")
+    ax.set_title("Cost of the gradient of every history (paper case, 8 elements per link)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, out_path)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=5, help="runs per median (default 5)")
+    parser.add_argument("--segments", default="1,2,4,8", help="design segments per link (default 1,2,4,8)")
+    args = parser.parse_args(argv)
+    base = fa.load_case(ROOT / "cases" / "two_link_deploy.toml")
+    results = {}
+    with single_threaded_blas():
+        for name, setting in SETTINGS.items():
+            rows = []
+            for segments in (int(s) for s in args.segments.split(",")):
+                case = case_with_segments(base, segments)
+                case = dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, **setting))
+                row = measure(case, args.repeats)
+                rows.append(row)
+                print(f"{name:12s} {row['n_design_variables']:3d} DV: simulation {row['simulation_s'] * 1e3:7.1f} ms, "
+                      f"FD gradient {row['fd_over_simulation']:5.2f} x, exact {row['exact_over_simulation']:5.2f} x",
+                      flush=True)
+            results[name] = rows
+    out = dict(load_average=os.getloadavg(), repeats=args.repeats, date=time.strftime("%Y-%m-%d %H:%M:%S"),
+               results=results)
+    (HERE / "sensitivity_results.json").write_text(json.dumps(out, indent=1))
+    print("wrote", HERE / "sensitivity_results.json", plot(results, ROOT / "docs" / "figures" / "sensitivity_scaling.png"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,168 @@
+"""Exact design sensitivities (om_flexarm.model.sensitivity, derivatives='exact'), each against an independent
+number: the analytic scaling of a uniform cantilever's modes, central finite differences of the whole
+simulation, and a complex step whose eigenpairs come from a complex Newton solve instead of Nelson's method."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import om_flexarm as fa
+from om_flexarm.model import sensitivity
+from om_flexarm.model.arm import Link
+from om_flexarm.model.integration import simulate_arm
+from om_flexarm.model.invariants import link_matrices
+from om_flexarm.model.modes import clamped_free_modes, eigenproblem_mass, mode_derivatives
+from om_flexarm.model.sections import Tube
+from om_flexarm.model.sensitivity import simulate_with_sensitivities
+
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
+
+
+def _stacked(response):
+    return np.concatenate([d.reshape(len(response.t_s), -1) for d in response.nodal_displacements], axis=1)
+
+
+def _central(case, d, j, rel=1e-6):
+    """Central differences of the nodal displacements and torques with respect to design variable j."""
+    h = rel * d[j]
+    up, down = d.copy(), d.copy()
+    up[j] += h
+    down[j] -= h
+    rp = simulate_arm(case.arm(up), case.make_trajectory(), case.simulation)
+    rm = simulate_arm(case.arm(down), case.make_trajectory(), case.simulation)
+    return ((_stacked(rp) - _stacked(rm)) / (2 * h), (rp.torques_Nm - rm.torques_Nm) / (2 * h),
+            (rp.theta_rad - rm.theta_rad) / (2 * h))
+
+
+def _relative(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def test_mode_derivatives_of_a_uniform_tube_follow_its_scaling():
+    """A uniform tube scaled in D: bending frequencies ~ sqrt(EI / rho A) ~ D, axial ones ~ sqrt(EA / rho A)
+    do not change, and the unit-modal-mass shapes ~ 1 / sqrt(rho A) ~ 1 / D: d omega / dD = omega / D (bending),
+    0 (axial), and d phi / dD = -phi / D exactly (no tip body)."""
+    D = 0.04
+    tube = Tube(0.1)
+    link = Link(0.8, 6, 70e9, 2700.0, tube.properties(np.full(6, D)), n_bending_modes=3, n_axial_modes=2)
+    mesh, K, M, _ = link_matrices(link)
+    modes = clamped_free_modes(K, M, 3, 2)
+    dA, dI, _ = tube.derivatives(np.full(6, D))
+    from om_flexarm.model import fem
+    dK = fem.scatter(fem.element_stiffness(70e9, dA, dI, mesh.element_length), mesh.element_dofs(), mesh.n_free)
+    dM = fem.consistent_mass(fem.beam_quadrature(mesh, 2700.0 * dA))
+    dphi, domega = mode_derivatives(K, eigenproblem_mass(M), dK, dM, modes)
+    bending = np.array([kind == "bending" for kind in modes.kinds])
+    np.testing.assert_allclose(domega[bending], modes.omega_rad_s[bending] / D, rtol=1e-9)
+    np.testing.assert_allclose(domega[~bending], 0.0, atol=1e-9 * modes.omega_rad_s.max() / D)
+    np.testing.assert_allclose(dphi, -modes.phi / D, rtol=0, atol=1e-9 * np.max(np.abs(modes.phi)) / D)
+
+
+@pytest.mark.parametrize("where", ["initial", "KS-50", "MCC"])
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+def test_exact_histories_match_central_differences(paper_case, paper_designs, where, integrator):
+    """Every output history of the simulation (nodal displacements, joint torques) against central
+    differences of the whole simulation, at the initial design and at a Table 1 design, to 1e-5 relative."""
+    case = paper_case
+    if integrator == "trapezoidal":
+        case = dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, integrator="trapezoidal",
+                                                                        max_step_s=1.25e-3))
+    d = np.array(paper_designs[where].diameters_m)
+    _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
+                                          case.simulation)
+    for j in range(d.size):
+        du, dtau, dtheta = _central(case, d, j)
+        assert _relative(sens.nodal_displacements[:, :, j], du) < 1e-5
+        assert _relative(sens.torques_Nm[:, :, j], dtau) < 1e-5
+        assert np.all(sens.theta_rad[:, :, j] == 0.0) and np.all(dtheta == 0.0)    # prescribed joints
+
+
+def _variant(case, **simulation):
+    return dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, **simulation))
+
+
+def test_exact_histories_of_richer_models_match_central_differences(paper_case):
+    """Torque driving, geometric stiffening, Rayleigh damping, tip bodies in the modes, two elements per
+    design segment and a settling phase: every history against central differences, 1e-5 relative.  The step is
+    1e-5 relative: the free joint angles are O(1) rad and change by O(1e-2) rad/m, so at 1e-6 round-off alone
+    gives differences ~3e-6 off (they converge to the exact values as the step grows: 3e-6, 4e-7, 6e-8 at 1e-6,
+    1e-5, 1e-4)."""
+    links = [dataclasses.replace(link, n_elements=4, modes_include_attached=True, tip_rotary_inertia_kg_m2=0.01)
+             for link in paper_case.links]
+    model = dataclasses.replace(paper_case.model, geometric_stiffening=True, rayleigh_alpha_1_s=2.0,
+                                rayleigh_beta_s=1e-5)
+    case = _variant(dataclasses.replace(paper_case, links=tuple(links), model=model), driving="torque",
+                    settle_time_s=0.1, n_time_points=121, integrator="trapezoidal", max_step_s=5e-4)
+    d = np.array([0.055, 0.045, 0.04, 0.03])
+    _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
+                                          case.simulation)
+    for j in range(d.size):
+        du, dtau, dtheta = _central(case, d, j, rel=1e-5)
+        assert _relative(sens.nodal_displacements[:, :, j], du) < 1e-5
+        assert _relative(sens.torques_Nm[:, :, j], dtau) < 1e-5
+        assert _relative(sens.theta_rad[:, :, j], dtheta) < 1e-5     # free joints respond to the design
+
+
+def _newton_mode_tangent(K, M, dK, dM, modes):
+    """(dphi, domega) from eigenpairs of the complex-stepped matrices, solved by Newton's method on
+    (K - lambda M) phi = 0, phi^T M phi = 1 in complex arithmetic (no Nelson formula)."""
+    h = sensitivity.COMPLEX_STEP
+    Kc, Mc = K + 1j * h * dK, M + 1j * h * dM
+    n_free = K.shape[0]
+    axial = np.arange(0, n_free, 3)
+    bending = np.sort(np.concatenate([axial + 1, axial + 2]))
+    dphi, domega = np.zeros_like(modes.phi), np.zeros_like(modes.omega_rad_s)
+    for i, kind in enumerate(modes.kinds):
+        dofs = bending if kind == "bending" else axial
+        Kf, Mf = Kc[np.ix_(dofs, dofs)], Mc[np.ix_(dofs, dofs)]
+        phi = modes.phi[dofs, i].astype(complex)
+        lam = complex(modes.omega_rad_s[i] ** 2)
+        n = len(dofs)
+        for _ in range(4):
+            r = np.concatenate([(Kf - lam * Mf) @ phi, [phi @ Mf @ phi - 1.0]])
+            J = np.zeros((n + 1, n + 1), dtype=complex)
+            J[:n, :n] = Kf - lam * Mf
+            J[:n, n] = -Mf @ phi
+            J[n, :n] = 2.0 * Mf @ phi
+            step = np.linalg.solve(J, -r)
+            phi, lam = phi + step[:n], lam + step[n]
+        dphi[dofs, i] = phi.imag / h
+        domega[i] = np.sqrt(lam).imag / h
+    return dphi, domega
+
+
+def test_exact_histories_match_a_complex_step_with_newton_eigenpairs(paper_case, monkeypatch):
+    """The whole chain by complex step, the eigenpairs solved in complex arithmetic by Newton's method in
+    place of Nelson's formula: the two agree to 1e-9 relative on every history."""
+    case = _variant(paper_case, integrator="trapezoidal", max_step_s=1.25e-3)
+    d = np.array([0.05, 0.045, 0.04, 0.035])
+    args = (case.arm(d), case.make_trajectory(), case.section_tangents(d), case.simulation)
+    _, nelson = simulate_with_sensitivities(*args)
+    monkeypatch.setattr(sensitivity, "mode_derivatives", _newton_mode_tangent)
+    _, newton = simulate_with_sensitivities(*args)
+    assert _relative(nelson.nodal_displacements, newton.nodal_displacements) < 1e-9
+    assert _relative(nelson.torques_Nm, newton.torques_Nm) < 1e-9
+    for a, b in zip(nelson.frequencies_hz, newton.frequencies_hz):
+        assert _relative(a, b) < 1e-9
+
+
+def test_exact_totals_of_the_whole_problem(paper_case):
+    """assert_check_totals of the whole design problem with exact partials against finite differences of the
+    whole model (central, the step of the smoothness study)."""
+    from openmdao.utils.assert_utils import assert_check_totals
+    case = _variant(paper_case, integrator="trapezoidal", max_step_s=1.25e-3)
+    prob = fa.build_problem(case, "ks", derivatives="exact")
+    prob.setup()
+    prob.run_model()
+    data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
+    assert_check_totals(data, atol=1e-6, rtol=1e-5)
+
+
+def test_exact_derivatives_refuse_what_has_no_tangent(paper_case):
+    case = _variant(paper_case, integrator="LSODA")
+    with pytest.raises(ValueError, match="simulation.integrator: exact derivatives need"):
+        simulate_with_sensitivities(case.arm(), case.make_trajectory(), case.section_tangents(), case.simulation)
+    with pytest.raises(ValueError, match="simulation.integrator: derivatives 'exact' need"):
+        fa.build_problem(case, "ks", derivatives="exact").setup()
