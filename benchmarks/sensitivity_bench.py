@@ -9,7 +9,8 @@ trapezoidal rule (1.25 ms steps), it times (medians of ``--repeats`` runs, after
 
 * one simulation (``simulate_arm``);
 * the gradient of every output history by forward differences: one more simulation per design variable;
-* the exact gradient (``simulate_with_sensitivities`` given the response, so the simulation is not repeated).
+* the exact gradient (``simulate_with_sensitivities`` given the response, so the simulation is not repeated);
+* one evaluation of the equations of motion against its tangent with 4 directions (``eom``).
 
 It writes benchmarks/sensitivity_results.json and docs/figures/sensitivity_scaling.png.  A benchmark, not a test:
 nothing here asserts a time; the ratios are measured in the same run.
@@ -77,6 +78,36 @@ def measure(case, repeats: int) -> dict:
                 fd_over_simulation=fd / sim, exact_over_simulation=ex / sim)
 
 
+def eom_ratio(case, lanes: int = 4, calls: int = 100000, repeats: int = 3) -> dict:
+    """Time of one evaluation of the equations of motion and of its tangent with ``lanes`` directions."""
+    from numba import njit
+    from om_flexarm.model import kernel, kernel_tangent
+    from om_flexarm.model.dynamics import ArmDynamics
+    dyn = ArmDynamics(case.arm())
+    arm = kernel.pack(dyn)
+    darm = kernel_tangent.lanes([arm] * lanes)
+    work, tw = kernel.workspace(arm, dyn.n), kernel_tangent.tangent_workspace(arm, dyn.n, lanes)
+    rng = np.random.default_rng(0)
+    th, thd = np.array([2.0, -2.5]), np.array([1.0, 2.0])
+    eta, eta_dot = 1e-4 * rng.random(dyn.n_modes), 1e-3 * rng.random(dyn.n_modes)
+    deta, deta_dot = rng.random((dyn.n_modes, lanes)), rng.random((dyn.n_modes, lanes))
+
+    @njit
+    def primal(count):
+        for _ in range(count):
+            kernel.eom(arm, th, eta, thd, eta_dot, work)
+
+    @njit
+    def tangent(count):
+        for _ in range(count):
+            kernel_tangent.eom_tangent(arm, darm, th, eta, deta, thd, eta_dot, deta_dot, work, tw)
+    primal(10)
+    tangent(10)
+    p = median_time(lambda: primal(calls), repeats) / calls
+    t = median_time(lambda: tangent(calls), repeats) / calls
+    return dict(lanes=lanes, eom_us=p * 1e6, eom_tangent_us=t * 1e6, ratio=t / p)
+
+
 def plot(results, out_path):
     from om_flexarm.figures.style import new_figure, save
     fig = new_figure((6.4, 4.2))
@@ -113,8 +144,11 @@ def main(argv=None):
                       f"FD gradient {row['fd_over_simulation']:5.2f} x, exact {row['exact_over_simulation']:5.2f} x",
                       flush=True)
             results[name] = rows
+    eom = eom_ratio(base)
+    print(f"eom: {eom['eom_us']:.2f} us, its tangent with {eom['lanes']} lanes {eom['eom_tangent_us']:.2f} us "
+          f"({eom['ratio']:.2f} x)")
     out = dict(load_average=os.getloadavg(), repeats=args.repeats, date=time.strftime("%Y-%m-%d %H:%M:%S"),
-               results=results)
+               results=results, eom=eom)
     (HERE / "sensitivity_results.json").write_text(json.dumps(out, indent=1))
     print("wrote", HERE / "sensitivity_results.json", plot(results, ROOT / "docs" / "figures" / "sensitivity_scaling.png"))
 

@@ -166,3 +166,22 @@ def test_exact_derivatives_refuse_what_has_no_tangent(paper_case):
         simulate_with_sensitivities(case.arm(), case.make_trajectory(), case.section_tangents(), case.simulation)
     with pytest.raises(ValueError, match="simulation.integrator: derivatives 'exact' need"):
         fa.build_problem(case, "ks", derivatives="exact").setup()
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+def test_tangent_kernel_equals_the_complex_step_kernel(paper_case, integrator):
+    """The hand-differentiated kernel (all directions beside one real run, model.kernel_tangent) against the
+    complex-step run of the real kernel per direction: two independent derivations of the same tangent,
+    equal to round-off (1e-11), with geometric stiffening, Rayleigh damping and tip bodies in the modes."""
+    links = [dataclasses.replace(link, modes_include_attached=True, tip_rotary_inertia_kg_m2=0.02)
+             for link in paper_case.links]
+    model = dataclasses.replace(paper_case.model, geometric_stiffening=True, rayleigh_alpha_1_s=1.0,
+                                rayleigh_beta_s=2e-5)
+    case = _variant(dataclasses.replace(paper_case, links=tuple(links), model=model), integrator=integrator,
+                    max_step_s=1e-4 if integrator == "rk4" else 1e-3, n_time_points=101)
+    d = np.array([0.06, 0.05, 0.04, 0.03])
+    args = (case.arm(d), case.make_trajectory(), case.section_tangents(d), case.simulation)
+    _, lanes = simulate_with_sensitivities(*args, method="lanes")
+    _, complex_ = simulate_with_sensitivities(*args, method="complex")
+    for name in ("eta", "nodal_displacements", "torques_Nm"):
+        assert _relative(getattr(lanes, name), getattr(complex_, name)) < 1e-11, name

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from . import kernel
+from . import kernel, kernel_tangent
 from .arm import Arm
 from .budget import DRIVE_CHUNK_SAMPLES, checked_dynamics
 from .dynamics import ArmDynamics
@@ -255,14 +255,17 @@ def _sample_times(t0: float, t1: float, n: int, start: int, stop: int):
 
 
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
-                       torques=None, stepped=None):
+                       torques=None, stepped=None, lanes=None):
     """The rk4 or trapezoidal integration inside the compiled kernel; the drive is sampled at every half step
     (rk4) or every step (trapezoidal), for at most :data:`DRIVE_CHUNK_SAMPLES` samples at a time: a long run
     is integrated chunk after chunk of output intervals (the same steps and numbers), so that memory grows
     with the output grid only.
 
     ``stepped``: the model whose invariants are integrated, if not ``dyn`` (a complex-step copy of it, with
-    complex ``eta0``: :mod:`om_flexarm.model.sensitivity`); ``dyn`` still sets the steps."""
+    complex ``eta0``: :mod:`om_flexarm.model.sensitivity`); ``dyn`` still sets the steps.  ``lanes``: a
+    :class:`~om_flexarm.model.kernel_tangent.LaneRun` (prescribed joints): the derivatives of the states and
+    torques along its design directions are integrated beside them, into ``lanes.dstates`` and
+    ``lanes.dtorques``."""
     sub = fixed_substeps(t_grid, options, dyn, trajectory)
     dyn, design = (dyn, dyn) if stepped is None else (stepped, dyn)
     n_out = len(t_grid)
@@ -282,7 +285,15 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
             i1 = min(i0 + chunk, n_out - 1)
             t_drive = _sample_times(t_grid[0], t_grid[-1], 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
             TH, THD, THDD = (np.ascontiguousarray(v, dtype=float) for v in trajectory.joint_motion(t_drive))
-            if prescribed:
+            if prescribed and lanes is not None:
+                drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
+                states, dstates = lanes.integrate(arm, drive, x, h, sub, i1 - i0 + 1, options.integrator)
+                out = slice(None, None, per)
+                tau, dtau = kernel_tangent.prescribed_torques_tangent(
+                    arm, lanes.darm, kernel.Drive(TH[out], THD[out], THDD[out], drive.tau), states, dstates)
+                lanes.append(dstates, dtau)
+                piece = (TH[out], THD[out], states, tau)
+            elif prescribed:
                 drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
                 states = _fixed_step(dyn, arm, drive, True, x, h, sub, i1 - i0 + 1, options)
                 out = slice(None, None, per)

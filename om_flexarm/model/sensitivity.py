@@ -30,10 +30,10 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from . import fem, kernel
+from . import fem, kernel, kernel_tangent
 from .arm import Arm
 from .dynamics import ArmDynamics
-from .integration import FIXED_STEP, SimulationOptions, _simulate_compiled, simulate_arm
+from .integration import FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled, simulate_arm
 from .invariants import contracted_invariants, link_matrices
 from .modes import Modes, eigenproblem_mass, mode_derivatives
 from .recovery import Response
@@ -155,13 +155,17 @@ def _static_deflection_tangent(dyn: ArmDynamics, stepped: _SteppedDynamics, thet
 def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequence[SectionTangent]],
                                 options: SimulationOptions = SimulationOptions(),
                                 dynamics: ArmDynamics | None = None,
-                                response: Response | None = None) -> tuple[Response, Sensitivities]:
+                                response: Response | None = None,
+                                method: str = "lanes") -> tuple[Response, Sensitivities]:
     """The response of :func:`~om_flexarm.model.integration.simulate_arm` and its exact derivatives along
     each design direction in ``tangents`` (one :class:`SectionTangent` per link for each direction).
 
     Prescribed joint motion or joint torques (the rigid inverse-dynamics torques, themselves differentiated);
     the compiled rk4 or trapezoidal integrator only.  ``response``: the response of this very design and
-    these options, if already simulated (it is not simulated again).
+    these options, if already simulated (it is not simulated again).  ``method``: ``'lanes'`` (default) carries
+    every direction beside one real integration (:mod:`om_flexarm.model.kernel_tangent`; prescribed joints, else
+    as ``'complex'``), ``'complex'`` runs the kernel once per direction in complex arithmetic.  The two give the
+    same derivatives to round-off (tests/test_sensitivity.py).
     """
     if options.integrator not in FIXED_STEP or options.kernel != "compiled":
         raise ValueError(f"simulation.integrator: exact derivatives need a compiled fixed-step integrator "
@@ -185,17 +189,39 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     d_nodal = []
     bases = _link_bases(arm)
     h = COMPLEX_STEP
+    if method not in ("lanes", "complex"):
+        raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
+    lanes = method == "lanes" and options.driving == "prescribed"
+    stepped_models, deta0s, domega_sets = [], [], []
     for j, tangent in enumerate(tangents):
         links, domegas = _stepped_links(arm, dyn, bases, tangent, h)
         stepped = _SteppedDynamics(dyn, links)
         deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h) if options.initial_state == "static"
                  else np.zeros(nm))
+        stepped_models.append(stepped)
+        deta0s.append(deta0)
+        domega_sets.append(domegas)
+        if lanes:
+            continue
         theta, eta, _, _, torques, _ = _simulate_compiled(dyn, trajectory, t_grid, theta0, eta0 + 1j * h * deta0,
                                                           options, stepped=stepped)
         d_eta[:, :, j] = eta.imag / h
         d_tau[:, :, j] = np.asarray(torques).imag / h
         if options.driving != "prescribed":
             d_theta[:, :, j] = theta.imag / h
+    if lanes and P:
+        darm = kernel_tangent.lanes([kernel.ArmInvariants(*(a.imag / h if a.dtype.kind == "c" else a
+                                                            for a in kernel.pack(st))) for st in stepped_models])
+        dx0 = np.zeros((2 * nm, P))
+        dx0[:nm] = np.stack(deta0s, axis=-1)
+        run = kernel_tangent.LaneRun(darm, dx0, np.stack([st.K.imag / h for st in stepped_models], axis=-1),
+                                     np.stack([st.D.imag / h for st in stepped_models], axis=-1), dyn.K, dyn.D,
+                                     TRAPEZOIDAL_ITERATIONS)
+        _simulate_compiled(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
+        d_eta[:] = run.dstates[:, :nm]
+        d_tau[:] = run.dtorques
+    for j, stepped in enumerate(stepped_models):
+        links, domegas = stepped.links, domega_sets[j]
         per_link = []
         for k, (inv, stepped_inv, sl) in enumerate(zip(dyn.links, links, dyn.eta_slices)):
             e = slice(sl.start - nr, sl.stop - nr)
