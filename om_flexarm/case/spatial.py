@@ -24,7 +24,7 @@ from ..model.spatial import arm as sa
 from ..model.spatial.dynamics import axis_rotation
 from ..model.spatial.nodal import NodalLink, NodalRecovery
 from ..model.spatial.recovery import SpatialResponse
-from ..model.spatial.sections import CircularTube, RectangularTube
+from ..model.spatial.sections import CircularTube, RectangularTube, SectionArrays
 from ..model.spatial.simulate import SCIPY_METHODS
 from ..model.spatial.simulate import SimulationOptions as SpatialSimulationOptions
 from ..model.spatial.simulate import SimulationError as SpatialSimulationError
@@ -169,6 +169,27 @@ class SpatialCase(Case):
             out.append(start + np.repeat(np.arange(n_d), link.n_elements // n_d))
             start += n_d
         return out
+
+    def section_tangents(self, diameters_m=None) -> list:
+        """The derivative of every link's section arrays with respect to each design variable (in the order of
+        :attr:`design_labels`), for :func:`~om_flexarm.model.spatial.sensitivity.simulate_with_sensitivities`.
+
+        Every section kind here is homogeneous in its outer dimension D (wall, width and stress points scale
+        with it), so a property of degree p in length (A: 2, I_y, I_z, J, I_p: 4, the shear radius and the
+        stress points: 1) has the exact derivative p * value / D."""
+        d = self.initial_diameters_m if diameters_m is None else np.asarray(diameters_m, dtype=float)
+        arrays = [link.section_arrays for link in self.arm(d).links]
+        degree = {"A": 2, "Iy": 4, "Iz": 4, "J": 4, "Ip": 4, "r_t": 1, "py": 1, "pz": 1}
+        tangents = []
+        for j in range(d.size):
+            direction = []
+            for sec, seg in zip(arrays, self.segments):
+                own = (seg == j).astype(float)
+                values = {name: (p * getattr(sec, name) / d[j]) * (own[:, None] if name in ("py", "pz") else own)
+                          for name, p in degree.items()}
+                direction.append(SectionArrays(**values, labels=sec.labels))
+            tangents.append(direction)
+        return tangents
 
     def arm(self, diameters_m=None) -> sa.Arm:
         diameters = self.split_diameters(self.initial_diameters_m if diameters_m is None else diameters_m)

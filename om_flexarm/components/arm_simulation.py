@@ -37,6 +37,7 @@ from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError, simulate_arm
 from ..model.postures import POSTURE_METHODS, posture_response
 from ..model.sensitivity import simulate_with_sensitivities
+from ..model.spatial.sensitivity import simulate_with_sensitivities as spatial_sensitivities
 
 # what the model raises at a design it cannot simulate (programming errors are not caught): the
 # integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory
@@ -65,7 +66,7 @@ class ArmSimulation(om.ExplicitComponent):
                              desc="what a failed simulation does (see the module docstring)")
         self.options.declare("derivatives", values=("fd", "exact"), default="fd",
                              desc="'fd': finite-difference partials; 'exact': exact partials of the computed "
-                                  "histories (planar dynamic cases, rk4 or trapezoidal)")
+                                  "histories (dynamic cases; rk4, or trapezoidal for planar cases)")
         self.options.declare("cache_size", types=int, default=4,
                              desc="responses kept by design, so that repeated designs are not re-simulated")
 
@@ -94,12 +95,13 @@ class ArmSimulation(om.ExplicitComponent):
         opts = self.options
         self._sensitivities = (None, None)
         if opts["derivatives"] == "exact":
-            if case.is_spatial or opts["method"] != "dynamic":
-                raise ValueError(f"{self.msginfo}: derivatives: 'exact' needs a planar case and method 'dynamic', "
-                                 f"got {'a spatial case' if case.is_spatial else 'method ' + repr(opts['method'])}")
-            if case.simulation.integrator not in ("rk4", "trapezoidal") or case.simulation.kernel != "compiled":
-                raise ValueError(f"{case.source}: simulation.integrator: derivatives 'exact' need the compiled rk4 "
-                                 f"or trapezoidal integrator, got {case.simulation.integrator!r}")
+            if opts["method"] != "dynamic":
+                raise ValueError(f"{self.msginfo}: derivatives: 'exact' needs method 'dynamic' (the simulation), "
+                                 f"got {opts['method']!r}")
+            integrators = ("rk4",) if case.is_spatial else ("rk4", "trapezoidal")
+            if case.simulation.integrator not in integrators or case.simulation.kernel != "compiled":
+                raise ValueError(f"{case.source}: simulation.integrator: derivatives 'exact' need the compiled "
+                                 f"{' or '.join(integrators)} integrator, got {case.simulation.integrator!r}")
             self.declare_partials(["theta", "nodal_displacements", "torque"], "D")
         else:
             self.declare_partials(["theta", "nodal_displacements", "torque"], "D",
@@ -174,8 +176,12 @@ class ArmSimulation(om.ExplicitComponent):
             case = self.options["case"]
             d = np.array(diameters_m, dtype=float)
             try:
-                _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
-                                                      case.simulation, response=response)
+                if case.is_spatial:
+                    _, sens = spatial_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
+                                                    case.spatial_options, response=response)
+                else:
+                    _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(),
+                                                          case.section_tangents(d), case.simulation, response=response)
             except MODEL_FAILURES as exc:
                 warnings.warn(f"{self.pathname}: sensitivities failed at D = {d * 1e3} mm ({exc}); partials set "
                               "to zero", RuntimeWarning, stacklevel=2)

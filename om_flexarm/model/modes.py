@@ -70,7 +70,7 @@ def _families(n_free, n_bending, n_axial):
     return ((bending, n_bending, "bending", n_free - 2), (axial, n_axial, "axial", n_free - 3))
 
 
-def mode_derivatives(K, M, dK, dM, modes: Modes):
+def mode_derivatives(K, M, dK, dM, modes: Modes, families=None):
     """Exact derivatives ``(dphi, domega)`` of ``modes`` (from :func:`clamped_free_modes` of ``K``, ``M``, with
     ``M`` the eigenproblem's mass, :func:`eigenproblem_mass`) along a design change ``dK``, ``dM``.
 
@@ -78,16 +78,19 @@ def mode_derivatives(K, M, dK, dM, modes: Modes):
     distinct eigenvalues (those of a clamped-free beam family are): with F = dK - lambda dM,
     dlambda = phi^T F phi, and dphi = v + c phi, where v solves (K - lambda M) v = (dlambda M - F) phi with its
     entry of the largest |phi| held at zero, and c = -phi^T M v - phi^T dM phi / 2.  The sign convention
-    (positive tip displacement) is locally constant, so it does not enter the derivative.
+    (positive tip displacement) is locally constant, so it does not enter the derivative.  ``families``: the
+    ``(free DOF, count)`` of each eigenproblem in the order of the modes (default: the planar bending and axial
+    ones; the spatial model passes its four).
     """
     phi, omega = modes.phi, modes.omega_rad_s
-    n_free = K.shape[0]
-    n_bending = sum(kind == "bending" for kind in modes.kinds)
-    n_axial = len(modes.kinds) - n_bending
+    if families is None:
+        n_bending = sum(kind == "bending" for kind in modes.kinds)
+        families = [(dofs, count) for dofs, count, _, _ in
+                    _families(K.shape[0], n_bending, len(modes.kinds) - n_bending)]
     dphi = np.zeros_like(phi)
     domega = np.zeros_like(omega)
     col = 0
-    for dofs, count, _, _ in _families(n_free, n_bending, n_axial):
+    for dofs, count in families:
         if count == 0:
             continue
         ix = np.ix_(dofs, dofs)

@@ -123,7 +123,7 @@ class LinkMesh:
 
 def scatter(element_matrices: np.ndarray, dofs: np.ndarray, n_free: int) -> np.ndarray:
     """Assemble (n_el, 12, 12) element matrices into the free-DOF matrix, dropping the clamped root DOF."""
-    full = np.zeros((n_free + 6, n_free + 6))
+    full = np.zeros((n_free + 6, n_free + 6), dtype=element_matrices.dtype)
     d = dofs + 6
     np.add.at(full, (d[:, :, None], d[:, None, :]), element_matrices)
     return full[6:, 6:]

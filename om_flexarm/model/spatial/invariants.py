@@ -93,17 +93,18 @@ class LinkInvariants:
 def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, tip_x_m, x):
     """Axial force per unit squared normal rate (N s^2): P(x) = int_x^L rho A s ds + m_tip x_tip."""
     nodes = mesh.node_x
-    mu = np.asarray(mass_per_length, dtype=float)
+    mu = np.asarray(mass_per_length)
     seg = mu * 0.5 * (nodes[1:] ** 2 - nodes[:-1] ** 2)
     beyond = np.concatenate([np.cumsum(seg[::-1])[::-1][1:], [0.0]])
     e = np.minimum((x // mesh.element_length).astype(int), mesh.n_elements - 1)
     return mu[e] * 0.5 * (nodes[e + 1] ** 2 - x**2) + beyond[e] + tip_mass_kg * tip_x_m
 
 
-def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray):
+def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray, sec=None):
     """Matrices mapping the modal coordinates to stresses at both nodes of every element (own shape functions):
-    ``sigma = E (u' - y v'' - z w'')`` at every ring point (y, z) and ``tau = G r_t rx'``."""
-    sec = link.section_arrays
+    ``sigma = E (u' - y v'' - z w'')`` at every ring point (y, z) and ``tau = G r_t rx'``; ``sec``: the link's
+    section arrays (default ``link.section_arrays``)."""
+    sec = link.section_arrays if sec is None else sec
     n_el, l = mesh.n_elements, mesh.element_length
     _, _, dS, ddS, dT = fem.shape_functions(np.array([0.0, 1.0]), np.full(n_el, l))
     E, G = link.youngs_modulus_Pa, link.shear_modulus_Pa
@@ -113,10 +114,10 @@ def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray):
     trows = G * sec.r_t[:, None, None] * dT                                  # (n_el, 2, 12)
     n_ring = sec.py.shape[1]
     cols = mesh.element_dofs() + 6
-    full = np.zeros((n_el, 2, n_ring, mesh.n_free + 6))
+    full = np.zeros((n_el, 2, n_ring, mesh.n_free + 6), dtype=np.result_type(rows, phi))
     full[np.arange(n_el)[:, None, None, None], np.arange(2)[None, :, None, None],
          np.arange(n_ring)[None, None, :, None], cols[:, None, None, :]] = rows
-    tfull = np.zeros((n_el, 2, mesh.n_free + 6))
+    tfull = np.zeros((n_el, 2, mesh.n_free + 6), dtype=np.result_type(trows, phi))
     tfull[np.arange(n_el)[:, None, None], np.arange(2)[None, :, None], cols[:, None, :]] = trows
     return (full.reshape(-1, mesh.n_free + 6)[:, 6:] @ phi, tfull.reshape(-1, mesh.n_free + 6)[:, 6:] @ phi,
             n_ring)
@@ -133,13 +134,24 @@ def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool
     """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points."""
     mesh = fem.LinkMesh(link.length_m, link.n_elements)
     sec = link.section_arrays
-    rho = link.density_kg_m3
-    K, M = fem.link_matrices(mesh, link.youngs_modulus_Pa, link.shear_modulus_Pa, rho, sec)
+    K, M = fem.link_matrices(mesh, link.youngs_modulus_Pa, link.shear_modulus_Pa, link.density_kg_m3, sec)
     tip = link.tip
     modes = clamped_free_modes(K, M, link.mode_counts, tip.mass_kg, tip.inertia_kg_m2, tip.offset_m,
                                link.modes_include_attached)
+    q = fem.link_quadrature(mesh, link.density_kg_m3, sec)
+    return contracted_invariants(link, link_number, mesh, sec, K, q, modes, geometric_stiffening,
+                                 rayleigh_alpha_1_s, rayleigh_beta_s)
+
+
+def contracted_invariants(link: Link, link_number: int, mesh: fem.LinkMesh, sec, K, q: fem.Quadrature, modes,
+                          geometric_stiffening: bool = False, rayleigh_alpha_1_s: float = 0.0,
+                          rayleigh_beta_s: float = 0.0) -> LinkInvariants:
+    """The invariants of one link from its section arrays ``sec``, free-DOF stiffness ``K``, quadrature ``q``
+    and ``modes``: polynomials in them with no real-only operation, so that complex inputs (a complex step of
+    the design, :mod:`om_flexarm.model.spatial.sensitivity`) carry exact derivatives in their imaginary parts."""
+    tip = link.tip
+    rho = link.density_kg_m3
     phi = modes.phi
-    q = fem.link_quadrature(mesh, rho, sec)
     N = q.S @ phi                                                   # (n_p, 3, m)
     tw = q.T @ phi                                                  # (n_p, m)
     NN = np.einsum("p,pai,pbj->aibj", q.w, N, N)
@@ -156,11 +168,12 @@ def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool
     # Rayleigh: alpha times the modal mass of the beam (translation and polar inertia, so that torsion modes
     # are damped too) and the tip mass point, as the planar model (which has no polar term), plus beta K
     D = rayleigh_alpha_1_s * (MNN + TT + tip.mass_kg * N_tip.T @ N_tip) + rayleigh_beta_s * Kmod
-    sigma, tau, n_ring = stress_recovery(link, mesh, phi)
+    sigma, tau, n_ring = stress_recovery(link, mesh, phi, sec)
+    scalar = float if not np.iscomplexobj(q.w) else complex
     return LinkInvariants(
-        length_m=float(link.length_m), modes=modes, m=float(q.w.sum()), sx=float(q.w @ q.x),
-        I0=float(q.w @ q.x**2), SN=np.einsum("p,pam->am", q.w, N), XN=np.einsum("p,p,pam->am", q.w, q.x, N),
-        NN=NN, MNN=MNN, Ipt=float(q.wp.sum()), tI=q.wp @ tw, TT=TT,
+        length_m=float(link.length_m), modes=modes, m=scalar(q.w.sum()), sx=scalar(q.w @ q.x),
+        I0=scalar(q.w @ q.x**2), SN=np.einsum("p,pam->am", q.w, N), XN=np.einsum("p,p,pam->am", q.w, q.x, N),
+        NN=NN, MNN=MNN, Ipt=scalar(q.wp.sum()), tI=q.wp @ tw, TT=TT,
         N_tip=N_tip, C_tip=C_tip, tip_mass=float(tip.mass_kg), tip_offset=np.array(tip.offset_m),
         Mb=rigid_body_mass(tip.mass_kg, tip.inertia_kg_m2, tip.offset_m), K=Kmod, KG=KG, D=D,
         sigma=sigma, tau=tau, n_ring=n_ring, stress_points=stress_points_of(link_number, link))

@@ -63,9 +63,12 @@ class Packed:
 def pack(dyn) -> Packed:
     N = dyn.n_links
     mm = max([1] + [inv.n_modes for inv in dyn.links])
+    # complex invariants carry a complex step (om_flexarm.model.spatial.sensitivity): the arrays are then complex
+    dt = np.result_type(*(np.asarray(getattr(inv, name)) for inv in dyn.links
+                          for name in ("m", "SN", "NN", "K", "D", "KG", "Mb", "N_tip", "C_tip")), np.float64)
 
     def z(*shape):
-        return np.zeros((N,) + shape)
+        return np.zeros((N,) + shape, dtype=dt)
 
     P = dict(ints=np.zeros((N, 4), dtype=np.int64), scal=z(8), vec3=z(6, 3), rots=z(3, 3), tiprot=z(3),
              SN=z(3, mm), XN=z(3, mm), NN=z(3, mm, 3, mm), NNe=z(3, mm, mm), Mee=z(mm, mm), tI=z(mm),
@@ -77,7 +80,7 @@ def pack(dyn) -> Packed:
         P["scal"][k, :6] = (inv.length_m, inv.m, inv.sx, inv.I0, inv.Ipt, inv.tip_mass)
         P["vec3"][k, 0], P["vec3"][k, 1], P["vec3"][k, 2] = inv.tip_offset, jt.axis, jt.offset_m
         P["rots"][k] = jt.offset_rotation
-        P["tiprot"][k] = [float(inv.C_tip[i].any()) for i in range(3)]
+        P["tiprot"][k] = [float(np.asarray(inv.C_tip[i]).real.any()) for i in range(3)]
         P["SN"][k, :, :m], P["XN"][k, :, :m] = inv.SN, inv.XN
         P["NN"][k, :, :m, :, :m] = inv.NN
         P["NNe"][k, :, :m, :m] = dyn._NNe[k]
@@ -87,8 +90,8 @@ def pack(dyn) -> Packed:
         P["Mb"][k] = inv.Mb
         P["K"][k, :m, :m], P["D"][k, :m, :m], P["KG"][k, :m, :m] = inv.K, inv.D, inv.KG
     P = {key: np.ascontiguousarray(v) for key, v in P.items()}
-    return Packed(**P, base=np.ascontiguousarray(dyn.arm.base_rotation, dtype=float),
-                  gravity=np.ascontiguousarray(dyn.gravity, dtype=float), stiffening=int(dyn.arm.geometric_stiffening))
+    return Packed(**P, base=np.ascontiguousarray(dyn.arm.base_rotation, dtype=dt),
+                  gravity=np.ascontiguousarray(dyn.gravity, dtype=dt), stiffening=int(dyn.arm.geometric_stiffening))
 
 
 @njit(cache=True)
@@ -532,7 +535,7 @@ def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, N
     for i in range(nm):
         out[i] = x[nm + i]
         out[nm + i] = qdd[i]
-    tau = np.zeros(N)
+    tau = np.zeros(N, dtype=f.dtype)
     for i in range(N):
         s = -f[i]
         for j in range(N):
@@ -564,18 +567,19 @@ def torque_rates(x, tau, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, t
 def rk4(prescribed, x0, h, sub, n_out, TH, THD, THDD, TAU, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI,
         Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, n):
     """Fixed-step rk4; the drive (TH, THD, THDD or TAU) is sampled at every half step (index 2 * step)."""
-    out = np.empty((n_out, x0.size))
+    dt = SN.dtype      # float64, or complex128 for a complex step (spatial.sensitivity); x0 the same
+    out = np.empty((n_out, x0.size), dtype=dt)
     x = x0.copy()
     out[0] = x
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+    M = np.zeros((n, n), dtype=dt)
+    f = np.zeros(n, dtype=dt)
+    ws = np.zeros(workspace_size(n, SN.shape[2]), dtype=dt)
     m = x.size
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    xs = np.empty(m)
+    k1 = np.empty(m, dtype=dt)
+    k2 = np.empty(m, dtype=dt)
+    k3 = np.empty(m, dtype=dt)
+    k4 = np.empty(m, dtype=dt)
+    xs = np.empty(m, dtype=dt)
     step = 0
     for i in range(1, n_out):
         for _ in range(sub):
@@ -608,11 +612,12 @@ def rigid_torque_series(TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, N
                         D, KG, base, gravity, stiffening, n, nm):
     """Inverse dynamics of the rigid arm (eta = 0) at every sample: M_rr theta_ddot - f_r."""
     N = ints.shape[0]
-    out = np.zeros((TH.shape[0], N))
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    zero = np.zeros(nm)
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+    dt = SN.dtype
+    out = np.zeros((TH.shape[0], N), dtype=dt)
+    M = np.zeros((n, n), dtype=dt)
+    f = np.zeros(n, dtype=dt)
+    zero = np.zeros(nm, dtype=dt)
+    ws = np.zeros(workspace_size(n, SN.shape[2]), dtype=dt)
     for s in range(TH.shape[0]):
         eom(TH[s], zero, THD[s], zero, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K,
             D, KG, base, gravity, stiffening, M, f, ws)
@@ -628,11 +633,12 @@ def rigid_torque_series(TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, N
 def prescribed_torque_series(states, TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip,
                              Ctip, Mb, K, D, KG, base, gravity, stiffening, n):
     N = ints.shape[0]
-    out = np.zeros((states.shape[0], N))
-    M = np.zeros((n, n))
-    f = np.zeros(n)
-    rate = np.zeros(states.shape[1])
-    ws = np.zeros(workspace_size(n, SN.shape[2]))
+    dt = SN.dtype
+    out = np.zeros((states.shape[0], N), dtype=dt)
+    M = np.zeros((n, n), dtype=dt)
+    f = np.zeros(n, dtype=dt)
+    rate = np.zeros(states.shape[1], dtype=dt)
+    ws = np.zeros(workspace_size(n, SN.shape[2]), dtype=dt)
     for s in range(states.shape[0]):
         out[s] = prescribed_rates(states[s], TH[s], THD[s], THDD[s], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe,
                                   Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, ws, rate)

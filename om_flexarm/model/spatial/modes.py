@@ -52,9 +52,7 @@ def clamped_free_modes(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np
         raise ValueError(f"modes: unknown families {sorted(unknown)}, expected some of {FAMILIES}")
     n_free = K.shape[0]
     n_el = n_free // 6
-    M = np.array(M, dtype=float)
-    if include_attached:
-        M[-6:, -6:] += rigid_body_mass(tip_mass_kg, tip_inertia_kg_m2, tip_offset_m)
+    M = eigenproblem_mass(M, tip_mass_kg, tip_inertia_kg_m2, tip_offset_m, include_attached)
     shapes, omegas, kinds = [], [], []
     for fam in FAMILIES:
         count = int(counts.get(fam, 0))
@@ -64,7 +62,7 @@ def clamped_free_modes(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np
             raise ValueError(f"modes: {n_el} elements have {available} {fam} modes, asked for {count}")
         if count == 0:
             continue
-        dofs = np.sort(np.concatenate([np.arange(d, n_free, 6) for d in per_node]))
+        dofs = family_dofs(fam, n_free)
         lam, vec = eigh(K[np.ix_(dofs, dofs)], M[np.ix_(dofs, dofs)], subset_by_index=[0, count - 1])
         full = np.zeros((n_free, count))
         full[dofs] = vec
@@ -76,3 +74,23 @@ def clamped_free_modes(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np
     if not shapes:
         return Modes(np.zeros((n_free, 0)), np.zeros(0), ())
     return Modes(np.hstack(shapes), np.concatenate(omegas), tuple(kinds))
+
+
+def family_dofs(family: str, n_free: int) -> np.ndarray:
+    """The free DOF of one family's eigenproblem."""
+    return np.sort(np.concatenate([np.arange(d, n_free, 6) for d in FAMILY_DOFS[family]]))
+
+
+def eigenproblem_mass(M, tip_mass_kg=0.0, tip_inertia_kg_m2=np.zeros((3, 3)), tip_offset_m=np.zeros(3),
+                      include_attached=False):
+    """The mass matrix of the modal eigenproblem: the beam's, plus the tip body if ``include_attached``."""
+    M = np.array(M, dtype=float)
+    if include_attached:
+        M[-6:, -6:] += rigid_body_mass(tip_mass_kg, tip_inertia_kg_m2, tip_offset_m)
+    return M
+
+
+def families_of(modes: Modes, n_free: int) -> list:
+    """``(free DOF, count)`` of each family present in ``modes``, in their order (for
+    :func:`om_flexarm.model.modes.mode_derivatives`)."""
+    return [(family_dofs(fam, n_free), modes.kinds.count(fam)) for fam in FAMILIES if fam in modes.kinds]

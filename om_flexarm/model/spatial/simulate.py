@@ -213,9 +213,13 @@ def _rate_functions(dyn: SpatialDynamics, compiled: bool):
     return prescribed, torque, prescribed_torques, rigid_torques
 
 
-def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques):
-    """rk4 inside the compiled kernel, the drive sampled at every half step (as the planar kernel)."""
+def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques,
+                       stepped=None):
+    """rk4 inside the compiled kernel, the drive sampled at every half step (as the planar kernel).
+    ``stepped``: the model whose invariants are integrated, if not ``dyn`` (a complex-step copy, with complex
+    ``eta0``: :mod:`om_flexarm.model.spatial.sensitivity`); ``dyn`` sets the steps."""
     sub = fixed_substeps(t_grid, options, dyn, motion)
+    dyn = dyn if stepped is None else stepped
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     h = (t_grid[-1] - t_grid[0]) / total
@@ -227,7 +231,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
     grid = slice(None, None, 2 * sub)
     with np.errstate(all="ignore"):
         if options.driving == "prescribed":
-            x0 = np.concatenate([eta0, etad0])
+            x0 = np.concatenate([eta0, etad0]).astype(packed[5].dtype)
             states = _kernel.rk4(True, x0, h, sub, n_out, TH, THD, THDD, np.zeros((1, nr)), *packed, n)
             theta, theta_dot = TH[grid], THD[grid]
             tau = _kernel.prescribed_torque_series(states, TH[grid], THD[grid], THDD[grid], *packed, n)
@@ -238,7 +242,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
             else:
                 TAU = np.ascontiguousarray(np.broadcast_to(np.asarray(torques(t_half), dtype=float),
                                                            (len(t_half), nr)))
-            x0 = np.concatenate([theta0, eta0, theta_dot0, etad0])
+            x0 = np.concatenate([theta0, eta0, theta_dot0, etad0]).astype(packed[5].dtype)
             states = _kernel.rk4(False, x0, h, sub, n_out, TH, THD, THDD, TAU, *packed, n)
             tau = TAU[grid]
             theta, eta = states[:, :nr], states[:, nr:nr + nm]
