@@ -148,10 +148,3 @@ def test_cli_simulate_spatial_case(tmp_path):
     import json
     summary = json.loads(out)
     assert summary["case"] == "scara_pick" and summary["max_deviation_m"] > 0 and summary["max_abs_stress_Pa"] > 0
-
-
-def test_arm_figures_refuse_a_spatial_case_in_one_line(tmp_path):
-    from om_flexarm.figures.arm_figures import arm_figures
-    with pytest.raises(CaseError, match=r"scara_pick.toml: the arm figures .* are planar") as err:
-        arm_figures(load_case(CASES / "scara_pick.toml", FAST), out_dir=tmp_path)
-    assert "\n" not in str(err.value)

@@ -1,4 +1,5 @@
-"""Figures: everything matplotlib (Figs 2-4 of recorded runs, filmstrip, animation, constraint-margin map).
+"""Figures: everything matplotlib (Figs 2-4 of recorded runs, filmstrip, animation, constraint-margin map; for
+a spatial arm the 3-D filmstrip and animation and the margin map over the section's ring points).
 
 Recordings are read by one reader, :mod:`om_flexarm.figures.recordings`.  No matplotlib backend is selected:
 figures carry their own Agg canvas (:mod:`om_flexarm.figures.style`).

@@ -2,7 +2,9 @@
 
 :func:`arm_figures` writes ``{prefix}filmstrip.png`` (:mod:`om_flexarm.figures.filmstrip`),
 ``{prefix}margin_map.png`` (:mod:`om_flexarm.figures.margin_map`) and, with ``gif=True``,
-``{prefix}animation.gif`` for a case and a design; :func:`arm_figures_of_recording` does it for the final
+``{prefix}animation.gif`` for a case and a design; for a spatial case the 3-D filmstrip and animation
+(:mod:`om_flexarm.figures.filmstrip3d`) and the margin map over the ring points
+(:mod:`om_flexarm.figures.ring_margin_map`) under the same names; :func:`arm_figures_of_recording` does it for the final
 design of a recording file (re-simulated: the recorder keeps stresses and deviation, not the modal
 coordinates), or for its last recorded design when the run was interrupted.  These are what
 ``om-flexarm plot`` (per recording file) and ``om-flexarm animate`` (per case) write.
@@ -11,22 +13,30 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..case import CaseError
 from ..model.dynamics import ArmDynamics
 from ..model.integration import simulate_arm
+from ..model.spatial.dynamics import SpatialDynamics
 from .filmstrip import animation_gif, filmstrip
+from .filmstrip3d import animation_gif_3d, filmstrip_3d
 from .margin_map import margin_map_of_response
 from .recordings import recorded_design
+from .ring_margin_map import ring_margin_map_of_response
 
 
 def arm_figures(case, diameters_m=None, out_dir=".", prefix: str = "", gif: bool = False,
                 scale: float | None = None, title: str = "", response=None) -> list[Path]:
     """Filmstrip, margin map (and GIF) of ``case`` at ``diameters_m`` (m; the initial design if None)."""
-    if case.is_spatial:
-        raise CaseError(f"{case.source}: the arm figures (filmstrip, margin map, animation) are planar; not yet "
-                        "for a spatial case (docs/spatial.md)")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if case.is_spatial:
+        dyn = SpatialDynamics(case.arm(diameters_m))
+        response = response if response is not None else case.simulate(diameters_m)
+        files = [filmstrip_3d(dyn, response, out_dir / f"{prefix}filmstrip.png", scale=scale, title=title),
+                 ring_margin_map_of_response(case, response, out_dir / f"{prefix}margin_map.png", title=title)]
+        if gif:
+            files.append(animation_gif_3d(dyn, response, out_dir / f"{prefix}animation.gif", scale=scale,
+                                          title=title))
+        return files
     dyn = ArmDynamics(case.arm(diameters_m))
     response = response if response is not None else simulate_arm(
         case.arm(diameters_m), case.make_trajectory(), case.simulation)

@@ -3,7 +3,8 @@
 * :func:`design_history` (Fig. 2): weight and diameters over the SLSQP iterations of each run (the
   line-search trials omitted);
 * :func:`stress_histories` (Fig. 3): the stress at one stress point over time, each optimum (the Table 1
-  report passes the paper's point, the top of the middle of link 2; by default the most stressed point);
+  report passes the paper's point, the top of the middle of link 2; by default the most stressed point;
+  for a spatial case the von Mises equivalent stress at a ring point);
 * :func:`deviation_histories` (Fig. 4): end-effector deviation over time, each optimum.
 """
 from __future__ import annotations
@@ -82,9 +83,11 @@ def _time_plot(runs, out_path, title, ylabel, values, reference=None):
     return save(fig, out_path, tight=False)
 
 
-def stress_histories(runs, out_path, labels, point: str):
+def stress_histories(runs, out_path, labels, point: str, quantity: str = "stress"):
+    """Fig. 3; ``quantity`` names what the recorded stress is ('von Mises stress' for a spatial case)."""
     j = list(labels).index(point)
-    return _time_plot(runs, out_path, f"Stress at {point}", "stress (MPa)", lambda run: run["stress_Pa"][:, j] / 1e6)
+    return _time_plot(runs, out_path, f"{quantity[0].upper()}{quantity[1:]} at {point}", f"{quantity} (MPa)",
+                      lambda run: run["stress_Pa"][:, j] / 1e6)
 
 
 def deviation_histories(runs, out_path, max_deviation_m=None):
@@ -114,5 +117,6 @@ def plot_runs(paths, out_dir, case=None, labels=None, prefix="", stress_point: s
     runs = [read_run(p, lab) for p, lab in zip(paths, labels)]
     point = stress_point or most_stressed_point(runs, case.stress_labels)
     return [design_history(runs, out_dir / f"{prefix}fig2_design_history.png", case.design_labels),
-            stress_histories(runs, out_dir / f"{prefix}fig3_stress_{point}.png", case.stress_labels, point),
+            stress_histories(runs, out_dir / f"{prefix}fig3_stress_{point}.png", case.stress_labels, point,
+                             "von Mises stress" if case.is_spatial else "stress"),
             deviation_histories(runs, out_dir / f"{prefix}fig4_deviation.png", case.constraints.max_deviation_m)]
