@@ -59,11 +59,19 @@ constraint has a kink, and SLSQP stops at it (about 60 iterations, 17.24 N, 2 % 
   om-flexarm table1 --json --quiet --doc table1_out/table1.md   # one JSON object only; report in table1_out/""",
     "plot": """examples:
   om-flexarm plot ks30.sql mcc.sql --out-dir figures        # Figs 2-4, and per file its filmstrip and margin map
-  om-flexarm plot mcc.sql --gif --scale 100                 # also mcc_animation.gif, deformation x100""",
+  om-flexarm plot mcc.sql --gif --scale 100                 # also mcc_animation.gif, deformation x100
+
+A recording of a spatial case gets the 3-D filmstrip (and GIF) and the margin map over the ring points
+(see animate --help); its Fig. 3 is the von Mises stress at the most stressed ring point.""",
     "animate": f"""examples:
   om-flexarm animate cases/two_link_deploy.toml                                  # the initial 50 mm design
   om-flexarm animate cases/two_link_deploy.toml --diameters-mm {OPTIMUM_MM} --gif --out-dir optimum
-                                                           # the optimum of this case (optimize's default)""",
+                                                           # the optimum of this case (optimize's default)
+  om-flexarm animate cases/scara_pick.toml --out-dir scara     # a spatial arm: 3-D filmstrip, ring margin map
+
+For a spatial case (docs/spatial.md) the filmstrip and the GIF are 3-D (with views from above, the front
+and the side) and the margin map shows the von Mises margin per node, worst over the section's ring
+points, and around the ring of the most critical nodes.""",
     "case-reference": """examples:
   om-flexarm case-reference > docs/case-reference.md""",
 }
@@ -237,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep the runs' .sql files in this folder (default: a temporary folder)")
 
     p = sub.add_parser("plot", help="Figs 2-4 (design history, stress, deviation), filmstrips and margin maps "
-                       "from recorded runs",
+                       "from recorded runs (3-D and over the section's ring points for a spatial case)",
                        epilog=EXAMPLES["plot"], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", help="recording files (.sql) written by optimize --record or table1")
     p.add_argument("--out-dir", default=".", help="folder for the PNG files (default: current)")
@@ -245,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_arm_figure_arguments(p)
 
     p = sub.add_parser("animate", help="filmstrip (and GIF) of the arm with magnified deformation, and the "
-                       "constraint-margin map, for one design of a case",
+                       "constraint-margin map, for one design of a case (planar or spatial)",
                        epilog=EXAMPLES["animate"], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", help="case file (TOML)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
