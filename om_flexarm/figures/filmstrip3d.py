@@ -65,7 +65,7 @@ class _Scene:
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         g = np.asarray(dyn.gravity, dtype=float)
         self.g_unit = g / np.linalg.norm(g) if np.any(g) else None
-        if self.g_unit is not None:        # the gravity arrow in the upper corner away from the base
+        if self.g_unit is not None:        # the gravity arrow, 0.2 reach long, in the corner of largest x, y, z
             length = 0.2 * self.reach
             start = hi - np.maximum(self.g_unit, 0.0) * length
             self.g_start, self.g_vec = start, self.g_unit * length
@@ -84,7 +84,6 @@ class _Scene:
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_tick_params(labelsize=6, pad=0)
             axis.set_pane_color((1.0, 1.0, 1.0, 0.0))          # no shaded panes: the grid is enough
-            axis._axinfo["grid"].update(color="0.85", linewidth=0.6)
         ax.set_xlabel("x (m)", fontsize=7, labelpad=-6)
         ax.set_ylabel("y (m)", fontsize=7, labelpad=-6)
         ax.set_zlabel("z (m)", fontsize=7, labelpad=-6)
@@ -149,6 +148,14 @@ def _path_lines(ax, scene, dims=None):
 VIEW_ANGLES = (25.0, -60.0)     # elevation and azimuth (deg) of the 3-D views: matplotlib's default corner
 
 
+def _axes_3d(fig, spec):
+    """An orthographic 3-D axes at ``spec`` seen from VIEW_ANGLES, its grid light (rc at creation: public API)."""
+    with matplotlib.rc_context({"grid.color": "0.85", "grid.linewidth": 0.6}):
+        ax = fig.add_subplot(spec, projection="3d", proj_type="ortho")
+    ax.view_init(*VIEW_ANGLES)
+    return ax
+
+
 def legend_text(scale: float) -> str:
     return (f"deformation magnified x{scale:g}; grey dashed: rigid arm; red: rigid end-effector path, thin blue: "
             "its path with the magnified deformation;\nbase frame: x red, y green, z blue; g: gravity")
@@ -165,10 +172,8 @@ def filmstrip_3d_figure(dyn: SpatialDynamics, response, scale: float | None = No
     fig = new_figure((11.0, 3.3 * rows + 3.6), layout="constrained")
     outer = fig.add_gridspec(rows + 1, cols, height_ratios=[3.3] * rows + [3.4])
     worst = int(np.argmax(response.deviation_m))
-    elev, azim = VIEW_ANGLES
     for p, n in enumerate(idx):
-        ax = fig.add_subplot(outer[p // cols, p % cols], projection="3d", proj_type="ortho")
-        ax.view_init(elev=elev, azim=azim)
+        ax = _axes_3d(fig, outer[p // cols, p % cols])
         scene.limits_3d(ax)
         _path_lines(ax, scene)
         scene.frame_and_gravity_3d(ax)
@@ -214,8 +219,7 @@ def animation_gif_3d(dyn: SpatialDynamics, response, out_path, scale: float | No
                                                                   [int(np.argmax(response.deviation_m))]])))
     fig = new_figure((10.0, 6.4), layout="constrained")
     grid = fig.add_gridspec(2, 2)
-    ax3 = fig.add_subplot(grid[0, 0], projection="3d", proj_type="ortho")
-    ax3.view_init(*VIEW_ANGLES)
+    ax3 = _axes_3d(fig, grid[0, 0])
     scene.limits_3d(ax3)
     _path_lines(ax3, scene)
     scene.frame_and_gravity_3d(ax3)
