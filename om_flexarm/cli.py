@@ -178,11 +178,17 @@ def _check_writable_file(option: str, path) -> None:
 
 
 def _note_outside_bounds(case, diameters) -> None:
-    lo, hi = case.design.lower_m, case.design.upper_m
-    outside = [f"{label} = {d * 1e3:g} mm" for label, d in zip(case.design_labels, diameters) if not lo <= d <= hi]
+    lo, hi = case.design_bounds_m
+    if np.ndim(lo) == 0:
+        outside = [f"{label} = {d * 1e3:g} mm" for label, d in zip(case.design_labels, diameters) if not lo <= d <= hi]
+        if outside:
+            print(f"om-flexarm: note: {', '.join(outside)} outside the design bounds [{lo * 1e3:g}, {hi * 1e3:g}] mm",
+                  file=sys.stderr)
+        return
+    outside = [f"{label} = {d * 1e3:g} mm (bounds [{l * 1e3:g}, {h * 1e3:g}] mm)"
+               for label, d, l, h in zip(case.design_labels, diameters, lo, hi) if not l <= d <= h]
     if outside:
-        print(f"om-flexarm: note: {', '.join(outside)} outside the design bounds [{lo * 1e3:g}, {hi * 1e3:g}] mm",
-              file=sys.stderr)
+        print(f"om-flexarm: note: {', '.join(outside)} outside the design bounds", file=sys.stderr)
 
 
 def _add_case_arguments(p):

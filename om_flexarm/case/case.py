@@ -18,7 +18,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..model.arm import Arm, Link
-from ..model.integration import SimulationOptions, simulate_arm
+from ..model.budget import checked_dynamics
+from ..model.integration import SimulationOptions, fixed_substeps, simulate_arm
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
@@ -146,6 +147,11 @@ class Case:
         """The simulated response of the case's (first) task for the given diameters (m; initial if None)."""
         return simulate_arm(self.arm(diameters_m), self.make_trajectory(), self.simulation)
 
+    def check_budget(self) -> None:
+        """Refuse (:class:`om_flexarm.BudgetError`) a case whose simulation at the initial design would exceed
+        the work or memory budget (:mod:`om_flexarm.model.budget`), before anything is integrated."""
+        checked_dynamics(self.arm(), self.make_trajectory(), self.simulation, None, fixed_substeps)
+
     def weight_N(self, diameters_m=None) -> float:
         """Structural weight of the arm at the given diameters (m), N."""
         return self.arm(diameters_m).weight_N
@@ -157,6 +163,16 @@ class Case:
     @property
     def initial_diameters_m(self) -> np.ndarray:
         return np.concatenate([link.outer_diameters_m for link in self.links])
+
+    @property
+    def wall_free(self) -> bool:
+        """Wall thicknesses among the design variables (a spatial case with ``[design] wall = "free"``)."""
+        return False
+
+    @property
+    def design_bounds_m(self):
+        """(lower, upper) bounds of the design vector, m: numbers for every variable, or arrays per variable."""
+        return self.design.lower_m, self.design.upper_m
 
     @property
     def design_labels(self) -> tuple[str, ...]:

@@ -23,7 +23,7 @@ REQUIRED = object()
 @dataclass(frozen=True)
 class Key:
     name: str
-    type: str            # "float", "int", "bool", "str", "floats"
+    type: str            # "float", "int", "bool", "str", "floats", "matrix", "strs"
     unit: str
     default: Any
     desc: str
@@ -36,7 +36,8 @@ class Key:
 
     def expectation(self) -> str:
         parts = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
-                 "floats": "a list of numbers", "matrix": "a list of lists of numbers, all of one length"}[self.type]
+                 "floats": "a list of numbers", "matrix": "a list of lists of numbers, all of one length",
+                 "strs": "a list of strings"}[self.type]
         if self.length:
             parts = f"a list of {self.length} numbers"
         if self.choices:
@@ -152,14 +153,33 @@ SCHEMA["spatial links"] = tuple(k for k in SCHEMA["links"] if k.name in _SHARED_
         hi=0.5, lo_open=True, hi_open=True),
     Key("section", "str", "", "tube", "cross-section: 'tube' (hollow circle, outer diameter D, wall "
         "wall_ratio D) or 'rectangular' (hollow rectangle, outer height D along the link's y, width "
-        "aspect_ratio D along z, wall wall_ratio D; Bredt torsion)", choices=("tube", "rectangular")),
-    Key("outer_diameters_m", "floats", "m", REQUIRED, "initial outer dimension D of each segment (tube: "
-        "diameter; rectangular: height), the design variables", lo=0, lo_open=True, hi=10.0),
-    Key("wall_ratio", "float", "", 0.1, "wall thickness over D (rectangular: below half the smaller side)",
+        "aspect_ratio D along z, wall wall_ratio D; Bredt torsion), both designed; or 'given' (fixed, not "
+        "designed: the properties area_m2, Iy_m4, Iz_m4, J_m4, torsion_shear_radius_m and stress_points_m "
+        "below)", choices=("tube", "rectangular", "given")),
+    Key("outer_diameters_m", "floats", "m", [], "initial outer dimension D of each segment (tube: "
+        "diameter; rectangular: height), the design variables; required for 'tube' and 'rectangular', none "
+        "for 'given'", lo=0, lo_open=True, hi=10.0),
+    Key("wall_ratio", "float", "", 0.1, "wall thickness over D (rectangular: below half the smaller side); "
+        "with [design] wall = 'free', the initial wall thickness over the initial D",
         lo=0, hi=0.5, lo_open=True),
     Key("aspect_ratio", "float", "", 1.0, "rectangular: outer width over outer height", lo=0.05, hi=20.0),
     Key("n_ring", "int", "", 8, "tube: stress points on the outer circle ('top' = +y, 'bottom', 'a045', ...; "
         "even, >= 8); a rectangle has 8 (mid-sides and corners)", lo=8, hi=360),
+    Key("area_m2", "float", "m^2", 0.0, "given: cross-section area A (mass per length rho A); required with "
+        "section = 'given'", lo=0, lo_open=True, hi=1.0),
+    Key("Iy_m4", "float", "m^4", 0.0, "given: second moment I_y = int z^2 dA (bending out of the link's x-y "
+        "plane, deflection w along z); required with section = 'given'", lo=0, lo_open=True, hi=1.0),
+    Key("Iz_m4", "float", "m^4", 0.0, "given: second moment I_z = int y^2 dA (bending in the link's x-y plane, "
+        "the planar model's I); required with section = 'given'", lo=0, lo_open=True, hi=1.0),
+    Key("J_m4", "float", "m^4", 0.0, "given: torsion constant J (stiffness G J; at most I_y + I_z, equal for a "
+        "circular section); required with section = 'given'", lo=0, lo_open=True, hi=1.0),
+    Key("torsion_shear_radius_m", "float", "m", 0.0, "given: r_t, the largest torsional shear stress being "
+        "T r_t / J (a circular section: its outer radius; a thin closed section: J / (2 A_m t)); required with "
+        "section = 'given'", lo=0, lo_open=True, hi=10.0),
+    Key("stress_points_m", "matrix", "m", [], "given: the stress points [y, z] of the section (link axes, from "
+        "the centroid), at least one; the von Mises stress is constrained at each", lo=-10.0, hi=10.0),
+    Key("stress_point_labels", "strs", "", [], "given: a distinct label for each stress point (default 'p1', "
+        "'p2', ...), used in the stress labels L{k}E{e}N{n}-{label}"),
     Key("joint_axis", "floats", "", [0.0, 0.0, 1.0], "axis of the link's revolute joint, in the joint's offset "
         "frame (non-zero; normalised)", **_VECTOR),
     Key("joint_offset_m", "floats", "m", [0.0, 0.0, 0.0], "position of the joint in the frame at the previous "
@@ -191,6 +211,19 @@ SCHEMA["spatial model"] = tuple(k for k in SCHEMA["model"] if k.name == "kind") 
     Key("end_effector_offset_m", "floats", "m", [0.0, 0.0, 0.0], "end effector (the deviation's point) in the "
         "last link's tip frame", **_VECTOR),
 ) + tuple(k for k in SCHEMA["model"] if k.name != "kind" and k.name != "gravity_m_s2")
+
+SCHEMA["spatial design"] = SCHEMA["design"] + (
+    Key("wall", "str", "", "ratio", "'ratio': every designed segment's wall is wall_ratio D (the paper; one "
+        "design variable D per segment); 'free': its wall thickness t is a second design variable (labels t11, "
+        "t12, ... after every D; the initial t is wall_ratio D), within wall_lower_m, wall_upper_m and "
+        "max_wall_ratio", choices=("ratio", "free")),
+    Key("wall_lower_m", "float", "m", 0.0005, "free walls: lower bound of every wall thickness (the thinnest "
+        "wall made)", lo=1e-5, hi=1.0),
+    Key("wall_upper_m", "float", "m", 0.05, "free walls: upper bound of every wall thickness", lo=1e-5, hi=1.0),
+    Key("max_wall_ratio", "float", "", 0.4, "free walls: largest wall thickness over the segment's smaller "
+        "outer side (tube: D; rectangular: min(1, aspect_ratio) D), a linear constraint t <= max_wall_ratio "
+        "side of the design (0.5 is a solid section)", lo=0, lo_open=True, hi=0.5, hi_open=True),
+)
 
 # [[tasks]]: a duty cycle of several moves; each task is a trajectory (the keys of [trajectory]) with a
 # name and a payload carried at the end effector.  Without [[tasks]] the case has one task, [trajectory].
@@ -254,6 +287,10 @@ def check_value(key: Key, value, where: str):
         if key.choices and value not in key.choices:
             fail()
         return value
+    elif key.type == "strs":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            fail()
+        return tuple(value)
     elif key.type == "matrix":
         if (not isinstance(value, list) or any(not isinstance(row, list) or not row
                                                or not all(_finite_number(v) for v in row) for row in value)
@@ -310,7 +347,8 @@ def case_reference_markdown() -> str:
                        "`[trajectory]` key)",
               "spatial links": '`[[links]]` of a spatial case (`[model] kind = "spatial"`, one table per link '
                                'from the base; docs/spatial.md)',
-              "spatial model": '`[model]` of a spatial case (`kind = "spatial"`)'}
+              "spatial model": '`[model]` of a spatial case (`kind = "spatial"`)',
+              "spatial design": '`[design]` of a spatial case (`[model] kind = "spatial"`; docs/spatial.md)'}
     for table, keys in SCHEMA.items():
         lines += [f"## {titles.get(table, f'`[{table}]`')}", "",
                   "| key | unit | default | allowed | meaning |", "| --- | --- | --- | --- | --- |"]

@@ -21,20 +21,22 @@ import numpy as np
 
 from ..model.arm import STANDARD_GRAVITY
 from ..model.spatial import arm as sa
-from ..model.spatial.dynamics import axis_rotation
+from ..model.budget import checked_spatial_dynamics
+from ..model.spatial.dynamics import SpatialDynamics, axis_rotation
 from ..model.spatial.nodal import NodalLink, NodalRecovery
 from ..model.spatial.recovery import SpatialResponse
-from ..model.spatial.sections import CircularTube, RectangularTube
+from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube
 from ..model.spatial.simulate import SCIPY_METHODS
 from ..model.spatial.simulate import SimulationOptions as SpatialSimulationOptions
 from ..model.spatial.simulate import SimulationError as SpatialSimulationError
+from ..model.spatial.simulate import fixed_substeps as spatial_fixed_substeps
 from ..model.spatial.simulate import simulate as spatial_simulate
 from ..model.integration import SimulationError, SimulationOptions
 from ..model.recovery import VALIDITY_LIMIT, require_small_deformation
 from ..model.trajectory import UnreachablePathError
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryCase, _check_trajectory, _tasks,
                    checked_top_and_links)
-from .schema import SCHEMA, CaseError, check_table
+from .schema import SCHEMA, CaseError, check_table, short_repr
 
 SPATIAL_INTEGRATORS = ("rk4",) + SCIPY_METHODS
 
@@ -63,21 +65,58 @@ class SpatialLinkCase:
     tip_mass_kg: float
     tip_inertia_kg_m2: tuple
     tip_offset_m: tuple
+    area_m2: float = 0.0
+    Iy_m4: float = 0.0
+    Iz_m4: float = 0.0
+    J_m4: float = 0.0
+    torsion_shear_radius_m: float = 0.0
+    stress_points_m: tuple = ()
+    stress_point_labels: tuple = ()
 
     @property
     def shear_modulus_Pa(self) -> float:
         return self.youngs_modulus_Pa / (2.0 * (1.0 + self.poisson_ratio))
 
-    def section_of(self, D: float):
-        """The section of outer dimension ``D`` (m): tube diameter or rectangle height."""
+    @property
+    def is_designed(self) -> bool:
+        """A tube or rectangular link, sized by the design; a 'given' section is fixed."""
+        return self.section != "given"
+
+    def section_of(self, D: float = 1.0, t: float | None = None):
+        """The section of outer dimension ``D`` (m: tube diameter or rectangle height) and wall thickness ``t``
+        (m; None: ``wall_ratio D``); a given section whatever D and t."""
+        if self.section == "given":
+            return self.given_section()
         if self.section == "tube":
-            return CircularTube(float(D), self.wall_ratio, self.n_ring)
-        return RectangularTube(self.aspect_ratio * D, float(D), self.wall_ratio * D)
+            return CircularTube(float(D), self.wall_ratio if t is None else float(t) / float(D), self.n_ring)
+        return RectangularTube(self.aspect_ratio * D, float(D), self.wall_ratio * D if t is None else float(t))
+
+    def given_section(self) -> GivenSection:
+        labels = self.stress_point_labels or tuple(f"p{i + 1}" for i in range(len(self.stress_points_m)))
+        return GivenSection(self.area_m2, self.Iy_m4, self.Iz_m4, self.J_m4, self.torsion_shear_radius_m,
+                            tuple((label, y, z) for label, (y, z) in zip(labels, self.stress_points_m)))
+
+    @property
+    def point_labels(self) -> tuple[str, ...]:
+        return self.section_of().section().point_labels
 
     @property
     def area_factor(self) -> float:
-        """A / D^2 of the section (every section kind scales with D)."""
+        """A / D^2 of the section at the fixed wall ratio (tube and rectangular sections scale with D)."""
         return self.section_of(1.0).section().area_m2
+
+    @property
+    def side_factor(self) -> float:
+        """The smaller outer side over D: 1 for a tube, min(1, aspect_ratio) for a rectangle."""
+        return 1.0 if self.section == "tube" else min(1.0, self.aspect_ratio)
+
+    def free_wall_area(self, D, t):
+        """Area A(D, t) with a free wall and its partials (dA/dD, dA/dt); complex-safe.  Tube: pi t (D - t);
+        rectangle (b = aspect_ratio D, h = D): b h - (b - 2t)(h - 2t) = 2 t (b + h) - 4 t^2."""
+        if self.section == "tube":
+            return np.pi * t * (D - t), np.pi * t, np.pi * (D - 2.0 * t)
+        s = 1.0 + self.aspect_ratio
+        return 2.0 * t * s * D - 4.0 * t**2, 2.0 * s * t, 2.0 * s * D - 8.0 * t
 
     @property
     def joint_rotation(self) -> np.ndarray:
@@ -99,6 +138,16 @@ class SpatialModelCase:
     @property
     def base_rotation(self) -> np.ndarray:
         return axis_rotation(_unit(self.base_axis), math.radians(self.base_angle_deg))
+
+
+@dataclass(frozen=True)
+class SpatialDesignCase(DesignCase):
+    """[design] of a spatial case: the outer dimensions' bounds and the wall mode (``SCHEMA["spatial design"]``)."""
+
+    wall: str = "ratio"
+    wall_lower_m: float = 0.0005
+    wall_upper_m: float = 0.05
+    max_wall_ratio: float = 0.4
 
 
 def _unit(v) -> np.ndarray:
@@ -160,22 +209,110 @@ class SpatialCase(Case):
     def is_spatial(self) -> bool:
         return True
 
+    # ------------------------------------------------------------------ the design vector
+    # x = [D of every designed segment, link by link (D11, D12, D21, ...)] then, with [design] wall = "free",
+    # [t of the same segments in the same order (t11, t12, t21, ...)].  A 'given' link has no entry.
+    @property
+    def wall_free(self) -> bool:
+        """[design] wall = "free": every designed segment's wall thickness is a design variable too."""
+        return self.design.wall == "free"
+
+    @property
+    def n_outer_dimensions(self) -> int:
+        return sum(len(link.outer_diameters_m) for link in self.links)
+
+    @property
+    def n_design_variables(self) -> int:
+        return self.n_outer_dimensions * (2 if self.wall_free else 1)
+
+    @property
+    def initial_diameters_m(self) -> np.ndarray:
+        """The initial design vector (m): the outer dimensions, then (free walls) t = wall_ratio D."""
+        d = [np.asarray(link.outer_diameters_m, dtype=float) for link in self.links]
+        if self.wall_free:
+            d += [link.wall_ratio * np.asarray(link.outer_diameters_m, dtype=float) for link in self.links]
+        return np.concatenate(d)
+
+    @property
+    def design_labels(self) -> tuple[str, ...]:
+        names = ("D", "t") if self.wall_free else ("D",)
+        return tuple(f"{name}{k + 1}{i + 1}" for name in names for k, link in enumerate(self.links)
+                     for i in range(len(link.outer_diameters_m)))
+
+    @property
+    def design_bounds_m(self):
+        """(lower, upper) of the design vector, m: floats for outer dimensions only, arrays with free walls."""
+        d = self.design
+        if not self.wall_free:
+            return d.lower_m, d.upper_m
+        n = self.n_outer_dimensions
+        return (np.concatenate([np.full(n, d.lower_m), np.full(n, d.wall_lower_m)]),
+                np.concatenate([np.full(n, d.upper_m), np.full(n, d.wall_upper_m)]))
+
     @property
     def segments(self) -> list[np.ndarray]:
-        """Index into D of every element's design variable, per link."""
+        """Index into the design vector of every element's outer dimension D, per link (empty: 'given')."""
         out, start = [], 0
         for link in self.links:
             n_d = len(link.outer_diameters_m)
-            out.append(start + np.repeat(np.arange(n_d), link.n_elements // n_d))
+            out.append(start + np.repeat(np.arange(n_d), link.n_elements // n_d) if n_d else
+                       np.zeros(0, dtype=int))
             start += n_d
         return out
 
+    @property
+    def wall_segments(self) -> list:
+        """Index into the design vector of every element's wall thickness t, per link (None: not a variable)."""
+        n = self.n_outer_dimensions
+        return [n + seg if self.wall_free and link.is_designed else None
+                for link, seg in zip(self.links, self.segments)]
+
+    def split_design(self, x) -> list[tuple]:
+        """The design vector (m) per link: ``(D, t)`` arrays of its segments (``t`` None at the fixed wall ratio;
+        both empty for a 'given' link).  A wrong count, bounds outside the schema's or a wall of half the
+        smaller side or more is a one-line CaseError."""
+        try:
+            d = np.asarray(x, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} design values in m "
+                            f"({', '.join(self.design_labels)}), got {short_repr(x)}") from None
+        if d.size != self.n_design_variables:
+            raise CaseError(f"{self.source}: diameters: expected {self.n_design_variables} values "
+                            f"({', '.join(self.design_labels)}), got {d.size}")
+        n = self.n_outer_dimensions
+        key = next(k for k in SCHEMA["links"] if k.name == "outer_diameters_m")    # the schema's bounds
+        outer, walls = d[:n], d[n:]
+        if not np.all(np.isfinite(outer)) or np.any(outer < key.lo) or np.any(outer > key.hi):
+            raise CaseError(f"{self.source}: diameters: expected outer diameters in m from {key.lo:g} to "
+                            f"{key.hi:g}, got {short_repr(outer.tolist())}")
+        out, start = [], 0
+        for link in self.links:
+            k = len(link.outer_diameters_m)
+            D = outer[start:start + k]
+            t = walls[start:start + k] if self.wall_free else None
+            if t is not None and (not np.all(np.isfinite(t)) or np.any(t <= 0)
+                                  or np.any(2.0 * t >= link.side_factor * D)):
+                raise CaseError(f"{self.source}: diameters: expected wall thicknesses t in m, 0 < t < half the "
+                                f"smaller outer side, got t = {short_repr(t.tolist())} for D = "
+                                f"{short_repr(D.tolist())}")
+            out.append((D, t))
+            start += k
+        return out
+
+    def split_diameters(self, diameters_m) -> list[np.ndarray]:
+        """The outer dimensions D per link (checked as :meth:`split_design`)."""
+        return [D for D, _ in self.split_design(diameters_m)]
+
     def arm(self, diameters_m=None) -> sa.Arm:
-        diameters = self.split_diameters(self.initial_diameters_m if diameters_m is None else diameters_m)
+        design = self.split_design(self.initial_diameters_m if diameters_m is None else diameters_m)
         links, joints = [], []
-        for link, d in zip(self.links, diameters):
-            per = link.n_elements // len(d)
-            sections = tuple(link.section_of(float(di)) for di in d for _ in range(per))
+        for link, (d, t) in zip(self.links, design):
+            if link.is_designed:
+                per = link.n_elements // len(d)
+                walls = [None] * len(d) if t is None else [float(ti) for ti in t]
+                sections = tuple(link.section_of(float(di), ti) for di, ti in zip(d, walls) for _ in range(per))
+            else:
+                sections = (link.given_section(),) * link.n_elements
             tip = sa.TipBody(link.tip_mass_kg, np.array(link.tip_inertia_kg_m2), np.array(link.tip_offset_m))
             links.append(sa.Link(link.length_m, sections, link.youngs_modulus_Pa, link.shear_modulus_Pa,
                                  link.density_kg_m3, tip, n_bending_z=link.bending_z_modes,
@@ -206,28 +343,48 @@ class SpatialCase(Case):
                                    link_lengths_m=tuple(link.length_m for link in self.links))
 
     def weight_N(self, diameters_m=None) -> float:
+        """Structural weight (N) of the design vector (m): g sum rho A L_e over the elements."""
         d = self.initial_diameters_m if diameters_m is None else np.asarray(diameters_m, dtype=float)
-        return float(STANDARD_GRAVITY * sum(
-            link.density_kg_m3 * link.area_factor * link.length_m / link.n_elements * np.sum(d[seg] ** 2)
-            for link, seg in zip(self.links, self.segments)))
+        return float(STANDARD_GRAVITY * sum(self._link_mass(link, d, seg, wall)
+                                            for link, seg, wall in zip(self.links, self.segments, self.wall_segments)))
+
+    @staticmethod
+    def _link_mass(link, d, seg, wall):
+        if not link.is_designed:
+            return link.density_kg_m3 * link.area_m2 * link.length_m
+        if wall is None:
+            return link.density_kg_m3 * link.area_factor * link.length_m / link.n_elements * np.sum(d[seg] ** 2)
+        return link.density_kg_m3 * link.length_m / link.n_elements * np.sum(link.free_wall_area(d[seg], d[wall])[0])
 
     def nodal_recovery(self) -> NodalRecovery:
-        """The nodal-displacement recovery of this arm (stresses scale with each segment's D)."""
+        """The nodal-displacement recovery of this arm: the stress points and the shear radius of a designed
+        section scale with its segment's D (a rectangle's shear radius with a free wall is Bredt's of D and
+        t); a given section's are fixed."""
         links = []
-        for link, seg in zip(self.links, self.segments):
-            unit = link.section_of(1.0).section()
+        for link, seg, wall in zip(self.links, self.segments, self.wall_segments):
+            unit = link.section_of(1.0).section()      # D = 1 m (a given section: itself)
+            bredt = wall is not None and link.section == "rectangular"
             links.append(NodalLink(link.length_m, link.n_elements, link.youngs_modulus_Pa, link.shear_modulus_Pa,
-                                   np.array(unit.points_y_m), np.array(unit.points_z_m), unit.torsion_shear_radius_m,
-                                   unit.point_labels, seg, _unit(link.joint_axis), np.array(link.joint_offset_m),
-                                   link.joint_rotation))
+                                   np.array(unit.points_y_m), np.array(unit.points_z_m),
+                                   1.0 if bredt else unit.torsion_shear_radius_m, unit.point_labels,
+                                   seg if link.is_designed else np.full(link.n_elements, -1),
+                                   _unit(link.joint_axis), np.array(link.joint_offset_m), link.joint_rotation,
+                                   wall_segment=wall if bredt else None,
+                                   aspect_ratio=link.aspect_ratio if bredt else 0.0))
         m = self.model
         return NodalRecovery(links, np.array(m.base_position_m), m.base_rotation, np.array(m.end_effector_offset_m))
+
+    def check_budget(self) -> None:
+        """Refuse (:class:`om_flexarm.BudgetError`) a case whose simulation at the initial design would exceed
+        the work or memory budget (:mod:`om_flexarm.model.budget`), before anything is integrated."""
+        checked_spatial_dynamics(self.arm(), self.make_trajectory(), self.spatial_options, SpatialDynamics, None,
+                                 spatial_fixed_substeps)
 
     @property
     def stress_labels(self) -> tuple[str, ...]:
         out = []
         for k, link in enumerate(self.links):
-            names = link.section_of(1.0).section().point_labels
+            names = link.point_labels
             out += [f"L{k + 1}E{e + 1}N{e + end}-{p}" for e in range(link.n_elements) for end in range(2)
                     for p in names]
         return tuple(out)
@@ -249,8 +406,19 @@ def _check_link(link: SpatialLinkCase, where: str, source: str) -> None:
         raise CaseError(f"{source}: {where}.{key}: expected {expected}, got {got}")
 
     n_d, n_el = len(link.outer_diameters_m), link.n_elements
-    if n_d == 0 or n_el % n_d:
-        fail("n_elements", f"a multiple of the number of diameters ({n_d})", n_el)
+    if link.is_designed:
+        if n_d == 0:
+            key = next(k for k in SCHEMA["spatial links"] if k.name == "outer_diameters_m")
+            raise CaseError(f"{source}: {where}.outer_diameters_m: missing key, expected {key.expectation()} in m "
+                            f"(section {link.section!r} is designed)")
+        if n_el % n_d:
+            fail("n_elements", f"a multiple of the number of diameters ({n_d})", n_el)
+        for key in GIVEN_KEYS:
+            if getattr(link, key):
+                fail(key, "no value unless section = 'given' (a tube or rectangular section is sized by the design)",
+                     short_repr(getattr(link, key)))
+    else:
+        _check_given(link, fail)
     for key, per in (("bending_z_modes", 2), ("bending_y_modes", 2), ("axial_modes", 1), ("torsion_modes", 1)):
         if getattr(link, key) > per * n_el:
             fail(key, f"at most {per * n_el} ({per} per element)", getattr(link, key))
@@ -267,6 +435,59 @@ def _check_link(link: SpatialLinkCase, where: str, source: str) -> None:
     if J.shape != (3, 3) or not np.allclose(J, J.T, rtol=0, atol=1e-14 * scale) \
             or np.linalg.eigvalsh(0.5 * (J + J.T)).min() < -1e-14 * scale:
         fail("tip_inertia_kg_m2", "a symmetric positive semi-definite 3x3 tensor", [list(r) for r in link.tip_inertia_kg_m2])
+
+
+GIVEN_KEYS = ("area_m2", "Iy_m4", "Iz_m4", "J_m4", "torsion_shear_radius_m", "stress_points_m", "stress_point_labels")
+_REL = 1e-9       # relative slack of the consistency checks of a given section (exact values pass)
+
+
+def _check_given(link: SpatialLinkCase, fail) -> None:
+    """A 'given' section: no design variables, positive properties, J <= I_y + I_z, I_y + I_z >= A^2 / (2 pi),
+    at least one finite stress point [y, z], distinct labels, one per point."""
+    if link.outer_diameters_m:
+        fail("outer_diameters_m", "none with section = 'given' (a given section is fixed, not designed)",
+             list(link.outer_diameters_m))
+    units = {"area_m2": "m^2", "Iy_m4": "m^4", "Iz_m4": "m^4", "J_m4": "m^4", "torsion_shear_radius_m": "m"}
+    for key, unit in units.items():
+        if not getattr(link, key) > 0:
+            fail(key, f"a positive number in {unit} with section = 'given' (missing or zero)", getattr(link, key))
+    A, Iy, Iz, J = link.area_m2, link.Iy_m4, link.Iz_m4, link.J_m4
+    if J > (Iy + Iz) * (1.0 + _REL):
+        fail("J_m4", f"at most Iy_m4 + Iz_m4 = {Iy + Iz:.6g} m^4 (the polar moment; equal for a circular section)",
+             f"{J:.6g}")
+    if Iy + Iz < A**2 / (2.0 * math.pi) * (1.0 - _REL):
+        fail("Iy_m4", f"Iy_m4 + Iz_m4 >= area_m2^2 / (2 pi) = {A**2 / (2.0 * math.pi):.6g} m^4 (a solid disc "
+                      f"has the least polar moment of any section of its area)", f"{Iy:.6g} + {Iz:.6g}")
+    points = link.stress_points_m
+    if not points or any(len(p) != 2 for p in points):
+        fail("stress_points_m", "at least one stress point [y, z] in m", [list(p) for p in points])
+    labels = link.stress_point_labels
+    if labels and len(labels) != len(points):
+        fail("stress_point_labels", f"one label per stress point ({len(points)})", list(labels))
+    if labels and (len(set(labels)) != len(labels) or not all(lab and lab.isprintable() for lab in labels)):
+        fail("stress_point_labels", "distinct, non-empty printable labels", list(labels))
+
+
+def _check_free_walls(case: "SpatialCase", source: str) -> None:
+    """[design] wall = "free": the wall bounds in order, and every designed link's initial wall
+    t = wall_ratio D within them and within max_wall_ratio of its smaller side."""
+    d = case.design
+    if d.wall_lower_m > d.wall_upper_m:
+        raise CaseError(f"{source}: design.wall_lower_m: expected <= design.wall_upper_m ({d.wall_upper_m:g}), "
+                        f"got {d.wall_lower_m:g}")
+    for k, link in enumerate(case.links, start=1):
+        if not link.is_designed:
+            continue
+        if link.wall_ratio > d.max_wall_ratio * link.side_factor:
+            raise CaseError(f"{source}: links.{k}.wall_ratio: expected at most design.max_wall_ratio * the smaller "
+                            f"side over D = {d.max_wall_ratio * link.side_factor:g} with free walls, got "
+                            f"{link.wall_ratio:g}")
+        for D in link.outer_diameters_m:
+            t = link.wall_ratio * D
+            if not d.wall_lower_m <= t <= d.wall_upper_m:
+                raise CaseError(f"{source}: links.{k}.wall_ratio: expected initial walls wall_ratio * D within the "
+                                f"wall bounds [{d.wall_lower_m:g}, {d.wall_upper_m:g}] m (design.wall = 'free'), "
+                                f"got {t:g} m for D = {D:g} m")
 
 
 def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
@@ -289,7 +510,8 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
             if tasks:
                 continue
             raise CaseError(f"{source}: trajectory: missing table, expected [trajectory] (or [[tasks]])")
-        sections[name] = check_table(data.get(name, {}), SCHEMA[name], name, source)
+        table = "spatial design" if name == "design" else name
+        sections[name] = check_table(data.get(name, {}), SCHEMA[table], name, source)
     tr = TrajectoryCase(**sections["trajectory"]) if "trajectory" in sections else tasks[0].trajectory
     if "trajectory" in sections:
         _check_trajectory(tr, n, source, "trajectory")
@@ -298,7 +520,7 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
         if getattr(actuators, key) and len(getattr(actuators, key)) != n:
             raise CaseError(f"{source}: actuators.{key}: expected {n} values (one per joint, 0 for no limit), "
                             f"got {len(getattr(actuators, key))}")
-    design = DesignCase(**sections["design"])
+    design = SpatialDesignCase(**sections["design"])
     if design.lower_m > design.upper_m:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
@@ -315,6 +537,11 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
             if not design.lower_m <= d <= design.upper_m:
                 raise CaseError(f"{source}: links.{k}.outer_diameters_m: expected values within the design bounds "
                                 f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
+    if not any(link.is_designed for link in links):
+        raise CaseError(f"{source}: links.*.section: expected at least one designed link ('tube' or 'rectangular'), "
+                        f"got only 'given' sections (nothing to design)")
+    if case.wall_free:
+        _check_free_walls(case, source)
     if sum(l.bending_z_modes + l.bending_y_modes + l.axial_modes + l.torsion_modes for l in links) == 0:
         raise CaseError(f"{source}: links.*.bending_z_modes: expected at least one elastic mode in the arm, got none")
     for k, task in enumerate(case.task_list):

@@ -178,8 +178,10 @@ class ArmDesignGroup(om.Group):
             raise ValueError(f"fd_step: expected a positive finite step, got {opts['fd_step']!r}")
         agg, settings = self.aggregation, self.settings
         design = self.add_subsystem("design", om.IndepVarComp())
+        what = ("outer dimensions, then wall thicknesses, of the design segments" if case.wall_free
+                else "outer diameters of the design segments")
         design.add_output("D", val=case.initial_diameters_m * 1e3, units="mm",
-                          desc="outer diameters of the design segments (" + ", ".join(case.design_labels) + ")")
+                          desc=f"{what} (" + ", ".join(case.design_labels) + ")")
         self.add_subsystem("geometry", (SpatialSectionGeometry if case.is_spatial else SectionGeometry)(case=case))
         recovery_design_input = ("design.D", "D") if case.is_spatial else ("geometry.c", "c")
         if case.is_multi_task:
@@ -198,9 +200,12 @@ class ArmDesignGroup(om.Group):
         self.connect("design.D", "geometry.D")
         if opts["declare_problem"]:
             d0_mm = case.initial_diameters_m * 1e3
-            self.add_design_var("design.D", lower=case.design.lower_m * 1e3, upper=case.design.upper_m * 1e3,
-                                ref=d0_mm, units="mm")
+            lower_m, upper_m = case.design_bounds_m
+            self.add_design_var("design.D", lower=lower_m * 1e3, upper=upper_m * 1e3, ref=d0_mm, units="mm")
             self.add_objective("geometry.weight", ref=objective_ref(case, opts["first_step_mm"]), units="N")
+            if case.wall_free:
+                # t <= max_wall_ratio * side: linear, so SLSQP's iterates keep every section valid
+                self.add_constraint("geometry.wall_margin", lower=0.0, linear=True, ref=1e-3, units="m")
         if opts["derivatives"] == "fd-totals":
             self.approx_totals(method="fd", step=opts["fd_step"], form=opts["fd_form"],
                                step_calc=opts["fd_step_calc"])

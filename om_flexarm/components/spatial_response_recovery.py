@@ -11,10 +11,11 @@ The spatial form of :class:`~om_flexarm.components.ResponseRecovery`, a thin wra
 * ``deviation``: the norm of the 3-D vector from the rigid path (the forward kinematics of the prescribed
   joint motion, computed once) to the flexible end effector.
 
-The ring points and the shear radius scale with each segment's outer dimension D, so the input is ``D`` (m)
-(the planar component takes ``c = D / 2``).  Partials are analytic and sparse (checked by complex step,
-``set_check_partial_options``): per time point, each stress depends on the 12 DOF of its element and on its
-segment's D; the end effector on the joint angles and the tip nodes' six DOF (revolute Jacobian of the chain
+The ring points and the shear radius scale with each segment's outer dimension D, so the input is ``D``, the
+design vector (m; the planar component takes ``c = D / 2``): the outer dimensions, then the wall thicknesses
+with free walls (a rectangle's Bredt shear radius depends on its wall; a given section on nothing).  Partials
+are analytic and sparse (checked by complex step, ``set_check_partial_options``): per time point, each stress
+depends on the 12 DOF of its element and on its segment's D (and t; none for a given section); the end effector on the joint angles and the tip nodes' six DOF (revolute Jacobian of the chain
 of joints and tip rotations).  A failed simulation gives ``penalty_factor`` times the allowables and zero
 partials, as the planar component.
 """
@@ -64,7 +65,9 @@ class SpatialResponseRecovery(om.ExplicitComponent):
         row = (tt * n_s + pp).ravel()
         self.declare_partials("stress", "nodal_displacements", rows=np.repeat(row, 12),
                               cols=(tt[..., None] * n_u + rec.dofs[pp]).ravel())
-        self.declare_partials("stress", "D", rows=row, cols=rec.segment[pp].ravel())
+        tq, jj = np.meshgrid(np.arange(n_t), np.arange(len(rec.pair_point)), indexing="ij")
+        self.declare_partials("stress", "D", rows=(tq * n_s + rec.pair_point[jj]).ravel(),
+                              cols=rec.pair_column[jj].ravel())
         tip = rec.tip_columns.ravel()
         self._tip = tip
         ee_rows = np.arange(n_t * 3)
@@ -146,6 +149,7 @@ class SpatialResponseRecovery(om.ExplicitComponent):
         row_u = np.zeros((n_t, n_u), dtype=d_u.dtype)
         np.add.at(row_u[t], rec.dofs[p], d_u[t, p])
         row_d = np.zeros(n_d, dtype=d_d.dtype)
-        row_d[rec.segment[p]] = d_d[t, p]
+        at_p = rec.pair_point == p
+        row_d[rec.pair_column[at_p]] = d_d[t, at_p]
         partials["max_abs_stress", "nodal_displacements"] = row_u.ravel()[None, :]
         partials["max_abs_stress", "D"] = row_d[None, :]

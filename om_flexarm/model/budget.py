@@ -14,6 +14,10 @@ The budget (environment variables, read at every call, so that they can be set f
 * ``OM_FLEXARM_MAX_STEPS``: default 20 000 000 fixed integration steps (rk4: 4 right-hand sides each);
 * ``OM_FLEXARM_WARN_SECONDS``: default 30, the estimated wall time above which a run warns.
 
+A spatial simulation (:func:`om_flexarm.model.spatial.simulate.simulate`) goes through the same check
+(:func:`checked_spatial_dynamics`), with the spatial model's sizes (6 DOF per node, every stress point of both
+nodes of every element, the drive sampled at every half step at once) and the same limits and wording.
+
 A refusal is a :class:`BudgetError` (a :class:`ModelLimitError`, one of the model failures that take the
 ``on_failure`` path during an optimisation, ``om_flexarm.components.arm_simulation.MODEL_FAILURES``), one line naming the keys that drive the
 estimate, the estimate and the budget.  The estimates are orders of magnitude (within a factor of ~2 of
@@ -89,6 +93,18 @@ def _sizes(arm, options):
     return n_links, n_modes, n_state, n_u, n_s, n_free
 
 
+def spatial_sizes(arm, options):
+    """The sizes of a spatial arm (:class:`om_flexarm.model.spatial.arm.Arm`) as :func:`_sizes` gives a planar
+    one's: 6 DOF per node, stresses at every stress point of both nodes of every element."""
+    n_links = len(arm.links)
+    n_modes = sum(sum(link.mode_counts.values()) for link in arm.links)
+    n_state = 2 * n_modes if options.driving == "prescribed" else 2 * (n_links + n_modes)
+    n_u = sum(6 * (link.n_elements + 1) for link in arm.links)
+    n_s = sum(2 * link.n_elements * link.sections[0].n_points for link in arm.links)
+    n_free = max(6 * link.n_elements + 6 for link in arm.links)
+    return n_links, n_modes, n_state, n_u, n_s, n_free
+
+
 DRIVE_CHUNK_SAMPLES = 2**18   # drive samples the integration holds at once (model.integration integrates in chunks)
 
 
@@ -97,9 +113,18 @@ def memory_bytes(arm, options, steps: float = 0.0) -> float:
     sampled at every half step (one chunk of at most :data:`DRIVE_CHUNK_SAMPLES` at a time), the stored
     states on the output grid, the recovery of displacements and
     stresses on that grid (with its temporaries), and the finite-element eigenproblems."""
-    n_links, n_modes, n_state, n_u, n_s, n_free = _sizes(arm, options)
+    return _memory_bytes(_sizes(arm, options), options, steps, 2.0 * DRIVE_CHUNK_SAMPLES)
+
+
+def spatial_memory_bytes(arm, options, steps: float = 0.0) -> float:
+    """:func:`memory_bytes` of a spatial arm, whose compiled integration samples the whole drive at once."""
+    return _memory_bytes(spatial_sizes(arm, options), options, steps, math.inf)
+
+
+def _memory_bytes(sizes, options, steps: float, drive_samples: float) -> float:
+    n_links, n_modes, n_state, n_u, n_s, n_free = sizes
     n_t = options.n_time_points
-    drive = min(2.0 * steps + 1.0, 2.0 * DRIVE_CHUNK_SAMPLES) * n_links * (4 if options.driving == "torque" else 3)
+    drive = min(2.0 * steps + 1.0, drive_samples) * n_links * (4 if options.driving == "torque" else 3)
     history = n_t * (2.0 * n_state + 4.0 * n_u + 12.0 * n_s + 8.0 * n_links)
     eigen = 12.0 * n_free ** 2 + 4.0 * n_modes ** 2 * n_links
     return 8.0 * (drive + history + eigen)
@@ -128,6 +153,30 @@ def assembly_seconds(arm) -> float:
     return fe + eigen + coupled
 
 
+def spatial_assembly_seconds(arm) -> float:
+    """:func:`assembly_seconds` of a spatial arm (6 DOF per node)."""
+    fe = sum(1.4e-9 * (4 * link.n_elements) * (6 * link.n_elements + 6) ** 2 * 2 for link in arm.links)
+    eigen = sum(1e-9 * (6 * link.n_elements) ** 3 for link in arm.links)
+    coupled = 3 * 1e-9 * sum(sum(link.mode_counts.values()) for link in arm.links) ** 3
+    return fe + eigen + coupled
+
+
+@dataclass(frozen=True)
+class ModelEstimates:
+    """What the budget check needs of one model: its sizes, memory and assembly estimates, and the case keys
+    that set its number of modes (named in the refusals)."""
+
+    sizes: object
+    memory: object
+    assembly: object
+    mode_keys: str
+
+
+PLANAR = ModelEstimates(_sizes, memory_bytes, assembly_seconds, "links.*.bending_modes, axial_modes")
+SPATIAL = ModelEstimates(spatial_sizes, spatial_memory_bytes, spatial_assembly_seconds,
+                         "links.*.bending_z_modes, bending_y_modes, axial_modes, torsion_modes")
+
+
 def _refuse(what: str, estimate: str, limit: str):
     raise BudgetError(f"{what} needs {estimate}, above the budget of {limit}")
 
@@ -136,25 +185,27 @@ def _gib(b: float) -> str:
     return f"{b / 1024 ** 3:.3g} GiB"
 
 
-def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None) -> ArmDynamics:
-    """The arm's dynamics (``dynamics`` if given), after checking the estimated work and memory of
-    simulating ``trajectory`` with ``options`` against :func:`budget`; raises :class:`BudgetError`.
+def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None, *,
+                     model: ModelEstimates = PLANAR, build=ArmDynamics) -> ArmDynamics:
+    """The arm's dynamics (``dynamics`` if given, else ``build(arm)``), after checking the estimated work and
+    memory of simulating ``trajectory`` with ``options`` against :func:`budget`; raises :class:`BudgetError`.
 
     ``substeps(t_grid, options, dyn, trajectory)``: the integrator's fixed steps per output interval
     (:func:`om_flexarm.model.integration.fixed_substeps`); without it the steps are not counted.
+    ``model``: the estimates of the model (:data:`PLANAR`; :func:`checked_spatial_dynamics` for a spatial arm).
     """
     limits = budget()
     n_t = options.n_time_points
-    memory = memory_bytes(arm, options)
+    memory = model.memory(arm, options)
     if memory > limits["max_memory_bytes"]:
         _refuse(f"simulation.n_time_points = {n_t} with {sum(l.n_elements for l in arm.links)} elements "
-                f"(links.*.n_elements) and {_sizes(arm, options)[1]} modes (links.*.bending_modes, axial_modes)",
+                f"(links.*.n_elements) and {model.sizes(arm, options)[1]} modes ({model.mode_keys})",
                 f"about {_gib(memory)} of memory", f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
-    assembly = assembly_seconds(arm) if dynamics is None else 0.0
+    assembly = model.assembly(arm) if dynamics is None else 0.0
     if assembly > limits["warn_seconds"]:
         _warn_long(assembly, f"the finite-element matrices and eigenproblems of "
-                             f"{sum(l.n_elements for l in arm.links)} elements and {_sizes(arm, options)[1]} modes")
-    dyn = dynamics if dynamics is not None else ArmDynamics(arm)
+                             f"{sum(l.n_elements for l in arm.links)} elements and {model.sizes(arm, options)[1]} modes")
+    dyn = dynamics if dynamics is not None else build(arm)
     t_end = trajectory.duration_s + options.settle_time_s
     steps, driver = 0.0, ""
     if options.integrator in ("rk4", "trapezoidal") and substeps is not None:
@@ -169,12 +220,12 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
         omega = _highest(dyn, trajectory, substeps, options)
         steps = t_end * omega / SCIPY_EXPLICIT_STABILITY
         driver = f"the stiffest coupled frequency with simulation.integrator = {options.integrator!r}"
-    n_state = _sizes(arm, options)[2]
+    n_state = model.sizes(arm, options)[2]
     what = (f"trajectory.duration_s + simulation.settle_time_s = {t_end:.3g} s, stepped by {driver}," if driver else
             "the simulation")
     if steps > limits["max_steps"] and options.integrator not in IMPLICIT_SCIPY:
         _refuse(what, f"{steps:.3g} integration steps", f"{limits['max_steps']:.3g} steps ({ENV_STEPS})")
-    memory = memory_bytes(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
+    memory = model.memory(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
     if memory > limits["max_memory_bytes"]:
         _refuse(what + f" {steps:.3g} steps,", f"about {_gib(memory)} of memory",
                 f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")
@@ -182,6 +233,14 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
     if wall > limits["warn_seconds"]:
         _warn_long(wall, f"{steps:.2g} integration steps of {n_state} states")
     return dyn
+
+
+def checked_spatial_dynamics(arm, motion, options, build, dynamics=None, substeps=None):
+    """:func:`checked_dynamics` of a spatial arm (:class:`om_flexarm.model.spatial.arm.Arm`): the same limits
+    and wording, the spatial model's sizes; ``build(arm)`` makes its dynamics
+    (:class:`~om_flexarm.model.spatial.dynamics.SpatialDynamics`), ``substeps`` is the spatial
+    :func:`~om_flexarm.model.spatial.simulate.fixed_substeps`."""
+    return checked_dynamics(arm, motion, options, dynamics, substeps, model=SPATIAL, build=build)
 
 
 def _warn_long(wall: float, what: str):

@@ -35,8 +35,6 @@ import openmdao.api as om
 from ..case import Case
 from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import DERIVATIVES, METHODS, ArmDesignGroup
-from ..model.budget import checked_dynamics
-from ..model.integration import fixed_substeps
 from .progress import ProgressReporter
 from .recording import create_recording
 
@@ -93,9 +91,7 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     # the work and memory of one simulation of every task at the initial design, before anything is built
     for k in range(len(case.task_list)):
-        task = case.for_task(k)
-        if not task.is_spatial:       # the budget's estimates are the planar model's (spatial: not checked yet)
-            checked_dynamics(task.arm(), task.make_trajectory(), task.simulation, None, fixed_substeps)
+        case.for_task(k).check_budget()         # planar or spatial: om_flexarm.model.budget
     if method != "dynamic":
         if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
             raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")

@@ -240,6 +240,13 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
     if fine.get("fine_validity"):
         success = False
         message += f"; the final design is outside the model's range: {fine['fine_validity']}"
+    if case.wall_free:          # t <= max_wall_ratio * side, a linear constraint SLSQP keeps; said if it did not
+        margin = prob.get_val(f"{p}geometry.wall_margin", units="m")
+        if np.min(margin) < -1e-9:
+            success = False
+            worst = int(np.argmin(margin))
+            message += (f"; wall {case.design_labels[case.n_outer_dimensions + worst]} above design.max_wall_ratio "
+                        f"by {-margin[worst] * 1e3:.3g} mm")
     response = sims[k_crit].last_response
     violated = [f"{label} ({v:+.3g})" for label, v in fine.get("fine_active_constraints", {}).items() if v < 0]
     if violated:

@@ -8,8 +8,11 @@ stacked).
 
 * Stresses at the ring points of both nodes of every element, from that element's own shape functions:
   ``sigma = E (u' - D yh v'' - D zh w'')``, ``tau = G D rh rx'`` with the ring point ``(y, z) = D (yh, zh)``
-  and the shear radius ``r_t = D rh`` of the element's segment (every section here scales with its outer
-  dimension D); the equivalent (von Mises) stress ``s = sqrt(sigma^2 + 3 tau^2)``.
+  and the shear radius ``r_t = D rh`` of the element's segment (a designed section scales with its outer
+  dimension D, at a fixed or a free wall); the equivalent (von Mises) stress ``s = sqrt(sigma^2 + 3 tau^2)``.
+  Two other kinds of element: a given section (``segment = -1``: the points and ``r_t`` are absolute, no
+  design variable), and a rectangle with a free wall t (``wall_segment``), whose Bredt shear radius
+  ``r_t = (b - t)(h - t) / ((b - t) + (h - t))`` (b = aspect_ratio D, h = D) depends on D and t.
 * End effector: the chain of :mod:`om_flexarm.model.spatial.dynamics` (``SpatialDynamics.frames``) driven by
   the tip nodes' displacements and rotations.  Its Jacobian: a revolute joint or an elementary tip rotation
   about the global axis ``w`` through ``o`` moves the end effector by ``w x (r_E - o)``; a tip displacement
@@ -48,14 +51,24 @@ class NodalLink:
     n_elements: int
     youngs_modulus_Pa: float
     shear_modulus_Pa: float
-    point_y: np.ndarray          # (n_ring,) ring point y / D
-    point_z: np.ndarray          # (n_ring,) ring point z / D
-    shear_radius: float          # r_t / D
+    point_y: np.ndarray          # (n_ring,) ring point y / D (m for a given section)
+    point_z: np.ndarray          # (n_ring,) ring point z / D (m for a given section)
+    shear_radius: float          # r_t / D (m for a given section; 1 with a wall_segment)
     point_labels: tuple
-    segment: np.ndarray          # (n_elements,) index of each element's design variable in D
+    segment: np.ndarray          # (n_elements,) index of each element's outer dimension D in the design; -1: given
     joint_axis: np.ndarray
     joint_offset_m: np.ndarray
     joint_rotation: np.ndarray
+    wall_segment: np.ndarray | None = None   # (n_elements,) index of the wall t: a rectangle with a free wall
+    aspect_ratio: float = 0.0                # its width over its height D
+
+
+def bredt_radius(D, t, aspect_ratio):
+    """Shear radius r_t = 2 A_m / perimeter of a thin-walled rectangle (height D, width aspect_ratio D, wall t)
+    and its partials (dr/dD, dr/dt); complex-safe."""
+    u, v = aspect_ratio * D - t, D - t
+    w = u + v
+    return u * v / w, (aspect_ratio * v**2 + u**2) / w**2, -(u**2 + v**2) / w**2
 
 
 class NodalRecovery:
@@ -71,7 +84,7 @@ class NodalRecovery:
         self.n_u = int(self.offsets[-1])
         self.tip_columns = np.array([self.offsets[k] + 6 * link.n_elements + np.arange(6)
                                      for k, link in enumerate(self.links)])          # (n_links, 6)
-        ax, bv, bw, bt, dofs, seg, labels = [], [], [], [], [], [], []
+        ax, bv, bw, bt, dofs, seg, wall, aspect, labels = [], [], [], [], [], [], [], [], []
         for k, link in enumerate(self.links):
             l = link.length_m / link.n_elements
             _, _, dS, ddS, dT = fem.shape_functions(np.array([0.0, 1.0]), np.full(link.n_elements, l))
@@ -86,24 +99,49 @@ class NodalRecovery:
                         bt.append(G * link.shear_radius * dT[e, end])
                         dofs.append(cols)
                         seg.append(link.segment[e])
+                        wall.append(-1 if link.wall_segment is None else link.wall_segment[e])
+                        aspect.append(link.aspect_ratio)
                         labels.append(f"L{k + 1}E{e + 1}N{e + end}-{name}")
         self.dofs = np.array(dofs)                   # (n_s, 12) columns of U
-        self.segment = np.array(seg, dtype=int)      # (n_s,) design variable of each point
+        self.segment = np.array(seg, dtype=int)      # (n_s,) outer dimension of each point (-1: a given section)
+        self.wall = np.array(wall, dtype=int)        # (n_s,) wall of each point whose shear radius depends on it
+        self._bredt = np.flatnonzero(self.wall >= 0)
+        self._aspect = np.array(aspect)[self._bredt]
         self._ax, self._b, self._bt = np.array(ax), np.array(bv) + np.array(bw), np.array(bt)   # (n_s, 12)
         self.labels = tuple(labels)
+        # the sparsity of d stress / d design: (point, column) pairs, point by point, D before t
+        scaled = np.flatnonzero(self.segment >= 0)
+        pairs = sorted([(p, 0, self.segment[p]) for p in scaled] + [(p, 1, self.wall[p]) for p in self._bredt])
+        self.pair_point = np.array([p for p, _, _ in pairs], dtype=int)
+        self.pair_column = np.array([c for _, _, c in pairs], dtype=int)
+        self._pair_is_wall = np.array([w == 1 for _, w, _ in pairs], dtype=bool)
 
     @property
     def n_points(self) -> int:
         return len(self.labels)
 
     # ------------------------------------------------------------------ stresses
+    def _scales(self, D):
+        """Per point: the scale S of the stress point (D; 1 for a given section), the scale R of the shear
+        radius (S; Bredt's radius with a free rectangular wall) and dR/dD, dR/dt (those points only)."""
+        D = np.asarray(D)
+        S = np.where(self.segment >= 0, D[np.maximum(self.segment, 0)] if D.size else 1.0, 1.0)
+        if not self._bredt.size:
+            return S, S, np.ones(len(S)), np.zeros(0)
+        R = S.copy()
+        r, dr_dD, dr_dt = bredt_radius(D[self.segment[self._bredt]], D[self.wall[self._bredt]], self._aspect)
+        R[self._bredt] = r
+        dR_dD = np.ones(len(S), dtype=np.result_type(D, float))
+        dR_dD[self._bredt] = dr_dD
+        return S, R, dR_dD, dr_dt
+
     def _parts(self, U, D):
         Ue = U[:, self.dofs]                                     # (n_t, n_s, 12)
-        Dp = D[self.segment]
+        S, R, dR_dD, dR_dt = self._scales(D)
         strain = np.einsum("tsj,sj->ts", Ue, self._ax)
         bend = np.einsum("tsj,sj->ts", Ue, self._b)
         twist = np.einsum("tsj,sj->ts", Ue, self._bt)
-        return strain - Dp * bend, Dp * twist, bend, twist, Dp
+        return strain - S * bend, R * twist, bend, twist, S, R, dR_dD, dR_dt
 
     def stresses(self, U, D):
         """Normal stress, torsional shear and von Mises equivalent stress, each (n_t, n_s), Pa."""
@@ -111,13 +149,18 @@ class NodalRecovery:
         return sigma, tau, np.sqrt(sigma**2 + 3.0 * tau**2)
 
     def equivalent_partials(self, U, D):
-        """d s / d U[t, dofs] (n_t, n_s, 12) and d s / d D[segment] (n_t, n_s) of the equivalent stress."""
-        sigma, tau, bend, twist, Dp = self._parts(np.asarray(U), np.asarray(D))
+        """d s / d U[t, dofs] (n_t, n_s, 12) and d s / d design at the (point, column) pairs
+        ``pair_point``, ``pair_column`` (n_t, n_pairs) of the equivalent stress."""
+        sigma, tau, bend, twist, S, R, dR_dD, dR_dt = self._parts(np.asarray(U), np.asarray(D))
         s = np.sqrt(sigma**2 + 3.0 * tau**2)
         inv = np.divide(1.0, s, out=np.zeros_like(s), where=np.abs(s) > 0)
-        d_u = (sigma[..., None] * (self._ax - Dp[:, None] * self._b) + 3.0 * tau[..., None] * Dp[:, None] * self._bt)
+        d_u = (sigma[..., None] * (self._ax - S[:, None] * self._b) + 3.0 * tau[..., None] * R[:, None] * self._bt)
         d_u = d_u * inv[..., None]
-        d_d = (-sigma * bend + 3.0 * tau * twist) * inv
+        d_outer = (-sigma * bend + 3.0 * tau * twist * dR_dD) * inv
+        d_d = d_outer[:, self.pair_point]
+        if self._bredt.size:
+            d_wall = 3.0 * tau[:, self._bredt] * twist[:, self._bredt] * dR_dt * inv[:, self._bredt]
+            d_d[:, self._pair_is_wall] = d_wall      # the wall pairs are in the order of _bredt (sorted by point)
         return d_u, d_d
 
     # ------------------------------------------------------------------ kinematics

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
+from ..budget import checked_spatial_dynamics
 from ..integration import reference_rates, rk4_fixed
 from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
@@ -128,9 +129,14 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     With ``driving='torque'``, ``torques(t) -> (n_joints,)`` (N m) are applied (default: the rigid arm's
     inverse-dynamics torques along ``motion``); ``motion`` then sets the initial pose and rates and the
     rigid reference path.  ``initial_eta`` / ``initial_eta_dot`` override the initial modal state.
+    A run whose estimated work or memory exceeds the budget is refused before it starts
+    (:class:`om_flexarm.model.budget.BudgetError`, :func:`om_flexarm.model.budget.checked_spatial_dynamics`).
     """
     start = time.perf_counter()
-    dyn = arm if isinstance(arm, SpatialDynamics) else SpatialDynamics(arm)
+    prebuilt = arm if isinstance(arm, SpatialDynamics) else None
+    # the work and memory budget (om_flexarm.model.budget), before any array of the run is allocated
+    dyn = checked_spatial_dynamics(arm if prebuilt is None else prebuilt.arm, motion, options, SpatialDynamics,
+                                   prebuilt, fixed_substeps)
     t_grid = np.linspace(0.0, motion.duration_s + options.settle_time_s, int(options.n_time_points))
     nr, nm = dyn.n_links, dyn.n_modes
     calls = [0]
