@@ -8,6 +8,11 @@ mounting, gravity as a 3-vector); every other table ([trajectory], [[tasks]], [s
 which the constrained stress is the von Mises equivalent stress ``sqrt(sigma^2 + 3 tau^2)`` at every ring
 point of both nodes of every element (``equivalent_stress_Pa``) and the deviation the norm of the 3-D vector.
 
+Sections: 'tube' and 'rectangular' are designed, 'given' (properties and stress points given) is fixed.  The
+design vector is the outer dimension D of every designed segment (D11, D12, D21, ...), then with ``[design]
+wall = "free"`` ([design] keys ``SCHEMA["spatial design"]``) the wall thickness t of each in the same order
+(t11, t12, ...); a given link has no entry (:meth:`SpatialCase.split_design`).
+
 Trajectories: the joint-space kinds (``joint_cycloidal``, ``joint_waypoints``) for any number of joints; the
 Cartesian kinds only for a planar chain (two links, joint axes along the base z, no joint offsets or offset
 rotations, no end-effector offset), whose plane is the base frame's x-y plane.

@@ -186,8 +186,9 @@ def _gib(b: float) -> str:
 
 
 def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = None, substeps=None, *,
-                     model: ModelEstimates = PLANAR, build=ArmDynamics) -> ArmDynamics:
-    """The arm's dynamics (``dynamics`` if given, else ``build(arm)``), after checking the estimated work and
+                     model: ModelEstimates = PLANAR, build=None) -> ArmDynamics:
+    """The arm's dynamics (``dynamics`` if given, else ``build(arm)``, default :class:`ArmDynamics`), after
+    checking the estimated work and
     memory of simulating ``trajectory`` with ``options`` against :func:`budget`; raises :class:`BudgetError`.
 
     ``substeps(t_grid, options, dyn, trajectory)``: the integrator's fixed steps per output interval
@@ -205,7 +206,7 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
     if assembly > limits["warn_seconds"]:
         _warn_long(assembly, f"the finite-element matrices and eigenproblems of "
                              f"{sum(l.n_elements for l in arm.links)} elements and {model.sizes(arm, options)[1]} modes")
-    dyn = dynamics if dynamics is not None else build(arm)
+    dyn = dynamics if dynamics is not None else (ArmDynamics if build is None else build)(arm)
     t_end = trajectory.duration_s + options.settle_time_s
     steps, driver = 0.0, ""
     if options.integrator in ("rk4", "trapezoidal") and substeps is not None:
