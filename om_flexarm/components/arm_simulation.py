@@ -98,6 +98,9 @@ class ArmSimulation(om.ExplicitComponent):
             if opts["method"] != "dynamic":
                 raise ValueError(f"{self.msginfo}: derivatives: 'exact' needs method 'dynamic' (the simulation), "
                                  f"got {opts['method']!r}")
+            if case.is_spatial and case.wall_free:
+                raise ValueError(f"{case.source}: design.wall: derivatives 'exact' need the fixed wall ratio "
+                                 f"('ratio'), got 'free'")
             integrators = ("rk4",) if case.is_spatial else ("rk4", "trapezoidal")
             if case.simulation.integrator not in integrators or case.simulation.kernel != "compiled":
                 raise ValueError(f"{case.source}: simulation.integrator: derivatives 'exact' need the compiled "
