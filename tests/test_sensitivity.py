@@ -185,3 +185,21 @@ def test_tangent_kernel_equals_the_complex_step_kernel(paper_case, integrator):
     _, complex_ = simulate_with_sensitivities(*args, method="complex")
     for name in ("eta", "nodal_displacements", "torques_Nm"):
         assert _relative(getattr(lanes, name), getattr(complex_, name)) < 1e-11, name
+
+
+@pytest.mark.parametrize("aggregation", ["ks", pytest.param("critical-points", marks=pytest.mark.slow),
+                                         pytest.param("ks-adaptive", marks=pytest.mark.slow)])
+def test_exact_optimum_equals_the_fd_optimum(paper_case, aggregation):
+    """The paper's case as shipped (rk4 at 0.1 ms) optimised with exact derivatives and with FD partials: the
+    same weight to 0.1 %, in no more iterations (measured: ks 21 and 21, critical points 35 against 43,
+    ks-adaptive 36 and 36; the weights agree to 1e-7)."""
+    results = {}
+    for derivatives in ("fd-partials", "exact"):
+        prob = fa.build_problem(paper_case, aggregation, derivatives=derivatives)
+        prob.setup()
+        results[derivatives] = fa.run_problem(prob)
+    fd, exact = results["fd-partials"], results["exact"]
+    assert fd.success and exact.success
+    assert abs(exact.weight_N - fd.weight_N) <= 1e-3 * fd.weight_N
+    assert exact.iterations <= fd.iterations
+    assert exact.constraint_min >= -1e-6
