@@ -93,18 +93,20 @@ def eom_ratio(case, lanes: int = 4, calls: int = 100000, repeats: int = 3) -> di
     deta, deta_dot = rng.random((dyn.n_modes, lanes)), rng.random((dyn.n_modes, lanes))
 
     @njit
-    def primal(count):
+    def primal(count, arm, th, eta, thd, eta_dot, work):
         for _ in range(count):
             kernel.eom(arm, th, eta, thd, eta_dot, work)
 
     @njit
-    def tangent(count):
+    def tangent(count, arm, darm, th, eta, deta, thd, eta_dot, deta_dot, work, tw):
         for _ in range(count):
             kernel_tangent.eom_tangent(arm, darm, th, eta, deta, thd, eta_dot, deta_dot, work, tw)
-    primal(10)
-    tangent(10)
-    p = median_time(lambda: primal(calls), repeats) / calls
-    t = median_time(lambda: tangent(calls), repeats) / calls
+    p_args = (arm, th, eta, thd, eta_dot, work)
+    t_args = (arm, darm, th, eta, deta, thd, eta_dot, deta_dot, work, tw)
+    primal(10, *p_args)
+    tangent(10, *t_args)
+    p = median_time(lambda: primal(calls, *p_args), repeats) / calls
+    t = median_time(lambda: tangent(calls, *t_args), repeats) / calls
     return dict(lanes=lanes, eom_us=p * 1e6, eom_tangent_us=t * 1e6, ratio=t / p)
 
 
