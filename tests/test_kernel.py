@@ -136,7 +136,7 @@ def test_trapezoidal_is_second_order_and_stable_beyond_rk4s_step(case_of, MCC_M)
     assert abs(r.max_deviation_m / ref.max_deviation_m - 1.0) < 1e-2
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
 @pytest.mark.parametrize("driving", ["prescribed", "torque"])
 def test_chunked_drive_gives_the_same_numbers(integrator, driving, monkeypatch, case_with):
     """A long run is integrated in chunks of output intervals (the drive held for one chunk at a time): the

@@ -18,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..model.arm import Arm, Link
-from ..model.integration import SimulationOptions, simulate_arm
+from ..model.integration import COMPILED_ONLY, SimulationOptions, simulate_arm
 from ..model.invariants import stress_points_of
 from ..model.sections import Tube
 from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
@@ -291,9 +291,9 @@ def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
     sim = sections["simulation"]
-    if sim["integrator"] == "trapezoidal" and sim["kernel"] != "compiled":
-        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator 'trapezoidal' (it runs "
-                        f"in the compiled kernel only), got {sim['kernel']!r}")
+    if sim["integrator"] in COMPILED_ONLY and sim["kernel"] != "compiled":
+        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator {sim['integrator']!r} (it "
+                        f"runs in the compiled kernel only), got {sim['kernel']!r}")
     case = Case(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                 model=ModelCase(**sections["model"]), simulation=SimulationOptions(**sim),
                 constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source,

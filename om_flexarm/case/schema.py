@@ -112,12 +112,13 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("settle_time_s", "float", "s", 0.0, "simulated time after the motion ends", lo=0, hi=1e4),
         Key("driving", "str", "", "prescribed", "'prescribed' joint motion or open-loop 'torque' "
             "(rigid inverse-dynamics torques)", choices=("prescribed", "torque")),
-        Key("integrator", "str", "", "rk4", "time integrator: fixed-step 'rk4' or 'trapezoidal' (implicit, "
-            "A-stable; both smooth in the design), or a SciPy solve_ivp method", choices=INTEGRATORS),
+        Key("integrator", "str", "", "rk4", "time integrator: fixed-step 'rk4', 'trapezoidal' (implicit, "
+            "A-stable) or 'esdirk4' (implicit, 4th order, L-stable; all three smooth in the design), or a SciPy "
+            "solve_ivp method", choices=INTEGRATORS),
         Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=1e-13, hi=0.1),
         Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=1e-15, hi=1.0),
-        Key("max_step_s", "float", "s", 1e-4, "rk4, trapezoidal: upper bound of the fixed step (the step "
-            "divides the output interval)", lo=1e-7, hi=1.0),
+        Key("max_step_s", "float", "s", 1e-4, "rk4, trapezoidal, esdirk4: upper bound of the fixed step (the "
+            "step divides the output interval)", lo=1e-7, hi=1.0),
         Key("kernel", "str", "", "compiled", "rk4: 'compiled' (numba) or the 'numpy' reference",
             choices=("compiled", "numpy")),
         Key("initial_state", "str", "", "static", "'static': start in gravity equilibrium; "

@@ -37,6 +37,8 @@ DEFAULT_WARN_SECONDS = 30.0
 ENV_MEMORY, ENV_STEPS, ENV_WARN = "OM_FLEXARM_MAX_MEMORY_BYTES", "OM_FLEXARM_MAX_STEPS", "OM_FLEXARM_WARN_SECONDS"
 SCIPY_EXPLICIT_STABILITY = 3.0     # omega h of SciPy's explicit methods at their stability limit (about)
 IMPLICIT_SCIPY = ("LSODA", "BDF", "Radau")
+# right-hand sides per step of the compiled fixed-step integrators (every name of integration.FIXED_STEP)
+RHS_PER_STEP = {"rk4": 4, "trapezoidal": 3, "esdirk4": 6}
 
 
 class ModelLimitError(RuntimeError):
@@ -110,7 +112,7 @@ def seconds(steps: float, n_state: int, options) -> float:
     compiled kernel, ~150 us through SciPy's solve_ivp)."""
     n = n_state / 2 + 2
     per_rhs = 6e-6 + 2e-8 * n ** 2 + 1e-9 * n ** 3 / 3.0
-    rhs_per_step = {"rk4": 4, "trapezoidal": 3}.get(options.integrator)
+    rhs_per_step = RHS_PER_STEP.get(options.integrator)
     if rhs_per_step is None:          # SciPy: a Python call per right-hand side (measured ~150 us)
         per_rhs, rhs_per_step = per_rhs + 1.5e-4, 10
     elif options.kernel == "numpy":   # the reference kernel: the same Python cost per right-hand side
@@ -157,7 +159,7 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
     dyn = dynamics if dynamics is not None else ArmDynamics(arm)
     t_end = trajectory.duration_s + options.settle_time_s
     steps, driver = 0.0, ""
-    if options.integrator in ("rk4", "trapezoidal") and substeps is not None:
+    if options.integrator in RHS_PER_STEP and substeps is not None:
         grid = np.linspace(0.0, t_end, n_t)
         sub = substeps(grid, options, dyn, trajectory)
         steps = float(sub) * (n_t - 1)
@@ -174,7 +176,7 @@ def checked_dynamics(arm, trajectory, options, dynamics: ArmDynamics | None = No
             "the simulation")
     if steps > limits["max_steps"] and options.integrator not in IMPLICIT_SCIPY:
         _refuse(what, f"{steps:.3g} integration steps", f"{limits['max_steps']:.3g} steps ({ENV_STEPS})")
-    memory = memory_bytes(arm, options, steps if options.integrator in ("rk4", "trapezoidal") else 0.0)
+    memory = memory_bytes(arm, options, steps if options.integrator in RHS_PER_STEP else 0.0)
     if memory > limits["max_memory_bytes"]:
         _refuse(what + f" {steps:.3g} steps,", f"about {_gib(memory)} of memory",
                 f"{_gib(limits['max_memory_bytes'])} ({ENV_MEMORY})")

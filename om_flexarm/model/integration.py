@@ -19,22 +19,31 @@ make responses jitter with the design at the level of the tolerances.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from . import kernel
+from . import kernel, kernel_implicit
 from .arm import Arm
 from .budget import DRIVE_CHUNK_SAMPLES, checked_dynamics
 from .dynamics import ArmDynamics
 from .recovery import Response, recover
 
 SCIPY_METHODS = ("LSODA", "BDF", "Radau", "DOP853", "RK45", "RK23")
-FIXED_STEP = ("rk4", "trapezoidal")
+# the compiled diagonally implicit Runge-Kutta integrators: name -> (tableau of kernel_implicit.TABLEAUX, simplified
+# Newton iterations per implicit stage with prescribed joints, with free joints); fixed, so that responses are
+# smooth in the design.  One iteration is converged to the scheme's own error with prescribed joints; free joints
+# need two (the Newton matrix holds the stiff linear part only; docs/performance.md, "Integrators").
+DIRK_METHODS = {"esdirk4": ("esdirk4", 1, 2)}
+FIXED_STEP = ("rk4", "trapezoidal") + tuple(DIRK_METHODS)
+COMPILED_ONLY = ("trapezoidal",) + tuple(DIRK_METHODS)    # no numpy-kernel version
 INTEGRATORS = FIXED_STEP + SCIPY_METHODS
 RK4_STABILITY = 2.5   # largest omega * h accepted for rk4 (its stability limit on the imaginary axis is 2.83)
 
@@ -159,16 +168,30 @@ def simulate_arm(arm: Arm, trajectory, options: SimulationOptions = SimulationOp
     trajectory then only sets the initial pose and the rigid reference path of the deviation.
     """
     start = time.perf_counter()
-    dyn = checked_dynamics(arm, trajectory, options, dynamics, fixed_substeps)   # budget.py: work, memory
+    substeps = _once(fixed_substeps)       # the step count (and its eigensolves) once: for the budget and the run
+    dyn = checked_dynamics(arm, trajectory, options, dynamics, substeps)   # budget.py: work, memory
     t_end = trajectory.duration_s + options.settle_time_s
     t_grid = np.linspace(0.0, t_end, options.n_time_points)
     nr, nm = dyn.n_links, dyn.n_modes
     counter = _Counter()
-    theta0, _, _ = trajectory.joint_motion(0.0)
-    eta0 = dyn.static_deflection(theta0) if options.initial_state == "static" else np.zeros(nm)
-    if options.integrator in FIXED_STEP and options.kernel == "compiled":
+    theta0, _, _ = joint_motion(trajectory, 0.0)
+    compiled = options.integrator in FIXED_STEP and options.kernel == "compiled"
+    packed = kernel.pack(dyn) if compiled else None
+    if options.initial_state != "static":
+        eta0 = np.zeros(nm)
+    elif compiled:     # the same fixed-point iteration as ArmDynamics.static_deflection, compiled
+        eta0 = kernel_implicit.static_deflection(packed, np.asarray(theta0, dtype=float), dyn.K,
+                                                 STATIC_ITERATIONS)
+    else:
+        eta0 = dyn.static_deflection(theta0, STATIC_ITERATIONS)
+    if options.integrator in DIRK_METHODS:
+        theta, eta, theta_dot, eta_dot, torques, counter.calls = _simulate_dirk(
+            dyn, trajectory, t_grid, theta0, eta0, options, torques, sub=substeps(t_grid, options, dyn, trajectory),
+            arm=packed)
+    elif compiled:
         theta, eta, theta_dot, eta_dot, torques, counter.calls = _simulate_compiled(
-            dyn, trajectory, t_grid, theta0, eta0, options, torques)
+            dyn, trajectory, t_grid, theta0, eta0, options, torques, sub=substeps(t_grid, options, dyn, trajectory),
+            arm=packed)
     elif options.driving == "prescribed":
         prescribed_rates, _ = _rate_functions(dyn, options)
 
@@ -202,9 +225,25 @@ def simulate_arm(arm: Arm, trajectory, options: SimulationOptions = SimulationOp
     if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(theta))):
         raise SimulationError("the integrated response is not finite (the mass matrix may have lost "
                               "positive definiteness, or the motion diverged)")
-    reference_theta = trajectory.joint_motion(t_grid)[0]
+    reference_theta = joint_motion(trajectory, t_grid)[0]
     return recover(dyn, t_grid, theta, eta, theta_dot, eta_dot, torques, reference_theta, options.deviation,
                    rhs_evaluations=counter.calls, wall_s=time.perf_counter() - start)
+
+
+STATIC_ITERATIONS = 8     # fixed-point iterations of the initial static equilibrium (ArmDynamics.static_deflection)
+
+
+def _once(substeps):
+    """``substeps`` (:func:`fixed_substeps`) remembering its answer for one output grid and one set of options:
+    the budget check and the integration then share one count, and rk4's eigensolves run once."""
+    memo = {}
+
+    def remembered(t_grid, options, dyn=None, trajectory=None):
+        key = (len(t_grid), float(t_grid[0]), float(t_grid[-1]), options, id(dyn), id(trajectory))
+        if key not in memo:
+            memo[key] = substeps(t_grid, options, dyn, trajectory)
+        return memo[key]
+    return remembered
 
 
 def _rate_functions(dyn: ArmDynamics, options: SimulationOptions):
@@ -255,19 +294,19 @@ def _sample_times(t0: float, t1: float, n: int, start: int, stop: int):
 
 
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
-                       torques=None):
+                       torques=None, sub: int | None = None, arm: kernel.ArmInvariants | None = None):
     """The rk4 or trapezoidal integration inside the compiled kernel; the drive is sampled at every half step
     (rk4) or every step (trapezoidal), for at most :data:`DRIVE_CHUNK_SAMPLES` samples at a time: a long run
     is integrated chunk after chunk of output intervals (the same steps and numbers), so that memory grows
     with the output grid only."""
-    sub = fixed_substeps(t_grid, options, dyn, trajectory)
+    sub = fixed_substeps(t_grid, options, dyn, trajectory) if sub is None else sub
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     h = (t_grid[-1] - t_grid[0]) / total
     stride = 2 if options.integrator == "trapezoidal" else 1         # the trapezoidal rule needs whole steps only
     per = 2 * sub // stride                                           # drive samples per output interval
     chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
-    arm = kernel.pack(dyn)
+    arm = kernel.pack(dyn) if arm is None else arm
     nr, nm = dyn.n_links, dyn.n_modes
     prescribed = options.driving == "prescribed"
     x = (np.concatenate([eta0, np.zeros(nm)]) if prescribed else np.concatenate([theta0, eta0, np.zeros(nr + nm)]))
@@ -276,7 +315,7 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
         for i0 in range(0, n_out - 1, chunk):
             i1 = min(i0 + chunk, n_out - 1)
             t_drive = _sample_times(t_grid[0], t_grid[-1], 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
-            TH, THD, THDD = (np.ascontiguousarray(v, dtype=float) for v in trajectory.joint_motion(t_drive))
+            TH, THD, THDD = joint_motion(trajectory, t_drive)
             if prescribed:
                 drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
                 states = _fixed_step(dyn, arm, drive, True, x, h, sub, i1 - i0 + 1, options)
@@ -321,3 +360,102 @@ def _fixed_step(dyn: ArmDynamics, arm: kernel.ArmInvariants, drive: kernel.Drive
     damping[modes, modes] = dyn.D
     return kernel.trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
                               TRAPEZOIDAL_ITERATIONS)
+
+
+def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
+    """The modal stiffness and damping embedded in the integrated coordinates (joint angles, if free, carry none)."""
+    m = dyn.n_modes + (0 if prescribed else dyn.n_links)
+    stiffness, damping = np.zeros((m, m)), np.zeros((m, m))
+    modes = slice(0 if prescribed else dyn.n_links, m)
+    stiffness[modes, modes] = dyn.K
+    damping[modes, modes] = dyn.D
+    return stiffness, damping
+
+
+def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions, torques=None,
+                   sub: int | None = None, arm: kernel.ArmInvariants | None = None):
+    """The integrator's diagonally implicit Runge-Kutta method (:data:`DIRK_METHODS`) inside the compiled kernel
+    (:func:`kernel_implicit.dirk`).  The drive is sampled at the start and the stages of every step, one chunk
+    of output intervals at a time (at most about :data:`DRIVE_CHUNK_SAMPLES` samples)."""
+    prescribed = options.driving == "prescribed"
+    name, n_prescribed, n_free = DIRK_METHODS[options.integrator]
+    n_iter = n_prescribed if prescribed else n_free
+    tab = kernel_implicit.TABLEAUX[name]
+    nodes = kernel_implicit.drive_nodes(tab)
+    sub = fixed_substeps(t_grid, options, dyn, trajectory) if sub is None else sub
+    n_out = len(t_grid)
+    total = sub * (n_out - 1)
+    t0, t1 = float(t_grid[0]), float(t_grid[-1])
+    h = (t1 - t0) / total
+    per = sub * len(nodes)                                            # drive samples per output interval
+    chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
+    arm = kernel.pack(dyn) if arm is None else arm
+    nr, nm = dyn.n_links, dyn.n_modes
+    stiffness, damping = _stiffness_and_damping(dyn, prescribed)
+    x = (np.concatenate([eta0, np.zeros(nm)]) if prescribed else np.concatenate([theta0, eta0, np.zeros(nr + nm)]))
+    pieces = []
+    with np.errstate(all="ignore"):
+        for i0 in range(0, n_out - 1, chunk):
+            i1 = min(i0 + chunk, n_out - 1)
+            steps = np.arange(sub * i0, sub * i1, dtype=float)
+            t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(),
+                                t1 if i1 == n_out - 1 else t0 + sub * i1 * h)
+            TH, THD, THDD = joint_motion(trajectory, t_drive)
+            tau_out = np.zeros((i1 - i0 + 1, nr))          # filled with the joint torques (prescribed joints)
+            if prescribed:
+                drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
+            else:
+                if torques is None:
+                    TAU = kernel.rigid_torque_series(arm, kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr))))
+                else:
+                    TAU = np.ascontiguousarray(np.broadcast_to(torques(t_drive), (len(t_drive), nr)), dtype=float)
+                drive = kernel.Drive(TH, THD, THDD, TAU)
+            states = kernel_implicit.dirk(arm, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping, tab.A,
+                                          tab.b, n_iter, tau_out)
+            if not prescribed:
+                tau_out = TAU[::per]
+            piece = (TH[::per], THD[::per], states, tau_out)
+            pieces.append(piece if not pieces else tuple(v[1:] for v in piece))
+            x = np.ascontiguousarray(states[-1])
+    states = np.concatenate([p[2] for p in pieces])
+    torques = np.concatenate([p[3] for p in pieces])
+    if prescribed:
+        theta, theta_dot = np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
+        eta, eta_dot = states[:, :nm], states[:, nm:]
+    else:
+        theta, eta = states[:, :nr], states[:, nr:nr + nm]
+        theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+    per_step = tab.implicit_stages * n_iter + int(tab.explicit_first)
+    calls = per_step * total + (0 if tab.explicit_first else 1)
+    return theta, eta, theta_dot, eta_dot, torques, calls
+
+
+_MOTION_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
+MOTION_CACHE_ENTRIES = 32           # joint-motion samplings kept (of immutable trajectories)
+MOTION_CACHE_SAMPLES = 65536        # the largest sampling kept
+
+
+def joint_motion(trajectory, t):
+    """``trajectory.joint_motion(t)`` as three C-contiguous float arrays, remembered for the last few samplings
+    of immutable trajectories (frozen dataclasses; the trajectory of a case is one object for every design):
+    the joint motion does not depend on the design, so an optimisation samples it once.  The arrays are
+    shared: read them, do not write them."""
+    t = np.asarray(t, dtype=float)
+    cacheable = (t.size <= MOTION_CACHE_SAMPLES and dataclasses.is_dataclass(trajectory)
+                 and type(trajectory).__dataclass_params__.frozen)
+    if not cacheable:
+        return tuple(np.ascontiguousarray(v, dtype=float) for v in trajectory.joint_motion(t))
+    key = (id(trajectory), t.shape, t.tobytes())
+    hit = _MOTION_CACHE.get(key)
+    if hit is not None and hit[0]() is trajectory:
+        _MOTION_CACHE.move_to_end(key)
+        return hit[1]
+    motion = tuple(np.ascontiguousarray(v, dtype=float) for v in trajectory.joint_motion(t))
+    try:
+        ref = weakref.ref(trajectory)
+    except TypeError:
+        return motion
+    _MOTION_CACHE[key] = (ref, motion)
+    while len(_MOTION_CACHE) > MOTION_CACHE_ENTRIES:
+        _MOTION_CACHE.popitem(last=False)
+    return motion

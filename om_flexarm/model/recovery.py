@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -144,13 +145,21 @@ class StressRecovery:
 
 
 def stress_recovery_of(links) -> StressRecovery:
-    """:class:`StressRecovery` of an arm's links (``Link`` objects), points in :func:`stress_points_of` order."""
+    """:class:`StressRecovery` of an arm's links (``Link`` objects), points in :func:`stress_points_of` order.
+
+    It depends on each link's element count, length and Young's modulus only (not on the design's diameters),
+    so it is built once per such layout and shared (its arrays are read-only)."""
+    return _stress_recovery(tuple((int(link.n_elements), float(link.length_m), float(link.youngs_modulus_Pa))
+                                  for link in links))
+
+
+@lru_cache(maxsize=64)
+def _stress_recovery(layout) -> StressRecovery:
     dofs, strain, curv, side, element, E = [], [], [], [], [], []
     _, _, ddh = fem.hermite(np.array([0.0, 1.0]))
     offset, e0 = 0, 0
-    for link in links:
-        n_el = link.n_elements
-        l = link.length_m / n_el
+    for n_el, length_m, youngs_modulus_Pa in layout:
+        l = length_m / n_el
         for e in range(n_el):
             cols = offset + 3 * e + np.arange(6)
             for end in range(2):
@@ -162,11 +171,14 @@ def stress_recovery_of(links) -> StressRecovery:
                     curv.append(k)
                     side.append(s)
                     element.append(e0 + e)
-                    E.append(link.youngs_modulus_Pa)
+                    E.append(youngs_modulus_Pa)
         offset += 3 * (n_el + 1)
         e0 += n_el
-    return StressRecovery(np.array(dofs), np.array(strain), np.array(curv), np.array(side),
-                          np.array(element), np.array(E, dtype=float))
+    arrays = [np.array(dofs), np.array(strain), np.array(curv), np.array(side), np.array(element),
+              np.array(E, dtype=float)]
+    for a in arrays:
+        a.setflags(write=False)
+    return StressRecovery(*arrays)
 
 
 @dataclass(frozen=True)
