@@ -36,6 +36,7 @@ ROOT = HERE.parent
 CASE = ROOT / "cases" / "two_link_deploy_horizontal.toml"   # the Exudyn model has no gravity
 # our fast setting: implicit trapezoidal rule, two steps per output interval (docs/performance.md)
 FAST = ['simulation.integrator="trapezoidal"', "simulation.max_step_s=1.25e-3"]
+RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]   # "the paper case" rows: 0.1's rk4
 VERBOSE = 0
 MODIFIED_NEWTON = False
 
@@ -186,10 +187,10 @@ def main(argv=None):
     import om_flexarm as of
 
     repeats = args.repeats or (3 if args.quick else 7)
-    case = of.load_case(CASE)
+    case = of.load_case(CASE, RK4)
     ours_dev, ours_s = timed_ours(case, repeats)
     # our own converged value (8 elements, 6 bending + 2 axial modes per link) as the common reference
-    ref_case = of.load_case(CASE, ["links.*.n_elements=8", "links.*.bending_modes=6", "links.*.axial_modes=2",
+    ref_case = of.load_case(CASE, RK4 + ["links.*.n_elements=8", "links.*.bending_modes=6", "links.*.axial_modes=2",
                                    "simulation.max_step_s=1e-5"])
     ref_dev = of.simulate(ref_case).max_deviation_m
     print(f"om_flexarm paper case: {ours_dev * 1e3:.4f} mm in {ours_s * 1e3:.1f} ms (median of {repeats}); "

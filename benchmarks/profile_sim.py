@@ -18,7 +18,9 @@ CASE = HERE.parent / "cases" / "two_link_deploy.toml"
 def profile(kernel: str, n: int, interval: float):
     from pyinstrument import Profiler
     import om_flexarm as of
-    case = of.load_case(CASE, [f'simulation.kernel="{kernel}"'])
+    # rk4 at 0.1 ms, the integrator both kernels run (the case file's esdirk4 is compiled only)
+    case = of.load_case(CASE, ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4",
+                               f'simulation.kernel="{kernel}"'])
     of.simulate(case)
     p = Profiler(interval=interval)
     p.start()

@@ -139,6 +139,11 @@ def write(res):
             w(f"| same, implicit trapezoidal rule at 0.25 ms (`{' '.join(f['overrides'])}`, {f['rhs_evaluations']} RHS "
               f"evaluations; max deviation {f['rel_to_rk4']:+.1e} relative to rk4) | {ms(f['median_s'])} | "
               f"{ms(f['cpu_median_s'])} | <= 20 ms | {verdict(f['median_s'], 0.020, ms)} |")
+        d = res["sim"].get("default")
+        if d:
+            w(f"| same, the case files' default esdirk4 at 2.5 ms (`{' '.join(d['overrides'])}`, {d['rhs_evaluations']} "
+              f"RHS evaluations; max deviation {d['rel_to_rk4']:+.1e} relative to rk4) | {ms(d['median_s'])} | "
+              f"{ms(d['cpu_median_s'])} | <= 5 ms | {verdict(d['median_s'], 0.005, ms)} |")
         n = res["sim"]["numpy"]
         w(f"| same, pure-numpy reference path ('before'), {n['repeats']} runs | {n['median_s']:.2f} s | "
           f"{n['cpu_median_s']:.2f} s | - | {res['sim']['speedup']:.0f}x slower than compiled; same max deviation "
@@ -321,6 +326,10 @@ def write(res):
     if sweep.exists():
         w(sweep.read_text().strip())
         w("")
+    integrators = HERE / "integrator_section.md"   # written by benchmarks/integrator_study.py
+    if integrators.exists():
+        w(integrators.read_text().strip())
+        w("")
     w("## Commands")
     w("")
     w("```")
@@ -330,6 +339,7 @@ def write(res):
     w("python benchmarks/peer_exudyn.py        # the Exudyn comparison alone")
     w("python benchmarks/report.py             # re-render this page from benchmarks/results.json")
     w("python benchmarks/sweep_bench.py        # the Dask sweep section alone")
+    w("python benchmarks/integrator_study.py   # the integrator section alone")
     w("```")
     w("")
     DOC.write_text("\n".join(L))

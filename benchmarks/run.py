@@ -32,7 +32,12 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PAPER_CASE = ROOT / "cases" / "two_link_deploy.toml"
 HORIZONTAL_CASE = ROOT / "cases" / "two_link_deploy_horizontal.toml"   # the reading in which plain MCC converges
-FAST = ['simulation.integrator="trapezoidal"', "simulation.max_step_s=2.5e-4"]   # the fast setting
+FAST = ['simulation.integrator="trapezoidal"', "simulation.max_step_s=2.5e-4"]   # the fast setting of 0.1
+# the simulation rows are rk4 studies (its step, its cost per right-hand side): rk4 at 0.1 ms unless overridden;
+# the case files' default since 0.2 (esdirk4 at 2.5 ms) is benchmarked on its own row and in
+# benchmarks/integrator_study.py
+RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
+DEFAULT = ['simulation.integrator="esdirk4"', "simulation.max_step_s=2.5e-3"]
 FIG_DIR = ROOT / "docs" / "figures"
 sys.path.insert(0, str(HERE))
 
@@ -75,7 +80,7 @@ def timed(fn, repeats: int) -> dict:
 
 def sim_bench(overrides, repeats, case_path=PAPER_CASE) -> dict:
     import om_flexarm as of
-    case = of.load_case(case_path, list(overrides))
+    case = of.load_case(case_path, RK4 + list(overrides))
     t = timed(lambda: of.simulate(case), repeats)
     r = t.pop("result")
     t.update(rhs_evaluations=r.rhs_evaluations, max_deviation_m=r.max_deviation_m,
@@ -87,7 +92,7 @@ def sim_bench(overrides, repeats, case_path=PAPER_CASE) -> dict:
 def required_step(overrides, case_path=PAPER_CASE, default=1e-4) -> float:
     """Largest max_step_s accepted by the rk4 stability check (the bound its error message states)."""
     import om_flexarm as of
-    case = of.load_case(case_path, list(overrides) + ["simulation.n_time_points=2"])
+    case = of.load_case(case_path, RK4 + list(overrides) + ["simulation.n_time_points=2"])
     dyn = __import__("om_flexarm.model.dynamics", fromlist=["ArmDynamics"]).ArmDynamics(case.arm())
     omega = max(float(inv.modes.omega_rad_s.max()) for inv in dyn.links if inv.n_modes)
     return min(default, 0.95 * 2.5 / omega)
@@ -116,10 +121,13 @@ def bench_sim(args, res):
     reps = 5 if args.quick else 21
     base = sim_bench([], reps)
     fast = sim_bench(FAST, reps)
+    default = sim_bench(DEFAULT, reps)
     numpy_path = sim_bench(['simulation.kernel="numpy"'], 1 if args.quick else 3)
     res["sim"] = dict(compiled=base, numpy=numpy_path, speedup=numpy_path["median_s"] / base["median_s"],
                       same_answer=abs(numpy_path["max_deviation_m"] - base["max_deviation_m"]),
-                      fast=dict(fast, overrides=FAST, rel_to_rk4=fast["max_deviation_m"] / base["max_deviation_m"] - 1))
+                      fast=dict(fast, overrides=FAST, rel_to_rk4=fast["max_deviation_m"] / base["max_deviation_m"] - 1),
+                      default=dict(default, overrides=DEFAULT,
+                                   rel_to_rk4=default["max_deviation_m"] / base["max_deviation_m"] - 1))
     print(f"[sim] paper case: {base['median_s'] * 1e3:.1f} ms median (cpu {base['cpu_median_s'] * 1e3:.1f} ms), "
           f"numpy path {numpy_path['median_s']:.2f} s", flush=True)
 

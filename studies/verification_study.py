@@ -28,6 +28,9 @@ import om_flexarm as fa  # noqa: E402
 # the switches below are taken from the horizontal-plane reading (all switches off); the default case file,
 # cases/two_link_deploy.toml, is that reading with gravity along -Y (chosen in docs/reproduction.md)
 CASE = ROOT / "cases" / "two_link_deploy_horizontal.toml"
+# the model is verified with the converged reference integrator, rk4 at 0.1 ms (0.1's default; the case files'
+# default since 0.2 is esdirk4, whose own error docs/performance.md measures)
+RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
 DOC = ROOT / "docs" / "verification.md"
 FIG_DIR = ROOT / "docs" / "figures"
 COMMAND = "python studies/verification_study.py"
@@ -99,7 +102,7 @@ class Cache:
 
 
 def run_case(overrides, diameters_mm, keep_history=False):
-    case = fa.load_case(CASE, list(overrides))
+    case = fa.load_case(CASE, RK4 + list(overrides))
     r = fa.simulate(case, np.asarray(diameters_mm) * 1e-3)
     out = {"max_deviation_m": r.max_deviation_m, "time_of_max_deviation_s": r.time_of_max_deviation_s,
            "max_abs_stress_Pa": r.max_abs_stress_Pa, "critical_stress_point": r.critical_stress_point,
@@ -184,10 +187,10 @@ def run_checks(cache):
     def rigid():
         t, th, thd, thdd, tau, dev = tr.stiff_prescribed_run(tr.INITIAL, 1e6)
         ref = tr.rigid_inverse_dynamics(th, thd, thdd, tr.INITIAL)
-        nominal = fa.simulate(fa.load_case(CASE), tr.INITIAL)
-        th0, thd0, thdd0 = fa.load_case(CASE).make_trajectory().joint_motion(nominal.t_s)
+        nominal = fa.simulate(fa.load_case(CASE, RK4), tr.INITIAL)
+        th0, thd0, thdd0 = fa.load_case(CASE, RK4).make_trajectory().joint_motion(nominal.t_s)
         ref0 = tr.rigid_inverse_dynamics(th0, thd0, thdd0, tr.INITIAL)
-        case_t = fa.load_case(CASE, ['simulation.driving="torque"', "model.gravity_m_s2=[0.0,-9.81]"])
+        case_t = fa.load_case(CASE, RK4 + ['simulation.driving="torque"', "model.gravity_m_s2=[0.0,-9.81]"])
         rt = fa.simulate(case_t, tr.MCC)
         a, b, cc = case_t.make_trajectory().joint_motion(rt.t_s)
         reft = tr.rigid_inverse_dynamics(a, b, cc, tr.MCC, (0.0, -9.81))
@@ -232,7 +235,7 @@ def run_checks(cache):
 
     def convergence():
         def dev(ov):
-            r = fa.simulate(fa.load_case(CASE, ov), np.asarray(MCC_MM) * 1e-3)
+            r = fa.simulate(fa.load_case(CASE, RK4 + ov), np.asarray(MCC_MM) * 1e-3)
             return [r.max_deviation_m, r.max_abs_stress_Pa, r.time_of_max_deviation_s]
         out = {"elements": {n: dev([f"links.*.n_elements={n}"]) for n in (2, 4, 8, 16)},
                "full": {n: dev([f"links.*.n_elements={n}", f"links.*.bending_modes={2 * n}",
@@ -251,7 +254,7 @@ def run_checks(cache):
 def fd_smoothness(cache):
     """Forward and central FD of the max deviation w.r.t. D21 at several relative steps; rk4 step sensitivity."""
     def compute():
-        case = fa.load_case(CASE)
+        case = fa.load_case(CASE, RK4)
         out = {}
         for name, d_mm in DESIGNS.items():
             d0 = np.asarray(d_mm) * 1e-3
@@ -266,7 +269,7 @@ def fd_smoothness(cache):
             out[name] = rows
         steps = {}
         for sub in (19, 20, 25, 40):
-            r = fa.simulate(fa.load_case(CASE, [f"simulation.max_step_s={2.5e-3 / sub}"]), np.asarray(MCC_MM) * 1e-3)
+            r = fa.simulate(fa.load_case(CASE, RK4 + [f"simulation.max_step_s={2.5e-3 / sub}"]), np.asarray(MCC_MM) * 1e-3)
             steps[str(sub)] = [r.max_deviation_m, r.max_abs_stress_Pa]
         out["steps"] = steps
         return out

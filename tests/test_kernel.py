@@ -23,10 +23,13 @@ def MCC_M(mcc_design):
     return mcc_design.diameters_m
 
 
+RK4 = ('simulation.integrator="rk4"', "simulation.max_step_s=1e-4")
+
+
 @pytest.fixture(scope="module")
 def case_of(case_with):
-    """The horizontal reading with overrides."""
-    return lambda *overrides: case_with(*overrides, reading="horizontal")
+    """The horizontal reading with rk4 at 0.1 ms (the integrator these tests are about), and overrides."""
+    return lambda *overrides: case_with(*RK4, *overrides, reading="horizontal")
 
 
 def three_link_arm(**kw):
@@ -94,11 +97,12 @@ def test_rk4_matches_an_independent_integrator(case_of, MCC_M):
     assert np.max(np.abs(a.stress_Pa - b.stress_Pa)) < 1e-5 * b.max_abs_stress_Pa
 
 
-def test_fd_derivative_of_max_deviation_is_smooth(horizontal_case):
+def test_fd_derivative_of_max_deviation_is_smooth(case_of):
     # issue 2, item 7: the FD derivative of the maximum deviation w.r.t. D21 changes by less than 1e-3
     # (relative) when the relative step goes from 1e-4 to 1e-6.  Central differences, so that the
     # truncation error (not noise) is second order; forward differences are reported in docs/verification.md.
-    case = horizontal_case
+    # (esdirk4: tests/test_kernel_implicit.py)
+    case = case_of()
     d0 = case.initial_diameters_m
 
     def derivative(rel):
@@ -111,10 +115,10 @@ def test_fd_derivative_of_max_deviation_is_smooth(horizontal_case):
     assert abs(fine / coarse - 1.0) < 1e-3
 
 
-def test_unstable_rk4_step_is_refined_for_that_design(case_of, horizontal_case):
+def test_unstable_rk4_step_is_refined_for_that_design(case_of):
     # a step far above the stability limit of the 2.2 kHz axial modes: the design gets the stable step
     coarse = fa.simulate(case_of("simulation.max_step_s=1e-3"))
-    reference = fa.simulate(horizontal_case)
+    reference = fa.simulate(case_of())
     assert 8000 < coarse.rhs_evaluations < reference.rhs_evaluations
     assert coarse.max_deviation_m == pytest.approx(reference.max_deviation_m, rel=1e-6)
 
@@ -142,7 +146,7 @@ def test_chunked_drive_gives_the_same_numbers(integrator, driving, monkeypatch, 
     """A long run is integrated in chunks of output intervals (the drive held for one chunk at a time): the
     same steps, so the same numbers to the bit as one chunk."""
     case = case_with(f'simulation.integrator="{integrator}"', f'simulation.driving="{driving}"',
-                     "simulation.n_time_points=41")
+                     "simulation.n_time_points=41", "simulation.max_step_s=1e-4")
     whole = fa.simulate(case)
     monkeypatch.setattr(integration, "DRIVE_CHUNK_SAMPLES", 700)     # several chunks of a few output intervals
     chunked = fa.simulate(case)

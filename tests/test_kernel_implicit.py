@@ -209,3 +209,15 @@ def test_every_fixed_step_integrator_has_a_cost_estimate():
 def test_esdirk4_needs_the_compiled_kernel_one_line(paper_case_path):
     with pytest.raises(fa.CaseError, match=r"simulation.kernel: expected 'compiled' with integrator 'esdirk4'"):
         fa.load_case(paper_case_path, ['simulation.integrator="esdirk4"', 'simulation.kernel="numpy"'])
+
+
+def test_a_spatial_case_keeps_rk4_and_its_step_by_default(repo_root, tmp_path):
+    text = (repo_root / "cases" / "scara_pick.toml").read_text()
+    lines = [l for l in text.splitlines() if not l.startswith(("integrator", "max_step_s"))]
+    path = tmp_path / "scara.toml"
+    path.write_text("\n".join(lines) + "\n")
+    sim = fa.load_case(path).simulation
+    assert (sim.integrator, sim.max_step_s) == ("rk4", 1e-4)
+    assert fa.load_case(path, ["simulation.max_step_s=2e-4"]).simulation.max_step_s == 2e-4
+    planar = fa.load_case(repo_root / "cases" / "two_link_pick_and_place.toml").simulation   # no such keys
+    assert (planar.integrator, planar.max_step_s) == ("esdirk4", 2.5e-3)

@@ -14,13 +14,31 @@ from om_flexarm.model.spatial.simulate import simulate
 CASES = Path(__file__).parent.parent / "cases"
 
 MCC = [0.054266, 0.044150, 0.037552, 0.026315]   # Table 1, most-critical-constraint optimum
+# the spatial core integrates with rk4 only: both models at the same rk4 step (the planar files default to esdirk4)
+RK4_TEXT = ('integrator = "esdirk4"', 'integrator = "rk4"'), ("max_step_s = 2.5e-3", "max_step_s = 1.0e-4")
+
+
+def read_rk4(path) -> str:
+    """The case file's text with rk4 at 0.1 ms."""
+    text = Path(path).read_text()
+    for old, new in RK4_TEXT:
+        assert old in text
+        text = text.replace(old, new)
+    return text
+
+
+def load_rk4(path, tmp_path):
+    """(the planar Case, the parsed TOML) of the case file with rk4 at 0.1 ms."""
+    copy = tmp_path / Path(path).name
+    copy.write_text(read_rk4(path))
+    return fa.load_case(copy), tomllib.loads(copy.read_text())
 
 
 @pytest.mark.parametrize("name, design", [("two_link_deploy.toml", None),
                                           ("two_link_deploy_horizontal.toml", MCC)])
-def test_planar_case_reproduced(name, design):
-    data = pc.read(CASES / name)
-    planar = fa.simulate(fa.load_case(CASES / name), design)
+def test_planar_case_reproduced(name, design, tmp_path):
+    case, data = load_rk4(CASES / name, tmp_path)
+    planar = fa.simulate(case, design)
     r = simulate(pc.spatial_arm(data, design), pc.motion(data), pc.options(data))
     assert np.allclose(r.t_s, planar.t_s, rtol=0, atol=1e-15)
     dev = np.max(np.abs(r.deviation_m - planar.deviation_m)) / np.max(planar.deviation_m)
@@ -34,7 +52,7 @@ def test_planar_case_reproduced(name, design):
 
 
 def test_rotated_plane_gives_the_same_deviation():
-    data = pc.read(CASES / "two_link_deploy.toml")
+    data = tomllib.loads(read_rk4(CASES / "two_link_deploy.toml"))
     m, opts = pc.motion(data), pc.options(data)
     Q = axis_rotation(np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]), 1.1)
     flat = simulate(pc.spatial_arm(data), m, opts)
@@ -52,7 +70,7 @@ def test_solve_ivp_and_stability_raised_rk4_agree_with_the_default_rk4():
     from om_flexarm.model.spatial.dynamics import SpatialDynamics
     from om_flexarm.model.spatial.simulate import fixed_substeps, highest_frequency
 
-    data = pc.read(CASES / "two_link_deploy_horizontal.toml")
+    data = tomllib.loads(read_rk4(CASES / "two_link_deploy_horizontal.toml"))
     m, opts = pc.motion(data), pc.options(data)
     dyn = SpatialDynamics(pc.spatial_arm(data))
     ref = simulate(dyn, m, opts)
@@ -87,7 +105,7 @@ def test_planar_model_options_reproduced(variant, tmp_path):
     """The planar model's options (a modified copy of the vertical-plane case file, read by fa.load_case):
     centrifugal stiffening, Rayleigh damping, open-loop torque driving, tip rotary inertia with attached
     modes, the undeformed start with the displacement deviation."""
-    text = (CASES / "two_link_deploy.toml").read_text()
+    text = read_rk4(CASES / "two_link_deploy.toml")
     for old, new in VARIANTS[variant].items():
         assert old in text
         text = text.replace(old, new)

@@ -26,9 +26,12 @@ V01 = {   # (max deviation m, max |stress| Pa) computed by om_flexarm 0.1
 }
 
 
+RK4 = ('simulation.integrator="rk4"', "simulation.max_step_s=1e-4")   # 0.1's integrator (since 0.2: esdirk4)
+
+
 @pytest.mark.parametrize("reading, design", sorted(V01))
 def test_numbers_of_version_01_are_unchanged(reading, design, case_with):
-    case = case_with(reading=reading)
+    case = case_with(*RK4, reading=reading)
     d_mm = [50.0] * 4 if design == "50mm" else PAPER_TABLE1[design][1]
     r = fa.simulate(case, np.asarray(d_mm) * 1e-3)
     deviation, stress = V01[reading, design]

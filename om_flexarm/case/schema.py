@@ -112,13 +112,15 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("settle_time_s", "float", "s", 0.0, "simulated time after the motion ends", lo=0, hi=1e4),
         Key("driving", "str", "", "prescribed", "'prescribed' joint motion or open-loop 'torque' "
             "(rigid inverse-dynamics torques)", choices=("prescribed", "torque")),
-        Key("integrator", "str", "", "rk4", "time integrator: fixed-step 'rk4', 'trapezoidal' (implicit, "
-            "A-stable) or 'esdirk4' (implicit, 4th order, L-stable; all three smooth in the design), or a SciPy "
-            "solve_ivp method", choices=INTEGRATORS),
+        Key("integrator", "str", "", "esdirk4", "time integrator: fixed-step 'esdirk4' (implicit, 4th order, "
+            "L-stable), 'rk4' (explicit, the reference) or 'trapezoidal' (implicit, A-stable), all three smooth in "
+            "the design, or a SciPy solve_ivp method; a spatial case takes 'rk4' or SciPy's, default 'rk4'",
+            choices=INTEGRATORS),
         Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=1e-13, hi=0.1),
         Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=1e-15, hi=1.0),
-        Key("max_step_s", "float", "s", 1e-4, "rk4, trapezoidal, esdirk4: upper bound of the fixed step (the "
-            "step divides the output interval)", lo=1e-7, hi=1.0),
+        Key("max_step_s", "float", "s", 2.5e-3, "esdirk4, rk4, trapezoidal: upper bound of the fixed step (the "
+            "step divides the output interval; rk4 refines it where it would be unstable); a spatial case's "
+            "default is 1e-4", lo=1e-7, hi=1.0),
         Key("kernel", "str", "", "compiled", "rk4: 'compiled' (numba) or the 'numpy' reference",
             choices=("compiled", "numpy")),
         Key("initial_state", "str", "", "static", "'static': start in gravity equilibrium; "

@@ -37,6 +37,8 @@ from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, TrajectoryC
 from .schema import SCHEMA, CaseError, check_table
 
 SPATIAL_INTEGRATORS = ("rk4",) + SCIPY_METHODS
+# the spatial core's defaults where they differ from the schema's (planar) ones: its only fixed-step integrator
+SPATIAL_SIMULATION_DEFAULTS = {"integrator": "rk4", "max_step_s": 1e-4}
 
 
 @dataclass(frozen=True)
@@ -303,6 +305,8 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
     sim = sections["simulation"]
+    given = data.get("simulation", {})
+    sim.update({key: value for key, value in SPATIAL_SIMULATION_DEFAULTS.items() if key not in given})
     if sim["integrator"] not in SPATIAL_INTEGRATORS:
         raise CaseError(f"{source}: simulation.integrator: expected one of {', '.join(SPATIAL_INTEGRATORS)} for a "
                         f"spatial case, got {sim['integrator']!r}")

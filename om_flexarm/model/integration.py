@@ -8,11 +8,14 @@ Two ways of driving the arm:
 * ``torque``: the rigid arm's inverse-dynamics torques along the trajectory are applied open loop and
   joints and modes are both free; the state is ``[theta, eta, theta_dot, eta_dot]``.
 
-Integrators: ``rk4`` (the default), a fixed-step classical Runge-Kutta scheme whose step, the largest
-that divides the output interval and is no longer than ``max_step_s``, does not change with the design:
-responses are then smooth functions of the design variables to round-off, which is what
-finite-difference sensitivities need.  It runs inside the compiled kernel
-(:mod:`om_flexarm.model.kernel`), as does ``trapezoidal``.
+Fixed-step integrators, whose step, the largest that divides the output interval and is no longer than
+``max_step_s``, does not change with the design, and whose work per step is fixed: responses are then smooth
+functions of the design variables to round-off, which is what finite-difference sensitivities need.
+``esdirk4`` (the case files' default since 0.2): a 4th-order L-stable ESDIRK with one simplified Newton
+iteration per stage (:mod:`om_flexarm.model.kernel_implicit`); ``rk4`` (the reference, and the default of a
+hand-built :class:`SimulationOptions`): classical Runge-Kutta, its step refined where the design would make it
+unstable; ``trapezoidal``: the implicit trapezoidal rule.  All three run inside the compiled kernel
+(:mod:`om_flexarm.model.kernel`); rk4 also through the numpy reference.
 SciPy's ``solve_ivp`` methods are available too (``LSODA`` is of the paper's variable-step,
 variable-order predictor-corrector family; ``BDF``, ``Radau``, ``DOP853``, ``RK45``); their adaptive steps
 make responses jitter with the design at the level of the tolerances.
