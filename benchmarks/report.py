@@ -141,7 +141,7 @@ def write(res):
               f"{ms(f['cpu_median_s'])} | <= 20 ms | {verdict(f['median_s'], 0.020, ms)} |")
         d = res["sim"].get("default")
         if d:
-            w(f"| same, the case files' default esdirk4 at 2.5 ms (`{' '.join(d['overrides'])}`, {d['rhs_evaluations']} "
+            w(f"| same, the schema's default esdirk4 at 2.5 ms (`{' '.join(d['overrides'])}`, {d['rhs_evaluations']} "
               f"RHS evaluations; max deviation {d['rel_to_rk4']:+.1e} relative to rk4) | {ms(d['median_s'])} | "
               f"{ms(d['cpu_median_s'])} | <= 5 ms | {verdict(d['median_s'], 0.005, ms)} |")
         n = res["sim"]["numpy"]

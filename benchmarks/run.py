@@ -34,7 +34,7 @@ PAPER_CASE = ROOT / "cases" / "two_link_deploy.toml"
 HORIZONTAL_CASE = ROOT / "cases" / "two_link_deploy_horizontal.toml"   # the reading in which plain MCC converges
 FAST = ['simulation.integrator="trapezoidal"', "simulation.max_step_s=2.5e-4"]   # the fast setting of 0.1
 # the simulation rows are rk4 studies (its step, its cost per right-hand side): rk4 at 0.1 ms unless overridden;
-# the case files' default since 0.2 (esdirk4 at 2.5 ms) is benchmarked on its own row and in
+# the schema's default since 0.2 (esdirk4 at 2.5 ms) is benchmarked on its own row and in
 # benchmarks/integrator_study.py
 RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
 DEFAULT = ['simulation.integrator="esdirk4"', "simulation.max_step_s=2.5e-3"]

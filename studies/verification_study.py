@@ -28,7 +28,7 @@ import om_flexarm as fa  # noqa: E402
 # the switches below are taken from the horizontal-plane reading (all switches off); the default case file,
 # cases/two_link_deploy.toml, is that reading with gravity along -Y (chosen in docs/reproduction.md)
 CASE = ROOT / "cases" / "two_link_deploy_horizontal.toml"
-# the model is verified with the converged reference integrator, rk4 at 0.1 ms (0.1's default; the case files'
+# the model is verified with the converged reference integrator, rk4 at 0.1 ms (the case file's; the schema's
 # default since 0.2 is esdirk4, whose own error docs/performance.md measures)
 RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
 DOC = ROOT / "docs" / "verification.md"

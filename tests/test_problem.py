@@ -18,8 +18,8 @@ from om_flexarm.model.integration import SimulationError
 
 # MCC optimum of the horizontal-plane reading (prescribed driving, no gravity, deviation from positions,
 # 0.6 m move, N_t = 201, rk4 at 1e-4 s): a regression value, cross-checked by the critical-point optimum,
-# which reaches it by another route (docs/reproduction-horizontal.md: 11.589 N both); the case's esdirk4 at
-# 2.5 ms gives 11.5895 N (46.455, 37.659, 32.496, 22.941 mm)
+# which reaches it by another route (docs/reproduction-horizontal.md: 11.589 N both); esdirk4 at 2.5 ms gives
+# 11.5895 N (46.455, 37.659, 32.496, 22.941 mm)
 MCC_WEIGHT_N = 11.5894
 MCC_DIAMETERS_MM = [46.45, 37.66, 32.50, 22.94]
 

@@ -18,7 +18,7 @@ FAST = ["simulation.n_time_points=41", "simulation.max_step_s=5e-4"]
 
 
 def test_paper_case_as_spatial_file_reproduces_the_planar_histories():
-    # both with rk4 at 0.1 ms (the spatial file's integrator; the planar file's default is esdirk4)
+    # both with rk4 at 0.1 ms (the spatial file's integrator), whatever the planar file says
     planar = fa.simulate(load_case(CASES / "two_link_deploy.toml",
                                    ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]))
     case = load_case(CASES / "two_link_deploy_spatial.toml")

@@ -1,5 +1,6 @@
 """The paper's planar case through the spatial model against the planar model (fa.simulate), and its
 invariance under a rotation of the whole plane (base orientation and gravity rotated together)."""
+import re
 import tomllib
 from pathlib import Path
 
@@ -14,16 +15,15 @@ from om_flexarm.model.spatial.simulate import simulate
 CASES = Path(__file__).parent.parent / "cases"
 
 MCC = [0.054266, 0.044150, 0.037552, 0.026315]   # Table 1, most-critical-constraint optimum
-# the spatial core integrates with rk4 only: both models at the same rk4 step (the planar files default to esdirk4)
-RK4_TEXT = ('integrator = "esdirk4"', 'integrator = "rk4"'), ("max_step_s = 2.5e-3", "max_step_s = 1.0e-4")
+# the spatial core integrates with rk4 only: both models at the same rk4 step, whatever the planar file says
 
 
 def read_rk4(path) -> str:
     """The case file's text with rk4 at 0.1 ms."""
     text = Path(path).read_text()
-    for old, new in RK4_TEXT:
-        assert old in text
-        text = text.replace(old, new)
+    text, n = re.subn(r'(?m)^integrator = "[A-Za-z0-9]+"', 'integrator = "rk4"', text)
+    text, m = re.subn(r"(?m)^max_step_s = \S+", "max_step_s = 1.0e-4", text)
+    assert n == 1 and m == 1
     return text
 
 

@@ -11,7 +11,7 @@ Two ways of driving the arm:
 Fixed-step integrators, whose step, the largest that divides the output interval and is no longer than
 ``max_step_s``, does not change with the design, and whose work per step is fixed: responses are then smooth
 functions of the design variables to round-off, which is what finite-difference sensitivities need.
-``esdirk4`` (the case files' default since 0.2): a 4th-order L-stable ESDIRK with one simplified Newton
+``esdirk4`` (the schema's default since 0.2): a 4th-order L-stable ESDIRK with one simplified Newton
 iteration per stage (:mod:`om_flexarm.model.kernel_implicit`); ``rk4`` (the reference, and the default of a
 hand-built :class:`SimulationOptions`): classical Runge-Kutta, its step refined where the design would make it
 unstable; ``trapezoidal``: the implicit trapezoidal rule.  All three run inside the compiled kernel
