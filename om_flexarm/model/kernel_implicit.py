@@ -10,7 +10,10 @@ does.  With ``x = [q, v]``, ``F = [v, a(q, v)]`` and ``M a = -K q - D v + (the r
     (M + c D + c^2 K) dv = M G_v - c K G_q,  c = h gamma
     Y_v -= dv,  Y_q -= G_q + c dv
 
-with ``M`` the mass matrix of the integrated coordinates from that right-hand side.  The stage derivative is
+with ``M`` the mass matrix of the integrated coordinates from that right-hand side; ``M G_v`` is formed as
+``M (Y_v - X_v) - c r`` from the generalised forces ``r`` of ``M a = r`` (:func:`_stage_forces`, the forces
+that ``kernel._stage`` solves for the accelerations), so an iteration needs no solve for the accelerations:
+the same iteration, one solve fewer.  The stage derivative is
 then taken from the stage equation, ``F_i = (Y_i - X_i) / (h gamma)`` (no further right-hand side; for the
 stiff modes it is the better estimate).  No adaptive step and no convergence test: a response is a smooth
 function of the design, as finite differences and an exact tangent of the scheme need.
