@@ -221,3 +221,13 @@ def test_a_spatial_case_keeps_rk4_and_its_step_by_default(repo_root, tmp_path):
     assert fa.load_case(path, ["simulation.max_step_s=2e-4"]).simulation.max_step_s == 2e-4
     planar = fa.load_case(repo_root / "cases" / "two_link_pick_and_place.toml").simulation   # no such keys
     assert (planar.integrator, planar.max_step_s) == ("esdirk4", 2.5e-3)
+
+
+def test_single_threaded_blas_limits_every_blas_library_with_a_kept_controller():
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from om_flexarm.model import threads
+    for _ in range(2):                                     # made once, then reused
+        with threads.single_threaded_blas():
+            blas = [lib for lib in threadpoolctl.threadpool_info() if lib["user_api"] == "blas"]
+            assert blas and all(lib["num_threads"] == 1 for lib in blas)
+    assert threads._controller is not None

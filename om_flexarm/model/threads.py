@@ -10,15 +10,25 @@ their results are bitwise the same for any thread setting (``tests/test_determin
 from __future__ import annotations
 
 import contextlib
+import sys
 
 try:
-    from threadpoolctl import threadpool_limits
+    from threadpoolctl import ThreadpoolController
 except ImportError:      # pragma: no cover - a dependency; without it the thread setting is the user's
-    threadpool_limits = None
+    ThreadpoolController = None
+
+_controller = None       # (number of imported modules when it was made, the ThreadpoolController)
 
 
 def single_threaded_blas():
-    """A context in which BLAS and LAPACK use one thread (a no-op without threadpoolctl)."""
-    if threadpool_limits is None:
+    """A context in which BLAS and LAPACK use one thread (a no-op without threadpoolctl).
+
+    Finding the loaded BLAS libraries costs ~0.3-2.5 ms (threadpoolctl scans every shared object), more than
+    a simulation's integration: the controller is kept and made again only when modules have been imported
+    since (a new extension module may bring its own BLAS); setting the limit then costs ~10 us."""
+    global _controller
+    if ThreadpoolController is None:
         return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    if _controller is None or _controller[0] != len(sys.modules):
+        _controller = (len(sys.modules), ThreadpoolController())
+    return _controller[1].limit(limits=1, user_api="blas")
