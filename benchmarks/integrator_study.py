@@ -2,6 +2,7 @@
 
     python benchmarks/integrator_study.py            # the whole study (~3-5 min on a shared 2-core machine)
     python benchmarks/integrator_study.py --quick    # fewer repeats and steps
+    python benchmarks/integrator_study.py --report-only   # redraw the figure and the section from the JSON
 
 The paper's case (``cases/two_link_deploy.toml``: planar, prescribed joint motion, N_t = 201) simulated by
 
@@ -178,14 +179,21 @@ def non_monotone(case, ref, quick) -> dict:
     t_nodes, omegas = coupled_frequencies(case)
     t_peak = ref.time_of_max_deviation_s
     interval = case.duration_s / (case.simulation.n_time_points - 1)
+    from scipy.signal import savgol_filter
+    peak = int(np.argmax(ref.deviation_m))
     rows = []
     for sub in ((1, 2, 3, 4, 5, 6, 8, 10) if not quick else (1, 2, 4)):
         h = interval / sub
         with Scheme("trapezoidal", "trapezoidal", 2):
             r = fa.simulate(with_sim(case, integrator="trapezoidal", max_step_s=h))
         e = errors(r, ref)
+        # the error history split like the deviation: its smooth part and its ripple, at the reference's peak
+        diff = (r.deviation_m - ref.deviation_m) / ref.max_deviation_m
+        smooth = savgol_filter(diff, 21, 3)
         rows.append(dict(sub=sub, step_s=h, max_deviation_rel=e["max_deviation_rel"],
                          deviation_history_rel=e["deviation_history_rel"],
+                         smooth_error_at_peak=float(smooth[peak]), ripple_error_at_peak=float(diff[peak] - smooth[peak]),
+                         peak_moved=bool(int(np.argmax(r.deviation_m)) != peak),
                          phase_drift_rad=[trapezoidal_phase_drift(t_nodes, omegas[:, k], h, t_peak) for k in range(3)]))
     ripple = ripple_amplitude(ref.t_s, ref.deviation_m, t_peak)
     static = ArmDynamics(case.arm())
@@ -246,17 +254,21 @@ def figure(res):
     for r in rows:
         curves.setdefault(r["scheme"], []).append(r)
     for label, rs in curves.items():
-        rs = sorted(rs, key=lambda r: r["median_s"])
+        rs = sorted(rs, key=lambda r: r["cpu_median_s"])
         colour, marker = FAMILY_STYLE[rs[0]["family"]]
         style = "-" if rs[0]["iterations"] in (None, 1) else ("--" if rs[0]["iterations"] == 2 else ":")
-        x = [r["median_s"] * 1e3 for r in rs]
+        x = [r["cpu_median_s"] * 1e3 for r in rs]
         for ax, key in zip(axs[:2], ("max_deviation_rel", "max_stress_rel")):
             ax.loglog(x, [max(abs(r[key]), 1e-9) for r in rs], style, color=colour, marker=marker, label=label,
                       ms=5)
+    import matplotlib.ticker
     for ax, what in zip(axs[:2], ("max deviation", "max |stress|")):
+        ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator([3, 5, 10, 20, 40]))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.axvline(5.0, color="0.6", lw=0.8)
         ax.axhline(1e-3, color="0.6", lw=0.8)
-        ax.set_xlabel("time per simulation, median wall [ms]")
+        ax.set_xlabel("time per simulation, median process CPU [ms]")
         ax.set_ylabel(f"|relative error of the {what}|")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title(f"{what} (targets: 5 ms, 1e-3)")
@@ -297,7 +309,8 @@ def section(res) -> str:
     L = [BEGIN, "## Integrators (`python benchmarks/integrator_study.py`)", ""]
     w = L.append
     w(f"Run {m['date']}, load average at the start {m['load']}, {m['repeats']} timed calls of each configuration "
-      "(medians; the machine is shared, so the process CPU time is given too). The paper's case "
+      "(medians; the machine is shared: the wall time includes waiting for a core, the process CPU time is the "
+      "steadier measure and the figure's axis). The paper's case "
       "(`cases/two_link_deploy.toml`: prescribed joints, N_t = 201, 2 x 3 modes; coupled frequencies "
       f"{res['frequency_range_hz']}) against rk4 at 25 us (whose own error, against 12.5 us, is "
       f"{ref['self_error']['max_deviation_rel']:+.1e} in the max deviation and "
@@ -328,20 +341,28 @@ def section(res) -> str:
       "vibration riding on the quasi-static deflection: the jerk steps at the start excite the coupled modes, "
       f"whose ripple near the peak of the deviation (t = {nm['t_peak_s']:.4g} s) is {nm['ripple_near_peak_m'] * 1e6:.2f} "
       f"um, {nm['ripple_rel'] * 100:.2f} % of the maximum. The trapezoidal rule keeps every amplitude but lags "
-      "each phase (its discrete frequency is 2 atan(omega h / 2) / h): the lag of the second coupled mode "
-      "accumulated by the peak is")
+      "each phase (its discrete frequency is 2 atan(omega h / 2) / h). The error of the maximum is the error "
+      "history at the peak, the sum of a smooth part (the slow response's error, of one sign, falling with the "
+      "step) and a ripple part whose sign and size follow the accumulated phase lags (the history minus its "
+      "smoothed self, as above):")
     w("")
-    w("| step [ms] | max deviation error | history error | phase lag at the peak, coupled modes 1, 2, 3 [rad] |")
-    w("| --- | --- | --- | --- |")
+    w("| step [ms] | max deviation error | smooth part at the peak | ripple part at the peak | history error | "
+      "phase lag by the peak, coupled modes 1, 2, 3 [rad] |")
+    w("| --- | --- | --- | --- | --- | --- |")
     for r in nm["rows"]:
-        w(f"| {r['step_s'] * 1e3:.4g} | {r['max_deviation_rel']:+.1e} | {r['deviation_history_rel']:.1e} | "
+        w(f"| {r['step_s'] * 1e3:.4g} | {r['max_deviation_rel']:+.1e} | {r['smooth_error_at_peak']:+.1e} | "
+          f"{r['ripple_error_at_peak']:+.1e} | {r['deviation_history_rel']:.1e} | "
           + ", ".join(f"{p:.3g}" for p in r["phase_drift_rad"]) + " |")
     w("")
-    w("so at every step above ~0.3 ms the ripple at the peak has an essentially arbitrary phase against the "
-      "reference's, and the error of the maximum is a fraction of the ripple that depends on that phase, not on "
-      "the step; the largest error over the history falls smoothly (second order) once the lag is below a radian. "
-      "The 4th-order, L-stable esdirk4 has a relative phase error of ~(omega h)^4 / 180 for the slow modes and "
-      "damps the stiff ones (above ~400 Hz at 2.5 ms) within a step: its error falls as h^4 from the first step.")
+    w("The error of the maximum is nearly all ripple (the smooth part is below 1.2e-4 at every step up to "
+      "1.25 ms): while the second mode lags by radians (steps above ~0.5 ms) the lagged ripple lands anywhere "
+      "against the reference's at the peak sample, so the error there is any fraction of the ripple's "
+      "amplitude, small at 1.25 ms (5.05 rad behind: the dip), large at 0.83 ms (2.3 rad behind; the maximum "
+      "moves to another sample); once the lag is below a radian the error falls steadily (about as h^2). The largest error over "
+      "the history, which no phase can hide, falls monotonically throughout. The 4th-order, L-stable esdirk4 lags the slow modes by ~(omega h)^4 / 180 "
+      "of their phase and damps the stiff ones (above ~400 Hz at 2.5 ms) within a step: its errors fall by ~11 "
+      "from 2.5 to 1.25 ms; below ~1 ms the single Newton iteration's own error (second order, ~1e-6 of the "
+      "maximum deviation) shows, which more iterations remove.")
     w("")
     w("**The other settings at the default candidate** (each against rk4 at a hundredth of its output interval):")
     w("")
@@ -376,10 +397,12 @@ accurate, stage order 2) with one simplified Newton iteration per implicit stage
 2.5 ms step: six right-hand sides a step, the explicit first stage giving the joint torques at the output points
 for free. With prescribed joints one iteration is as good as converged at this step (the rows with 2 iterations
 differ by ~1e-5); it adds an error of second order in h that shows only at steps below ~1 ms
-(tests/test_kernel_implicit.py). The trapezoidal rule at the same cost (1.25 ms) is 3x less accurate in the
-maximum deviation and 8x over the history, and its error is not monotone in the step (above); sdirk4 (no
+(tests/test_kernel_implicit.py). The trapezoidal rule at about the same cost (1.25 ms: 1201 right-hand sides,
+4.7 ms against 4.0 ms) is 3x less accurate in the maximum deviation and 8x over the history, and its error is
+not monotone in the step (above); sdirk4 (no
 explicit stage, stage order 1) needs two iterations to match esdirk4's one; sdirk3 is an order of magnitude
-less accurate. rk4 stays the reference (~1e-8) at 10-20x the time. With free joints one iteration is not
+less accurate. rk4 stays the reference (~1e-8) at 5-10x the time (its largest stable step to its default).
+With free joints one iteration is not
 enough (the Newton matrix holds the stiff linear part only, not the joints' nonlinear coupling): two, at 11
 right-hand sides a step.
 
@@ -400,8 +423,18 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-doc", action="store_true", help="do not touch docs/performance.md")
+    ap.add_argument("--report-only", action="store_true", help="redraw the figure and the section from the JSON")
     args = ap.parse_args(argv)
-    repeats = 5 if args.quick else 11
+    if args.report_only:
+        res = json.loads(OUT_JSON.read_text())
+        res["conclusion"] = CONCLUSION
+        figure(res)
+        text = section(res)
+        SECTION.write_text(text + "\n")
+        if not args.no_doc:
+            splice(text)
+        return res
+    repeats = 5 if args.quick else 21
     case = fa.load_case(PAPER_CASE)
     interval = case.duration_s / (case.simulation.n_time_points - 1)
     load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
