@@ -61,14 +61,14 @@ def test_mode_derivatives_of_a_uniform_tube_follow_its_scaling():
 
 
 @pytest.mark.parametrize("where", ["initial", "KS-50", "MCC"])
-@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
 def test_exact_histories_match_central_differences(paper_case, paper_designs, where, integrator):
     """Every output history of the simulation (nodal displacements, joint torques) against central
     differences of the whole simulation, at the initial design and at a Table 1 design, to 1e-5 relative."""
     case = paper_case
-    if integrator == "trapezoidal":
-        case = dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, integrator="trapezoidal",
-                                                                        max_step_s=1.25e-3))
+    if integrator != "rk4":
+        case = dataclasses.replace(case, simulation=dataclasses.replace(
+            case.simulation, integrator=integrator, max_step_s=1.25e-3 if integrator == "trapezoidal" else 2.5e-3))
     d = np.array(paper_designs[where].diameters_m)
     _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
                                           case.simulation)

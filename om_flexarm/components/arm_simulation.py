@@ -34,7 +34,7 @@ import openmdao.api as om
 
 from ..case import Case
 from ..model.budget import ModelLimitError
-from ..model.integration import SimulationError, simulate_arm
+from ..model.integration import FIXED_STEP, SimulationError, simulate_arm
 from ..model.postures import POSTURE_METHODS, posture_response
 from ..model.sensitivity import simulate_with_sensitivities
 from ..model.spatial.sensitivity import simulate_with_sensitivities as spatial_sensitivities
@@ -66,7 +66,7 @@ class ArmSimulation(om.ExplicitComponent):
                              desc="what a failed simulation does (see the module docstring)")
         self.options.declare("derivatives", values=("fd", "exact"), default="fd",
                              desc="'fd': finite-difference partials; 'exact': exact partials of the computed "
-                                  "histories (dynamic cases; rk4, or trapezoidal for planar cases)")
+                                  "histories (dynamic cases; the fixed-step integrators, rk4 for spatial cases)")
         self.options.declare("cache_size", types=int, default=4,
                              desc="responses kept by design, so that repeated designs are not re-simulated")
 
@@ -101,7 +101,7 @@ class ArmSimulation(om.ExplicitComponent):
             if case.is_spatial and case.wall_free:
                 raise ValueError(f"{case.source}: design.wall: derivatives 'exact' need the fixed wall ratio "
                                  f"('ratio'), got 'free'")
-            integrators = ("rk4",) if case.is_spatial else ("rk4", "trapezoidal")
+            integrators = ("rk4",) if case.is_spatial else FIXED_STEP
             if case.simulation.integrator not in integrators or case.simulation.kernel != "compiled":
                 raise ValueError(f"{case.source}: simulation.integrator: derivatives 'exact' need the compiled "
                                  f"{' or '.join(integrators)} integrator, got {case.simulation.integrator!r}")

@@ -33,7 +33,8 @@ import numpy as np
 from . import fem, kernel, kernel_tangent
 from .arm import Arm
 from .dynamics import ArmDynamics
-from .integration import FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled, simulate_arm
+from .integration import (DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled,
+                          _simulate_dirk, simulate_arm)
 from .invariants import contracted_invariants, link_matrices
 from .modes import Modes, eigenproblem_mass, mode_derivatives
 from .recovery import Response
@@ -161,10 +162,10 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     each design direction in ``tangents`` (one :class:`SectionTangent` per link for each direction).
 
     Prescribed joint motion or joint torques (the rigid inverse-dynamics torques, themselves differentiated);
-    the compiled rk4 or trapezoidal integrator only.  ``response``: the response of this very design and
+    the compiled fixed-step integrators only (rk4, trapezoidal, esdirk4).  ``response``: the response of this very design and
     these options, if already simulated (it is not simulated again).  ``method``: ``'lanes'`` (default) carries
-    every direction beside one real integration (:mod:`om_flexarm.model.kernel_tangent`; prescribed joints, else
-    as ``'complex'``), ``'complex'`` runs the kernel once per direction in complex arithmetic.  The two give the
+    every direction beside one real integration (:mod:`om_flexarm.model.kernel_tangent`; prescribed joints with
+    rk4 or the trapezoidal rule, else as ``'complex'``), ``'complex'`` runs the kernel once per direction in complex arithmetic.  The two give the
     same derivatives to round-off (tests/test_sensitivity.py).
     """
     if options.integrator not in FIXED_STEP or options.kernel != "compiled":
@@ -191,7 +192,8 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     h = COMPLEX_STEP
     if method not in ("lanes", "complex"):
         raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
-    lanes = method == "lanes" and options.driving == "prescribed"
+    lanes = method == "lanes" and options.driving == "prescribed" and options.integrator in ("rk4", "trapezoidal")
+    integrate = _simulate_dirk if options.integrator in DIRK_METHODS else _simulate_compiled
     stepped_models, deta0s, domega_sets = [], [], []
     for j, tangent in enumerate(tangents):
         links, domegas = _stepped_links(arm, dyn, bases, tangent, h)
@@ -203,8 +205,8 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
         domega_sets.append(domegas)
         if lanes:
             continue
-        theta, eta, _, _, torques, _ = _simulate_compiled(dyn, trajectory, t_grid, theta0, eta0 + 1j * h * deta0,
-                                                          options, stepped=stepped)
+        theta, eta, _, _, torques, _ = integrate(dyn, trajectory, t_grid, theta0, eta0 + 1j * h * deta0, options,
+                                                 stepped=stepped)
         d_eta[:, :, j] = eta.imag / h
         d_tau[:, :, j] = np.asarray(torques).imag / h
         if options.driving != "prescribed":
