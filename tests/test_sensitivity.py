@@ -168,7 +168,7 @@ def test_exact_derivatives_refuse_what_has_no_tangent(paper_case):
         fa.build_problem(case, "ks", derivatives="exact").setup()
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal"])
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
 def test_tangent_kernel_equals_the_complex_step_kernel(paper_case, integrator):
     """The hand-differentiated kernel (all directions beside one real run, model.kernel_tangent) against the
     complex-step run of the real kernel per direction: two independent derivations of the same tangent,
@@ -178,7 +178,7 @@ def test_tangent_kernel_equals_the_complex_step_kernel(paper_case, integrator):
     model = dataclasses.replace(paper_case.model, geometric_stiffening=True, rayleigh_alpha_1_s=1.0,
                                 rayleigh_beta_s=2e-5)
     case = _variant(dataclasses.replace(paper_case, links=tuple(links), model=model), integrator=integrator,
-                    max_step_s=1e-4 if integrator == "rk4" else 1e-3, n_time_points=101)
+                    max_step_s={"rk4": 1e-4, "trapezoidal": 1e-3, "esdirk4": 2.5e-3}[integrator], n_time_points=101)
     d = np.array([0.06, 0.05, 0.04, 0.03])
     args = (case.arm(d), case.make_trajectory(), case.section_tangents(d), case.simulation)
     _, lanes = simulate_with_sensitivities(*args, method="lanes")

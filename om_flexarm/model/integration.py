@@ -393,11 +393,12 @@ def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
 
 
 def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions, torques=None,
-                   sub: int | None = None, arm: kernel.ArmInvariants | None = None, stepped=None):
+                   sub: int | None = None, arm: kernel.ArmInvariants | None = None, stepped=None, lanes=None):
     """The integrator's diagonally implicit Runge-Kutta method (:data:`DIRK_METHODS`) inside the compiled kernel
     (:func:`kernel_implicit.dirk`).  The drive is sampled at the start and the stages of every step, one chunk
     of output intervals at a time (at most about :data:`DRIVE_CHUNK_SAMPLES` samples).  ``stepped``: as for
-    :func:`_simulate_compiled` (a complex-step copy of ``dyn`` whose invariants are integrated)."""
+    :func:`_simulate_compiled` (a complex-step copy of ``dyn`` whose invariants are integrated); ``lanes``: as
+    for :func:`_simulate_compiled` (prescribed joints, a tableau with an explicit first stage)."""
     prescribed = options.driving == "prescribed"
     name, n_prescribed, n_free = DIRK_METHODS[options.integrator]
     n_iter = n_prescribed if prescribed else n_free
@@ -433,8 +434,15 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
                 else:
                     TAU = np.ascontiguousarray(np.broadcast_to(torques(t_drive), (len(t_drive), nr)), dtype=float)
                 drive = kernel.Drive(TH, THD, THDD, TAU)
-            states = kernel_implicit.dirk(arm, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping, tab.A,
-                                          tab.b, n_iter, tau_out)
+            if lanes is not None:
+                states, dstates = lanes.integrate_dirk(arm, drive, x, h, sub, i1 - i0 + 1, tab.A, tab.b, n_iter)
+                out = slice(None, None, per)
+                tau_out, dtau = kernel_tangent.prescribed_torques_tangent(
+                    arm, lanes.darm, kernel.Drive(TH[out], THD[out], THDD[out], drive.tau), states, dstates)
+                lanes.append(dstates, dtau)
+            else:
+                states = kernel_implicit.dirk(arm, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping,
+                                              tab.A, tab.b, n_iter, tau_out)
             if not prescribed:
                 tau_out = TAU[::per]
             piece = (TH[::per], THD[::per], states, tau_out)

@@ -629,6 +629,136 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
 
 
 @njit(cache=True)
+def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
+    """The forces ``f_modal - M_modal,joint theta_ddot`` of :func:`om_flexarm.model.kernel_implicit._stage_forces`
+    (prescribed joints) into ``out`` and their lanes into ``dout`` (nm, P); ``work.M``, ``tw.dM`` hold the mass
+    matrix and its lanes."""
+    N = arm.length_m.shape[0]
+    nm = x.shape[0] // 2
+    P = dx.shape[1]
+    eom_tangent(arm, darm, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:], work, tw)
+    M = work.M
+    f = work.f
+    for i in range(nm):
+        acc = f[N + i]
+        for j in range(N):
+            acc -= M[N + i, j] * theta_ddot[j]
+        out[i] = acc
+        for p in range(P):
+            dacc = tw.df[N + i, p]
+            for j in range(N):
+                dacc -= tw.dM[N + i, j, p] * theta_ddot[j]
+            dout[i, p] = dacc
+
+
+@njit(cache=True)
+def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, A, b, n_iter):
+    """:func:`~om_flexarm.model.kernel_implicit.dirk` (prescribed joints, an explicit first stage) and its lanes,
+    stage by stage and Newton iteration by Newton iteration: (states (n_out, ns), derivatives (n_out, ns, P))."""
+    ns = x0.shape[0]
+    P = dx0.shape[1]
+    m = ns // 2
+    s = A.shape[0]
+    lo = arm.length_m.shape[0]
+    work = workspace(arm, _n_speeds(arm, True, ns))
+    tw = tangent_workspace(arm, work.M.shape[0], P)
+    M = work.M
+    dM = tw.dM
+    S = np.zeros((m, m))
+    wsS = np.zeros(m * m)
+    out = np.zeros((n_out, ns))
+    dout = np.zeros((n_out, ns, P))
+    Ks = np.zeros((s, ns))
+    dKs = np.zeros((s, ns, P))
+    x = x0.copy()
+    dx = dx0.copy()
+    X = np.zeros(ns)
+    dX = np.zeros((ns, P))
+    Y = np.zeros(ns)
+    dY = np.zeros((ns, P))
+    Fy = np.zeros(m)
+    dFy = np.zeros((m, P))
+    G = np.zeros(m)
+    dG = np.zeros((m, P))
+    rhs = np.zeros(m)
+    dv = np.zeros(m)
+    col = np.zeros(m)
+    sol = np.zeros(m)
+    out[0] = x
+    dout[0] = dx
+    step = 0
+    for i in range(1, n_out):
+        for j in range(sub):
+            row = step * s
+            prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[row], drive.theta_dot[row],
+                                     drive.theta_ddot[row], Ks[0], dKs[0], col, sol)
+            for st in range(1, s):
+                a = h * A[st, st]
+                guess = st - 1
+                for c in range(ns):
+                    acc = x[c]
+                    for q in range(st):
+                        acc += h * A[st, q] * Ks[q, c]
+                    X[c] = acc
+                    Y[c] = acc + a * Ks[guess, c]
+                    for p in range(P):
+                        dacc = dx[c, p]
+                        for q in range(st):
+                            dacc += h * A[st, q] * dKs[q, c, p]
+                        dX[c, p] = dacc
+                        dY[c, p] = dacc + a * dKs[guess, c, p]
+                r_ = row + st
+                for it in range(n_iter):
+                    prescribed_forces_tangent(arm, darm, work, tw, Y, dY, drive.theta[r_], drive.theta_dot[r_],
+                                              drive.theta_ddot[r_], Fy, dFy)
+                    for c in range(m):
+                        G[c] = Y[c] - X[c] - a * Y[m + c]
+                        for p in range(P):
+                            dG[c, p] = dY[c, p] - dX[c, p] - a * dY[m + c, p]
+                    for r in range(m):
+                        acc = -a * Fy[r]
+                        for c in range(m):
+                            S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
+                            acc += M[lo + r, lo + c] * (Y[m + c] - X[m + c]) - a * stiffness[r, c] * G[c]
+                        rhs[r] = acc
+                    chol_solve(S, rhs, 0, m, wsS, dv)
+                    for p in range(P):
+                        for r in range(m):
+                            acc = -a * dFy[r, p]
+                            for c in range(m):
+                                dS = dM[lo + r, lo + c, p] + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                                acc += (dM[lo + r, lo + c, p] * (Y[m + c] - X[m + c])
+                                        + M[lo + r, lo + c] * (dY[m + c, p] - dX[m + c, p])
+                                        - a * (dstiffness[r, c, p] * G[c] + stiffness[r, c] * dG[c, p]) - dS * dv[c])
+                            col[r] = acc
+                        ldl_solve(wsS, m, col, sol)
+                        for c in range(m):
+                            dY[m + c, p] -= sol[c]
+                            dY[c, p] -= dG[c, p] + a * sol[c]
+                    for c in range(m):
+                        Y[m + c] -= dv[c]
+                        Y[c] -= G[c] + a * dv[c]
+                for c in range(ns):
+                    Ks[st, c] = (Y[c] - X[c]) / a
+                    for p in range(P):
+                        dKs[st, c, p] = (dY[c, p] - dX[c, p]) / a
+            for c in range(ns):
+                acc = x[c]
+                for q in range(s):
+                    acc += h * b[q] * Ks[q, c]
+                x[c] = acc
+                for p in range(P):
+                    dacc = dx[c, p]
+                    for q in range(s):
+                        dacc += h * b[q] * dKs[q, c, p]
+                    dx[c, p] = dacc
+            step += 1
+        out[i] = x
+        dout[i] = dx
+    return out, dout
+
+
+@njit(cache=True)
 def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     """Joint torques along a prescribed-motion solution and their lanes (n_t, N, P)."""
     N = arm.length_m.shape[0]
@@ -690,6 +820,12 @@ class LaneRun:
         self.darm, self.dx, self.dstiffness, self.ddamping = darm, np.ascontiguousarray(dx0), dstiffness, ddamping
         self.stiffness, self.damping, self.n_iter = stiffness, damping, n_iter
         self._states, self._torques = [], []
+
+    def integrate_dirk(self, arm, drive, x0, h, sub, n_out, A, b, n_iter):
+        states, dstates = dirk_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out, self.stiffness,
+                                       self.dstiffness, self.damping, self.ddamping, A, b, n_iter)
+        self.dx = np.ascontiguousarray(dstates[-1])
+        return states, dstates
 
     def integrate(self, arm, drive, x0, h, sub, n_out, integrator):
         if integrator == "rk4":

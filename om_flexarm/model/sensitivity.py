@@ -30,7 +30,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from . import fem, kernel, kernel_tangent
+from . import fem, kernel, kernel_implicit, kernel_tangent
 from .arm import Arm
 from .dynamics import ArmDynamics
 from .integration import (DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled,
@@ -117,15 +117,16 @@ def _stepped_links(arm: Arm, dyn: ArmDynamics, bases, tangent: Sequence[SectionT
         mesh = base.mesh
         dK = fem.scatter(fem.element_stiffness(link.youngs_modulus_Pa, dA, dI, mesh.element_length),
                          mesh.element_dofs(), mesh.n_free)
-        dq = fem.beam_quadrature(mesh, link.density_kg_m3 * dA)     # linear in the mass per length
-        dM = fem.consistent_mass(dq)
+        # the quadrature's mass weights are linear in the mass per length: w = rho A dx per Gauss point
+        dw = np.repeat(link.density_kg_m3 * dA, fem.N_GAUSS) * base.q.dx
+        dM = np.einsum("p,pai,paj->ij", dw, base.q.S, base.q.S)
         modes = inv.modes
         dphi, domega = mode_derivatives(base.K, base.M_eig, dK, dM, modes)
         sec = link.section
         stepped_link = dataclasses.replace(link, section=_Section(sec.area_m2 + 1j * h * dA,
                                                                   sec.second_moment_m4 + 1j * h * dI,
                                                                   sec.fibre_distance_m + 1j * h * dc))
-        q = dataclasses.replace(base.q, w=base.q.w + 1j * h * dq.w)
+        q = dataclasses.replace(base.q, w=base.q.w + 1j * h * dw)
         stepped_modes = Modes(modes.phi + 1j * h * dphi, modes.omega_rad_s + 1j * h * domega, modes.kinds)
         links.append(contracted_invariants(stepped_link, k + 1, mesh, base.K + 1j * h * dK, q, stepped_modes,
                                            arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s))
@@ -133,15 +134,10 @@ def _stepped_links(arm: Arm, dyn: ArmDynamics, bases, tangent: Sequence[SectionT
     return links, domegas
 
 
-def _static_deflection_tangent(dyn: ArmDynamics, stepped: _SteppedDynamics, theta0, eta0, h: float):
-    """d eta0: the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0."""
+def _equilibrium_jacobian(dyn: ArmDynamics, theta0, eta0):
+    """d f_modes / d eta at the static equilibrium, column by column by complex step on the real model."""
     nr, nm = dyn.n_links, dyn.n_modes
     zero = np.zeros(nr)
-    arm_c = kernel.pack(stepped)
-    work = kernel.workspace(arm_c, dyn.n)
-    kernel.eom(arm_c, np.asarray(theta0, dtype=float), eta0.astype(complex), zero, np.zeros(nm, complex), work)
-    load = work.f[nr:].imag / h                           # d f / d design
-    # d f / d eta at the equilibrium, column by column by complex step on the real model
     arm_r = kernel.ArmInvariants(*(a.astype(complex) if a.dtype.kind == "f" else a for a in kernel.pack(dyn)))
     work_r = kernel.workspace(arm_r, dyn.n)
     jac = np.empty((nm, nm))
@@ -150,7 +146,18 @@ def _static_deflection_tangent(dyn: ArmDynamics, stepped: _SteppedDynamics, thet
         e[j] += 1j * COMPLEX_STEP
         kernel.eom(arm_r, np.asarray(theta0, dtype=float), e, zero, np.zeros(nm, complex), work_r)
         jac[:, j] = work_r.f[nr:].imag / COMPLEX_STEP
-    return np.linalg.solve(jac, -load)
+    return jac
+
+
+def _static_deflection_tangent(dyn: ArmDynamics, stepped: _SteppedDynamics, theta0, eta0, h: float, jac):
+    """d eta0: the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0, with ``jac`` its
+    Jacobian in eta (:func:`_equilibrium_jacobian`)."""
+    nr, nm = dyn.n_links, dyn.n_modes
+    arm_c = kernel.pack(stepped)
+    work = kernel.workspace(arm_c, dyn.n)
+    kernel.eom(arm_c, np.asarray(theta0, dtype=float), eta0.astype(complex), np.zeros(nr), np.zeros(nm, complex),
+               work)
+    return np.linalg.solve(jac, -work.f[nr:].imag / h)           # d f / d design moves the equilibrium
 
 
 def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequence[SectionTangent]],
@@ -164,8 +171,8 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     Prescribed joint motion or joint torques (the rigid inverse-dynamics torques, themselves differentiated);
     the compiled fixed-step integrators only (rk4, trapezoidal, esdirk4).  ``response``: the response of this very design and
     these options, if already simulated (it is not simulated again).  ``method``: ``'lanes'`` (default) carries
-    every direction beside one real integration (:mod:`om_flexarm.model.kernel_tangent`; prescribed joints with
-    rk4 or the trapezoidal rule, else as ``'complex'``), ``'complex'`` runs the kernel once per direction in complex arithmetic.  The two give the
+    every direction beside one real integration (:mod:`om_flexarm.model.kernel_tangent`; prescribed joints, else
+    as ``'complex'``), ``'complex'`` runs the kernel once per direction in complex arithmetic.  The two give the
     same derivatives to round-off (tests/test_sensitivity.py).
     """
     if options.integrator not in FIXED_STEP or options.kernel != "compiled":
@@ -192,13 +199,17 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     h = COMPLEX_STEP
     if method not in ("lanes", "complex"):
         raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
-    lanes = method == "lanes" and options.driving == "prescribed" and options.integrator in ("rk4", "trapezoidal")
+    lanes = (method == "lanes" and options.driving == "prescribed"     # dirk_tangent: explicit first stages only
+             and (options.integrator not in DIRK_METHODS
+                  or kernel_implicit.TABLEAUX[DIRK_METHODS[options.integrator][0]].explicit_first))
     integrate = _simulate_dirk if options.integrator in DIRK_METHODS else _simulate_compiled
-    stepped_models, deta0s, domega_sets = [], [], []
+    stepped_models, deta0s, domega_sets, jac = [], [], [], None
     for j, tangent in enumerate(tangents):
         links, domegas = _stepped_links(arm, dyn, bases, tangent, h)
         stepped = _SteppedDynamics(dyn, links)
-        deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h) if options.initial_state == "static"
+        if options.initial_state == "static" and jac is None:
+            jac = _equilibrium_jacobian(dyn, theta0, eta0)
+        deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h, jac) if options.initial_state == "static"
                  else np.zeros(nm))
         stepped_models.append(stepped)
         deta0s.append(deta0)
@@ -219,7 +230,7 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
         run = kernel_tangent.LaneRun(darm, dx0, np.stack([st.K.imag / h for st in stepped_models], axis=-1),
                                      np.stack([st.D.imag / h for st in stepped_models], axis=-1), dyn.K, dyn.D,
                                      TRAPEZOIDAL_ITERATIONS)
-        _simulate_compiled(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
+        integrate(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
         d_eta[:] = run.dstates[:, :nm]
         d_tau[:] = run.dtorques
     for j, stepped in enumerate(stepped_models):
