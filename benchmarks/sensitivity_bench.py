@@ -4,8 +4,8 @@
     python benchmarks/sensitivity_bench.py --repeats 3 --segments 1,2,4
 
 For the paper's case (cases/two_link_deploy.toml, prescribed joint motion, 201 output points) with 8 elements per
-link and 1, 2, 4, 8 design segments per link (2 to 16 design variables), each at the case's rk4 and at the
-trapezoidal rule (1.25 ms steps), it times (medians of ``--repeats`` runs, after a warm-up that compiles):
+link and 1, 2, 4, 8 design segments per link (2 to 16 design variables), each at the case's rk4, the
+trapezoidal rule (1.25 ms steps) and esdirk4 (2.5 ms, the planar schema default), it times (medians of ``--repeats`` runs, after a warm-up that compiles):
 
 * one simulation (``simulate_arm``);
 * the gradient of every output history by forward differences: one more simulation per design variable;
@@ -38,7 +38,8 @@ from om_flexarm.model.sensitivity import simulate_with_sensitivities  # noqa: E4
 from om_flexarm.model.threads import single_threaded_blas             # noqa: E402
 
 SETTINGS = {"rk4": dict(integrator="rk4", max_step_s=1e-4),
-            "trapezoidal": dict(integrator="trapezoidal", max_step_s=1.25e-3)}
+            "trapezoidal": dict(integrator="trapezoidal", max_step_s=1.25e-3),
+            "esdirk4": dict(integrator="esdirk4", max_step_s=2.5e-3)}
 
 
 def case_with_segments(base, segments: int, elements: int = 8):
