@@ -2,7 +2,10 @@
 
     python benchmarks/run.py            # full set (~10-20 min on a 2-core machine)
     python benchmarks/run.py --quick    # fewer repeats and points (~3-5 min)
-    python benchmarks/run.py --only sim,scaling   # a subset: sim, compile, scaling, steps, opt, table1, profile, peer
+    python benchmarks/run.py --only sim,scaling   # a subset: sim, compile, scaling, steps, opt, table1, profile, peer,
+                                                  # spatial
+    python benchmarks/run.py --only spatial       # the paper case (planar and spatial model) and the spatial
+                                                  # examples, one simulation each, and the paper case against the 0.2 code (~30 s)
 
 Benchmarks are not tests: nothing here asserts a time.  Every ratio in the report is measured in the same
 run.  Wall times are ``time.perf_counter``; the CPU time of this process (``time.process_time``) is reported
@@ -97,10 +100,10 @@ def fit_exponent(x, y) -> float:
     return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
 
 
-def run_subprocess(code: str, env_extra=None, timeout=1800) -> dict:
+def run_subprocess(code: str, env_extra=None, timeout=1800, cwd=ROOT) -> dict:
     env = dict(os.environ, **(env_extra or {}))
     w0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd,
                           timeout=timeout)
     wall = time.perf_counter() - w0
     if proc.returncode != 0:
@@ -277,6 +280,119 @@ def bench_profile(args, res):
         res["profile"] = dict(skipped=f"pyinstrument not installed ({exc}); pip install -e .[bench]")
 
 
+# the paper case's one-simulation time before the spatial model (issue 12's reference: "the paper case must not
+# become slower than 1.2x today's time"): benchmarks/results.json of commit b70031e (2026-12-13, quiet machine),
+# sim.compiled.median_s of 21 runs (compile.cold.second_sim_s of that run: 0.0337 s)
+PLANAR_BASELINE = dict(median_s=0.033875344000080077, cpu_median_s=0.033880219000000045, repeats=21,
+                       source="benchmarks/results.json at b70031e (2026-12-13): sim.compiled")
+BASELINE_COMMIT = "b70031e"
+AB_CODE = """
+import json, statistics, sys, time
+import om_flexarm as of
+case = of.load_case({case!r})
+of.simulate(case)
+walls, cpus = [], []
+for _ in range({reps}):
+    w0, c0 = time.perf_counter(), time.process_time()
+    r = of.simulate(case)
+    walls.append(time.perf_counter() - w0)
+    cpus.append(time.process_time() - c0)
+print(json.dumps(dict(median_s=statistics.median(walls), cpu_median_s=statistics.median(cpus),
+                      max_deviation_m=r.max_deviation_m, package=of.__file__)))
+"""
+SPATIAL_CASES = (("paper_planar", PAPER_CASE, "planar model"),
+                 ("paper_spatial", ROOT / "cases" / "two_link_deploy_spatial.toml", "spatial model"),
+                 ("scara", ROOT / "cases" / "scara_pick.toml", "spatial model"),
+                 ("articulated", ROOT / "cases" / "articulated_3dof.toml", "spatial model"))
+
+
+def baseline_ab(reps: int, rounds: int = 5) -> dict:
+    """The paper case (planar model) with this checkout and with the 0.2 code (``BASELINE_COMMIT``, extracted by
+    ``git archive`` into the temporary folder, its numba cache kept there), in fresh processes taking turns:
+    the ratio of the two depends little on how loaded the machine is (the median over the rounds of each
+    process's median; the least disturbed round of each beside it).  The first run compiles the old kernel."""
+    import io
+    import tarfile
+    dest = Path(tempfile.gettempdir()) / f"om_flexarm_baseline_{BASELINE_COMMIT}"
+    if not (dest / "om_flexarm").is_dir():
+        proc = subprocess.run(["git", "-C", str(ROOT), "archive", BASELINE_COMMIT, "om_flexarm", "cases"],
+                              capture_output=True)
+        if proc.returncode != 0:
+            return dict(skipped=f"git archive {BASELINE_COMMIT} failed: {proc.stderr.decode()[-300:]}")
+        with tarfile.open(fileobj=io.BytesIO(proc.stdout)) as tar:
+            tar.extractall(dest, filter="data")
+    runs = {"baseline": [], "current": []}
+    for _ in range(rounds):
+        for key, root in (("baseline", dest), ("current", ROOT)):
+            env = {"PYTHONPATH": str(root)}
+            if key == "baseline":
+                env["NUMBA_CACHE_DIR"] = str(dest / ".numba_cache")
+            runs[key].append(run_subprocess(AB_CODE.format(case=str(root / "cases" / "two_link_deploy.toml"),
+                                                           reps=reps), env, cwd=root))
+            if not runs[key][-1]["package"].startswith(str(root)):
+                raise RuntimeError(f"the {key} run imported {runs[key][-1]['package']}, not the package in {root}")
+    out = {key: dict(median_s=statistics.median(r["median_s"] for r in rs),
+                     cpu_median_s=statistics.median(r["cpu_median_s"] for r in rs),
+                     cpu_min_s=min(r["cpu_median_s"] for r in rs),
+                     max_deviation_m=rs[0]["max_deviation_m"], runs=rs) for key, rs in runs.items()}
+    out.update(commit=BASELINE_COMMIT, rounds=rounds, repeats=reps,
+               ratio=out["current"]["median_s"] / out["baseline"]["median_s"],
+               ratio_cpu=out["current"]["cpu_median_s"] / out["baseline"]["cpu_median_s"],
+               ratio_cpu_least_disturbed=out["current"]["cpu_min_s"] / out["baseline"]["cpu_min_s"])
+    return out
+
+
+def bench_spatial(args, res):
+    """One simulation of the paper case (planar model and spatial model) and of each spatial example: medians of
+    ``reps`` runs after a warm-up (compile), the cases interleaved run by run so that a change of the machine's
+    load falls on all of them alike."""
+    import om_flexarm as of
+    reps = 5 if args.quick else 11
+    load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
+    cases = [(key, of.load_case(path), model) for key, path, model in SPATIAL_CASES]
+    first = {key: of.simulate(case) for key, case, _ in cases}          # compile / warm (cache load)
+    walls = {key: [] for key, _, _ in cases}
+    cpus = {key: [] for key, _, _ in cases}
+    for _ in range(reps):
+        for key, case, _ in cases:
+            w0, c0 = time.perf_counter(), time.process_time()
+            of.simulate(case)
+            walls[key].append(time.perf_counter() - w0)
+            cpus[key].append(time.process_time() - c0)
+    rows = {}
+    for key, case, model in cases:
+        r = first[key]
+        med = statistics.median(walls[key])
+        rows[key] = dict(case=str(Path(case.source).relative_to(ROOT)), model=model, n_links=len(case.links),
+                         n_elements=[link.n_elements for link in case.links],
+                         n_modes=int(sum(len(f) for f in r.frequencies_hz)), n_time_points=len(r.t_s),
+                         rhs_evaluations=r.rhs_evaluations, median_s=med, min_s=min(walls[key]),
+                         cpu_median_s=statistics.median(cpus[key]), per_rhs_s=med / r.rhs_evaluations,
+                         max_deviation_m=r.max_deviation_m, repeats=reps)
+        print(f"[spatial] {key}: {med * 1e3:.1f} ms median (cpu {rows[key]['cpu_median_s'] * 1e3:.1f} ms), "
+              f"{r.rhs_evaluations} RHS, {rows[key]['per_rhs_s'] * 1e6:.2f} us/RHS", flush=True)
+    ab = baseline_ab(reps)
+    if "ratio" in ab:
+        print(f"[spatial] paper case, this code / {BASELINE_COMMIT} in turns: {ab['ratio']:.2f} (cpu "
+              f"{ab['ratio_cpu']:.2f}); {ab['current']['median_s'] * 1e3:.1f} vs "
+              f"{ab['baseline']['median_s'] * 1e3:.1f} ms", flush=True)
+    planar, spatial = rows["paper_planar"], rows["paper_spatial"]
+    res["spatial"] = dict(
+        cases=rows, baseline=PLANAR_BASELINE,
+        ratio_spatial_over_planar=spatial["median_s"] / planar["median_s"],
+        ratio_spatial_over_planar_cpu=spatial["cpu_median_s"] / planar["cpu_median_s"],
+        same_deviation_rel=abs(spatial["max_deviation_m"] / planar["max_deviation_m"] - 1),
+        baseline_ab=ab,
+        planar_over_baseline=planar["median_s"] / PLANAR_BASELINE["median_s"],
+        planar_over_baseline_cpu=planar["cpu_median_s"] / PLANAR_BASELINE["cpu_median_s"],
+        load_average_start=load_start, load_average_end=os.getloadavg() if hasattr(os, "getloadavg") else None,
+        date=time.strftime("%Y-%m-%d %H:%M:%S"))
+    sp = res["spatial"]
+    print(f"[spatial] paper case spatial/planar {sp['ratio_spatial_over_planar']:.2f} (cpu "
+          f"{sp['ratio_spatial_over_planar_cpu']:.2f}); planar vs the 0.2 figure {sp['planar_over_baseline']:.2f}x "
+          f"(cpu {sp['planar_over_baseline_cpu']:.2f}x); load {load_start} -> {sp['load_average_end']}", flush=True)
+
+
 def bench_peer(args, res):
     try:
         import exudyn  # noqa: F401
@@ -289,7 +405,7 @@ def bench_peer(args, res):
 
 
 SECTIONS = dict(compile=bench_compile, sim=bench_sim, scaling=bench_scaling, steps=bench_steps, opt=bench_opt,
-                table1=bench_table1, profile=bench_profile, peer=bench_peer)
+                table1=bench_table1, profile=bench_profile, peer=bench_peer, spatial=bench_spatial)
 
 
 def main(argv=None):
@@ -301,11 +417,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = Path(args.out)
     res = json.loads(out.read_text()) if out.exists() else {}   # sections not re-run keep their last values
-    res["machine"] = machine()
+    names = [name.strip() for name in args.only.split(",")]
+    here = machine()
+    if set(names) >= set(SECTIONS) or "machine" not in res:
+        res["machine"] = here             # the page's header: the machine of the last full run
     res["quick"] = args.quick
-    for name in args.only.split(","):
+    for name in names:
+        res.setdefault("section_machine", {})[name] = here
         w0 = time.perf_counter()
-        SECTIONS[name.strip()](args, res)
+        SECTIONS[name](args, res)
         res.setdefault("section_wall_s", {})[name] = time.perf_counter() - w0
         out.write_text(json.dumps(res, indent=2, default=float))
     if not args.no_report:
