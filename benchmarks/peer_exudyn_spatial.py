@@ -28,7 +28,7 @@ family and time step, Exudyn in elements per link and time step; a few Exudyn va
 differences (shear flexibility, rotary inertia of bending, numerical damping, gravity).
 
 Run: ``python benchmarks/peer_exudyn_spatial.py [--quick] [--example scara|articulated]`` (writes
-benchmarks/peer_exudyn_spatial.json; about 5 min for both examples on a 2-core machine, --quick about 15 s).
+benchmarks/peer_exudyn_spatial.json; about 7 min for both examples on the shared 2-core machine, --quick about 15 s).
 """
 from __future__ import annotations
 
