@@ -526,6 +526,8 @@ def main(argv=None):
     for c in out["element_check"]:
         print(f"[element] {c['n_el']} elements: relative errors " +
               ", ".join(f"{k} {v:+.2e}" for k, v in c["rel_errors"].items()))
+    if args.example and Path(args.out).exists():     # one example re-run: the others keep their last results
+        out["examples"] = json.loads(Path(args.out).read_text()).get("examples", {})
     for name in args.example or sorted(EXAMPLES, reverse=True):
         out["examples"][name] = compare_example(name, args.quick)
     Path(args.out).write_text(json.dumps(out, indent=2))
