@@ -71,6 +71,8 @@ def valid_value(key):
         return st.integers(int(key.lo), min(int(key.hi), 64 if key.name == "n_elements" else int(key.hi)))
     if key.type == "float":
         return _number(key)
+    if key.type == "strs":
+        return st.lists(st.text(max_size=8), max_size=3)
     return st.lists(_number(key), min_size=key.length or 1, max_size=key.length or 3)
 
 
