@@ -339,6 +339,8 @@ def baseline_ab(reps: int, rounds: int = 5) -> dict:
                                                            reps=reps), env, cwd=root))
             if not runs[key][-1]["package"].startswith(str(root)):
                 raise RuntimeError(f"the {key} run imported {runs[key][-1]['package']}, not the package in {root}")
+            # recorded relative to its tree: a machine's absolute paths mean nothing elsewhere
+            runs[key][-1]["package"] = str(Path(runs[key][-1]["package"]).relative_to(root))
     out = {key: dict(median_s=statistics.median(r["median_s"] for r in rs),
                      cpu_median_s=statistics.median(r["cpu_median_s"] for r in rs),
                      cpu_min_s=min(r["cpu_median_s"] for r in rs),
