@@ -44,7 +44,7 @@ EXAMPLES = {
   om-flexarm simulate cases/two_link_deploy.toml --set trajectory.displacement_m=[0.5,0.5]  # a shorter line
   om-flexarm simulate cases/two_link_deploy.toml --set links.*.n_elements=8 --set links.*.bending_modes=4""",
     "optimize": f"""examples:
-  om-flexarm optimize cases/two_link_deploy.toml            # ks-adaptive (default): optimum 16.87 N, ~1 min
+  om-flexarm optimize cases/two_link_deploy.toml            # ks-adaptive (default): optimum 16.87 N, ~10-30 s
   om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql  # KS-30, recorded
   om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # paper's MCC
   om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet   # one JSON object only
@@ -79,7 +79,7 @@ points, and around the ring of the most critical nodes.""",
 
 MAIN_EPILOG = """examples:
   om-flexarm simulate cases/two_link_deploy.toml                       # one design's response
-  om-flexarm optimize cases/two_link_deploy.toml --record ks.sql       # minimum weight, ks-adaptive (~1 min)
+  om-flexarm optimize cases/two_link_deploy.toml --record ks.sql       # minimum weight, ks-adaptive (~10-30 s)
   om-flexarm plot ks.sql --out-dir figures                             # Figs 2-4, filmstrip, margin map
   om-flexarm table1                                                    # the paper's Table 1 (~5 min)
   om-flexarm SUBCOMMAND --help                                         # options and examples of each
