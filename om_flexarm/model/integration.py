@@ -352,6 +352,14 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
                 piece = (None, None, states, TAU[::per])
             pieces.append(piece if not pieces else tuple(None if v is None else v[1:] for v in piece))
             x = np.ascontiguousarray(states[-1])
+    theta, eta, theta_dot, eta_dot, torques = _joined(pieces, prescribed, nr, nm)
+    calls = 4 * total if options.integrator == "rk4" else (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
+    return theta, eta, theta_dot, eta_dot, torques, calls
+
+
+def _joined(pieces, prescribed: bool, nr: int, nm: int):
+    """The chunks ``(theta, theta_dot, states, torques)`` of a compiled integration joined into
+    ``(theta, eta, theta_dot, eta_dot, torques)`` histories."""
     states = np.concatenate([p[2] for p in pieces])
     torques = np.concatenate([p[3] for p in pieces])
     if prescribed:
@@ -360,8 +368,7 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
     else:
         theta, eta = states[:, :nr], states[:, nr:nr + nm]
         theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
-    calls = 4 * total if options.integrator == "rk4" else (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
-    return theta, eta, theta_dot, eta_dot, torques, calls
+    return theta, eta, theta_dot, eta_dot, torques
 
 
 TRAPEZOIDAL_ITERATIONS = 2   # simplified Newton iterations per trapezoidal step (fixed: smooth in the design)
@@ -448,14 +455,7 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
             piece = (TH[::per], THD[::per], states, tau_out)
             pieces.append(piece if not pieces else tuple(v[1:] for v in piece))
             x = np.ascontiguousarray(states[-1])
-    states = np.concatenate([p[2] for p in pieces])
-    torques = np.concatenate([p[3] for p in pieces])
-    if prescribed:
-        theta, theta_dot = np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
-        eta, eta_dot = states[:, :nm], states[:, nm:]
-    else:
-        theta, eta = states[:, :nr], states[:, nr:nr + nm]
-        theta_dot, eta_dot = states[:, nr + nm:2 * nr + nm], states[:, 2 * nr + nm:]
+    theta, eta, theta_dot, eta_dot, torques = _joined(pieces, prescribed, nr, nm)
     per_step = tab.implicit_stages * n_iter + int(tab.explicit_first)
     calls = per_step * total + (0 if tab.explicit_first else 1)
     return theta, eta, theta_dot, eta_dot, torques, calls
