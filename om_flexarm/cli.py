@@ -29,6 +29,7 @@ from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot
 from .model import SimulationError
 from .model.budget import ModelLimitError
 from .problem import RecorderExistsError, RecordingPathError, build_problem, run_problem
+from .problem.move_limit import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT
 from .reproduction import run_table1, table1_text, write_reproduction
 from .sweep.cli import add_parser as add_sweep_parser
 from .sweep.cli import run as run_sweep
@@ -49,10 +50,11 @@ EXAMPLES = {
   om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # paper's MCC
   om-flexarm optimize cases/two_link_deploy.toml --derivatives fd-totals --json --quiet   # one JSON object only
 
-The paper's MCC (--aggregation mcc) finds the optimum of the horizontal-plane case, but not of the
-default (vertical) case: there the deviation has two tied peaks at the optimum, the most critical
-constraint has a kink, and SLSQP stops at it (about 60 iterations, 17.24 N, 2 % heavier than the
-16.87 N that ks-adaptive and critical-points reach).""",
+The paper's MCC (--aggregation mcc) has a kink at the default (vertical) case's optimum, where two
+deviation peaks tie: it reaches 16.86 N in about 80 iterations, but as a minimum over the samples it is
+0.6 um over the limit between them (plain SLSQP, --move-limit off, stopped at the kink at 17.24 N); in
+the horizontal-plane case it converges in about 100.  ks-adaptive and critical-points reach 16.87 and
+16.86 N without a kink.  SLSQP runs with a move limit and confirming restarts (docs/convergence.md).""",
     "table1": """examples:
   om-flexarm table1                # writes docs/reproduction.md and docs/figures/reproduction/ (~5 min)
   om-flexarm table1 cases/two_link_deploy_horizontal.toml --doc docs/reproduction-horizontal.md
@@ -75,9 +77,9 @@ MAIN_EPILOG = """examples:
   om-flexarm table1                                                    # the paper's Table 1 (~5 min)
   om-flexarm SUBCOMMAND --help                                         # options and examples of each
 
-The default aggregation is ks-adaptive everywhere; the paper's MCC (--aggregation mcc) stops short of
-this case's optimum where two deviation peaks tie (17.24 N against 16.87 N; optimize --help says more)
-and finds the optimum of cases/two_link_deploy_horizontal.toml.
+The default aggregation is ks-adaptive everywhere; the paper's MCC (--aggregation mcc) has a kink at
+this case's optimum where two deviation peaks tie (optimize --help says more) and finds the optimum of
+cases/two_link_deploy_horizontal.toml.  SLSQP has a move limit by default (--move-limit off: plain).
 Constraints are normalised: g >= 0 is feasible.  Recordings (.sql) read back with
 openmdao.api.CaseReader; see docs/recorded-cases.md."""
 
@@ -120,6 +122,26 @@ def _maxiter(text: str) -> int:
     value = int(text) if re.fullmatch(r"[+-]?[0-9]{1,12}", text.strip()) else 0
     if not 1 <= value <= MAXITER_LIMIT:
         raise argparse.ArgumentTypeError(f"expected an integer from 1 to {MAXITER_LIMIT}, got {short_repr(text)}")
+    return value
+
+
+def _move_limit(text: str):
+    """A positive fraction, or 'off' (None: plain SLSQP, the behaviour before the move limit)."""
+    if text.strip().lower() == "off":
+        return None
+    try:
+        value = _number(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive fraction (e.g. 0.2) or off, got {short_repr(text)}")
+    return value
+
+
+def _confirm_restarts(text: str) -> int:
+    value = int(text) if re.fullmatch(r"[+]?[0-9]{1,3}", text.strip()) else -1
+    if not 0 <= value <= 100:
+        raise argparse.ArgumentTypeError(f"expected an integer from 0 to 100, got {short_repr(text)}")
     return value
 
 
@@ -270,6 +292,13 @@ def _add_optimizer_arguments(p):
                    help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper)")
     p.add_argument("--tol", type=_positive_float, default=1e-6, help="SLSQP tolerance on the scaled objective")
     p.add_argument("--maxiter", type=_maxiter, default=100, help="SLSQP iteration limit")
+    p.add_argument("--move-limit", type=_move_limit, default=DEFAULT_MOVE_LIMIT, metavar="FRACTION",
+                   help=f"bound every SLSQP step to this fraction of each current diameter (default "
+                        f"{DEFAULT_MOVE_LIMIT:g}; docs/convergence.md); off: plain SLSQP, no limit and no confirming "
+                        f"restarts (the optimiser before the move limit)")
+    p.add_argument("--confirm-restarts", type=_confirm_restarts, default=DEFAULT_CONFIRM, metavar="N",
+                   help=f"restart SLSQP from its end up to N times to confirm its success (default {DEFAULT_CONFIRM}; "
+                        f"0: one run; ignored with --move-limit off)")
     p.add_argument("--quiet", action="store_true",
                    help="print nothing but the result (no progress lines, no third-party messages or warnings)")
 
@@ -293,7 +322,8 @@ def cmd_optimize(args) -> int:
         prob = build_problem(case, args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
                              recorder=record, tol=args.tol, maxiter=args.maxiter,
                              progress=not (args.quiet or args.json), overwrite=args.overwrite,
-                             method=args.method, n_postures=args.postures)
+                             method=args.method, n_postures=args.postures, move_limit=args.move_limit,
+                             confirm_restarts=args.confirm_restarts)
         with _only_the_result(args):
             result = run_problem(prob)
     out = result.to_dict()
@@ -303,7 +333,7 @@ def cmd_optimize(args) -> int:
         print(_json({"case": case.name, **out}))
     else:
         print(f"case {case.name}: {args.aggregation}" + (f" (rho = {args.rho:g})" if args.aggregation == "ks" else "")
-              + f", derivatives {args.derivatives}")
+              + f", derivatives {args.derivatives}, {result.optimizer}")
         print(f"  {'converged' if result.success else 'NOT converged'}: {result.message}")
         print("  diameters     " + ", ".join(f"{l} = {d:.3f} mm" for l, d in
                                              zip(case.design_labels, result.diameters_mm)))
@@ -334,7 +364,8 @@ def cmd_table1(args) -> int:
         runs = Path(args.record_dir) if args.record_dir else Path(tmp)
         with _only_the_result(args):
             results = run_table1(case, runs, derivatives=args.derivatives, progress=not (args.quiet or args.json),
-                                 tol=args.tol, maxiter=args.maxiter)
+                                 tol=args.tol, maxiter=args.maxiter, move_limit=args.move_limit,
+                                 confirm_restarts=args.confirm_restarts)
             write_reproduction(results, case, doc, figures, args.overrides, command=command.strip())
         if not args.record_dir:
             for r in results.values():

@@ -189,9 +189,11 @@ def write_reproduction(results: dict[str, OptimizationResult], case: Case, doc_p
         f"Simulation: {s.integrator}, N_t = {s.n_time_points}, driving {s.driving}, deviation from "
         f"{s.deviation}, gravity {list(case.model.gravity_m_s2)} m/s^2, trajectory displacement "
         f"{list(case.trajectory.displacement_m)} m.",
-        "Optimiser: SLSQP (scipy, via om.ScipyOptimizeDriver), derivatives "
+        f"Optimiser: {next(iter(results.values())).optimizer} (scipy, via om.ScipyOptimizeDriver; "
+        "docs/convergence.md), derivatives "
         f"{next(iter(results.values())).derivatives}; 'iterations' are SLSQP major iterations (the paper's "
-        "NLPQL count), 'evals' the driver model evaluations (one recorded driver case each).",
+        "NLPQL count; with confirming restarts, those of every SLSQP run), 'evals' the driver model evaluations "
+        "(one recorded driver case each).",
         "",
         table1_markdown(results),
         "",

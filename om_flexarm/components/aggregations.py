@@ -107,8 +107,8 @@ AGGREGATIONS: dict[str, Aggregation] = {a.name: a for a in (
     Aggregation("ks-adaptive", "Kreisselmeier-Steinhauser envelope with rho raised between SLSQP restarts until "
                 "it matches the most critical constraint to adaptive_tol (default; the most robust)",
                 _ks, "aggregate.KS", "upper", uses_rho=True, adaptive=True),
-    Aggregation("mcc", "most critical constraint over the time grid, min_n g (the paper's eq. 11; in the "
-                "vertical-plane default case it stops where two deviation peaks tie, 2 % heavier than ks-adaptive)",
+    Aggregation("mcc", "most critical constraint over the time grid, min_n g (the paper's eq. 11; not "
+                "differentiable where two deviation peaks tie, as at the vertical-plane default case's optimum)",
                 lambda n_c, n_t, s: MostCritical(n_constraints=n_c, n_time_points=n_t),
                 "aggregate.g_min", "lower"),
     Aggregation("mcc-refined", "most critical constraint located between grid points by a local parabola",

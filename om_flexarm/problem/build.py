@@ -4,7 +4,8 @@
     subject to g_bar_j(D) >= 0              (one equivalent constraint per constraint history)
                lower <= D <= upper          (the case's bounds, in mm at the problem boundary)
 
-solved by ``ScipyOptimizeDriver(optimizer='SLSQP')`` (the paper used NLPQL, also SQP).  The model is one
+solved by ``ScipyOptimizeDriver`` with SLSQP (the paper used NLPQL, also SQP), by default with a move limit
+on the diameters and restarts that confirm its success (:mod:`om_flexarm.problem.move_limit`).  The model is one
 :class:`~om_flexarm.components.ArmDesignGroup`, which declares the design variables, objective and
 constraints itself; this module adds the driver, the recorders and the progress lines.
 
@@ -37,6 +38,7 @@ from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggreg
 from ..components.arm_design_group import DERIVATIVES, METHODS, ArmDesignGroup
 from ..model.budget import checked_dynamics
 from ..model.integration import fixed_substeps
+from .move_limit import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT, MoveLimitedSLSQP, _confirm, _fraction
 from .progress import ProgressReporter
 from .recording import create_recording
 
@@ -60,7 +62,9 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
                   fd_step: float = 1e-6, fd_form: str = "forward", fd_step_calc: str = "rel_element",
                   tol: float = 1e-6, maxiter: int = 100, first_step_mm: float = 1.0, on_failure: str = "penalty",
                   progress: bool = False, aggregation_options: dict | None = None, name: str | None = None,
-                  overwrite: bool = False, method: str = "dynamic", n_postures: int = 21) -> om.Problem:
+                  overwrite: bool = False, method: str = "dynamic", n_postures: int = 21,
+                  move_limit: float | None = DEFAULT_MOVE_LIMIT,
+                  confirm_restarts: int = DEFAULT_CONFIRM) -> om.Problem:
     """The set-up design problem of ``case``; run it with :func:`om_flexarm.run_problem`.
 
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
@@ -74,6 +78,10 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     ``'static-postures'`` / ``'quasi-static-postures'`` at ``n_postures`` instants over the task
     (:mod:`om_flexarm.model.postures`; the design is then checked dynamically by
     :func:`om_flexarm.run_problem`'s fine-grid check, which always simulates).
+    ``move_limit``: SLSQP's every step moves each diameter by at most this fraction of its current value
+    (default 0.2), and ``confirm_restarts`` (default 3) restarts of SLSQP from its end confirm its success
+    (:mod:`om_flexarm.problem.move_limit`, docs/convergence.md); ``move_limit=None`` is plain SLSQP, the
+    optimiser before the move limit (one run, no limit, no restarts).
     Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
     A case whose simulation at the initial design exceeds the work or memory budget is refused
     (:class:`om_flexarm.BudgetError`, :mod:`om_flexarm.model.budget`).
@@ -89,6 +97,9 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     _positive("first_step_mm", first_step_mm)
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
+    if move_limit is not None:
+        _fraction(move_limit)
+    _confirm(confirm_restarts)
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     # the work and memory of one simulation of every task at the initial design, before anything is built
@@ -107,7 +118,8 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
                            fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm),
                            method=method)
     prob = om.Problem(model, name=name, reports=False)
-    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", tol=float(tol), maxiter=maxiter, disp=False)
+    optimizer = "SLSQP" if move_limit is None else MoveLimitedSLSQP(move_limit, confirm_restarts)
+    prob.driver = om.ScipyOptimizeDriver(optimizer=optimizer, tol=float(tol), maxiter=maxiter, disp=False)
     # constraint values with a zero gradient are expected (unused critical-point slots, unstressed points);
     # OpenMDAO's DerivativesWarning would list their indices; the progress lines note them once instead
     prob.driver.options["singular_jac_behavior"] = "ignore"

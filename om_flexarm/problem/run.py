@@ -26,6 +26,7 @@ from ..constraints.histories import (constraint_histories, constraint_labels, rm
 from ..model.recovery import ValidityError
 from ..model.threads import single_threaded_blas
 from .adaptive import run_driver_adaptive
+from .move_limit import MoveLimitedSLSQP
 from .progress import BannerFilter
 
 
@@ -63,6 +64,7 @@ class OptimizationResult:
     fine_near_constraints: dict = field(default_factory=dict)     # label -> margin, within 5 % of the limit
     fine_validity: str = ""          # why the final design is outside the model's validity range ("" if inside)
     rho_history: list = field(default_factory=list)   # ks-adaptive: rho of each SLSQP round
+    optimizer: str = "SLSQP"        # 'SLSQP', or 'SLSQP, move limit 0.2, 3 confirming restarts' (problem.move_limit)
     critical_task: str = ""                           # the task with the smallest equivalent constraint
     task_constraint_min: dict = field(default_factory=dict)   # task name -> its smallest equivalent constraint
 
@@ -75,6 +77,14 @@ class OptimizationResult:
                 return [clean(x) for x in v]
             return v
         return {k: clean(v) for k, v in asdict(self).items()}
+
+
+def optimizer_label(driver) -> str:
+    """The driver's optimiser in words: 'SLSQP, move limit 0.2, 3 confirming restarts', 'SLSQP', ..."""
+    opt = driver.options["optimizer"] if "optimizer" in driver.options else type(driver).__name__
+    if isinstance(opt, MoveLimitedSLSQP):
+        return f"SLSQP, move limit {opt.fraction:g}, {opt.confirm} confirming restarts"
+    return str(opt)
 
 
 def design_group(prob: om.Problem) -> ArmDesignGroup:
@@ -267,7 +277,7 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
         critical_stress_point=response.critical_stress_point if response is not None and not failed else "",
         constraint_min=min(margins.values()), wall_s=wall, recorder=recorders[0] if recorders else None,
         design_labels=list(case.design_labels), **fine,
-        rho_history=list(getattr(result, "rho_history", [])),
+        rho_history=list(getattr(result, "rho_history", [])), optimizer=optimizer_label(prob.driver),
         critical_task=critical if case.is_multi_task else "", task_constraint_min=margins if case.is_multi_task else {})
     prob.cleanup()
     return out

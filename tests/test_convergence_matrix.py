@@ -1,0 +1,57 @@
+"""Convergence you can count on (issue 14): critical points, adaptive KS and KS-50 converge on the paper's case at
+N_t = 101, 151, 201 and 501 with the default optimiser (SLSQP with the move limit and confirming restarts), and
+their optima are feasible on the 10x finer grid.  Plain SLSQP sent critical points at N_t = 101 and 151 to the
+5 mm bounds (39-43 N, outside the model's range); benchmarks/convergence_study.py has the whole matrix.
+
+About 2-4 min: ``python -m pytest -q -m slow tests/test_convergence_matrix.py``.
+"""
+from __future__ import annotations
+
+import pytest
+
+import om_flexarm as fa
+
+N_TS = (101, 151, 201, 501)
+AGGREGATIONS = ("critical-points", "ks-adaptive", "ks")
+# Fine-grid feasibility: 0.1 um of the 1 mm deviation allowance, except critical points on the two coarse grids,
+# which locate a deviation peak from samples 5 and 3.3 ms apart while the first bending mode's period is 6-8 ms:
+# the interpolated peak is 0.6 and 0.2 um below the true one (docs/convergence.md), so 1 um is allowed there.
+FINE_TOL = 1e-4
+COARSE_TOL = {("critical-points", 101): 1e-3, ("critical-points", 151): 1e-3}
+START_WEIGHT_N = 22.47      # the paper's 50 mm start (section 4); every optimum is lighter
+
+
+@pytest.fixture(scope="module")
+def results(paper_case_path):
+    out = {}
+    for aggregation in AGGREGATIONS:
+        for n_t in N_TS:
+            case = fa.load_case(paper_case_path, [f"simulation.n_time_points={n_t}"])
+            out[aggregation, n_t] = fa.run_problem(fa.build_problem(case, aggregation))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("aggregation", AGGREGATIONS)
+def test_converges_and_is_feasible_on_the_fine_grid_at_every_n_t(results, aggregation):
+    for n_t in N_TS:
+        r = results[aggregation, n_t]
+        assert r.success, (aggregation, n_t, r.message)
+        assert r.exit_status == "SUCCESS"
+        assert r.fine_constraint_min >= -COARSE_TOL.get((aggregation, n_t), FINE_TOL), (aggregation, n_t)
+        assert r.weight_N < START_WEIGHT_N                     # not the 39-43 N stop at the 5 mm bounds
+        assert min(r.diameters_mm) > 20.0                      # ... nor anywhere near those bounds
+        assert r.iterations <= 60, (aggregation, n_t, r.iterations)
+
+
+@pytest.mark.slow
+def test_the_aggregations_agree_where_they_should(results):
+    """Critical points and adaptive KS (matched to 1e-3) describe the same constraint: one optimum, to 0.1 %, at
+    every N_t; KS-50 is conservative (heavier, strictly feasible on the fine grid)."""
+    cp = [results["critical-points", n_t].weight_N for n_t in N_TS]
+    assert max(cp) / min(cp) - 1 < 1e-3                        # the critical-point optimum does not depend on N_t
+    for n_t in N_TS:
+        w_cp = results["critical-points", n_t].weight_N
+        assert abs(results["ks-adaptive", n_t].weight_N / w_cp - 1) < 1e-3
+        assert results["ks", n_t].weight_N > w_cp
+        assert results["ks", n_t].fine_constraint_min > 0
