@@ -138,7 +138,7 @@ class MoveLimitedSLSQP(str):
             runs.append(restart)
             if abs(restart.fun - kept.fun) <= self.stationary * abs(kept.fun) + (tol or 0.0):
                 kept = restart if restart.success else kept        # confirmed: the restart stayed
-                note = f"confirmed by a restart ({len(runs)} SLSQP runs)"
+                note = f"confirmed by a restart; {len(runs)} SLSQP runs"
                 break
             if not restart.success:                  # it left, and failed: not an optimum SLSQP can confirm
                 change = (restart.fun - kept.fun) / abs(kept.fun) if kept.fun else restart.fun - kept.fun
