@@ -167,10 +167,13 @@ def test_fine_grid_check(case_with):
 
 def test_critical_points_optimum_against_mcc(horizontal_case):
     """From 50 mm on the paper's case: converges without wandering, feasible between the samples, and
-    no heavier than MCC's optimum (computed here) by more than 0.5%."""
+    no heavier than MCC's optimum (computed here) by more than 0.5%.  Issue 6's claim, made with plain
+    SLSQP (move_limit=None), which takes 22 iterations here; the default optimiser's path is longer in this
+    reading (48 + 8 + 1 iterations over its three SLSQP runs, docs/convergence.md) and is held to its own
+    bounds in tests/test_convergence_matrix.py."""
     case = horizontal_case
-    mcc = fa.run_problem(fa.build_problem(case, "mcc", recorder=None))
-    cp = fa.run_problem(fa.build_problem(case, "critical-points", recorder=None))
+    mcc = fa.run_problem(fa.build_problem(case, "mcc", recorder=None, move_limit=None))
+    cp = fa.run_problem(fa.build_problem(case, "critical-points", recorder=None, move_limit=None))
     assert cp.success and mcc.success
     assert cp.iterations <= 35
     assert cp.simulation_failures == 0
