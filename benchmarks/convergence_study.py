@@ -57,7 +57,8 @@ RESULTS = ROOT / "benchmarks" / "convergence_results.json"
 DOC = ROOT / "docs" / "convergence.md"
 AGGREGATIONS = ["critical-points", "ks-adaptive", "ks", "mcc"]
 N_TS = [101, 151, 201, 501]
-STRATEGIES = ["slsqp", "move-0.2"]
+STRATEGIES = ["slsqp", "move-0.2-c3"]
+DOC_STRATEGIES = ["slsqp", "move-0.2-c3"]     # the runs listed one by one in docs/convergence.md (before, after)
 RHO = 50.0
 FEASIBLE_TOL = 1e-4        # fine-grid worst constraint >= -1e-4 (0.1 um of the 1 mm deviation) counts as feasible
 WEIGHT_TOL = 1e-3          # within 0.1 % of the best known optimum
@@ -258,7 +259,7 @@ def write_report(rows) -> None:
     text = DOC.read_text() if DOC.exists() else f"# Convergence\n\n{BEGIN}\n{END}\n"
     head, _, rest = text.partition(BEGIN)
     _, _, tail = rest.partition(END)
-    DOC.write_text(f"{head}{BEGIN}\n{table(rows)}\n{END}{tail}")
+    DOC.write_text(f"{head}{BEGIN}\n{table(rows, DOC_STRATEGIES)}\n{END}{tail}")
 
 
 def main(argv=None):
@@ -288,8 +289,7 @@ def main(argv=None):
                               f"fine g {r['fine_constraint_min'] if r['fine_constraint_min'] is not None else float('nan'):+.1e}"
                               f"  {r['total_s']:5.1f} s", flush=True)
     print(table(rows))
-    if args.report or DOC.exists():
-        write_report(rows)
+    write_report(rows)
 
 
 if __name__ == "__main__":
