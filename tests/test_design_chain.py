@@ -9,6 +9,7 @@ from openmdao.utils.assert_utils import assert_check_totals
 
 import om_flexarm as fa
 from om_flexarm.components import ArmDesignGroup
+from om_flexarm.problem.move_limit import MoveLimitedSLSQP
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 
@@ -34,10 +35,10 @@ def test_run_problem_on_a_hand_built_problem_with_a_prefixed_group():
     case = _case()
     prob = om.Problem(reports=False)
     prob.model.add_subsystem("arm", ArmDesignGroup(case=case, aggregation="ks", ks_rho=30.0))
-    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", tol=1e-6, maxiter=60, disp=False)
+    prob.driver = om.ScipyOptimizeDriver(optimizer=MoveLimitedSLSQP(), tol=1e-6, maxiter=60, disp=False)
     prob.setup()
     by_hand = fa.run_problem(prob)
-    reference = fa.run_problem(fa.build_problem(case, "ks", ks_rho=30.0))
+    reference = fa.run_problem(fa.build_problem(case, "ks", ks_rho=30.0))     # the same optimiser by default
     assert by_hand.success and reference.success
     assert by_hand.aggregation == "ks" and by_hand.ks_rho == 30.0 and by_hand.derivatives == "fd-partials"
     assert by_hand.weight_N == pytest.approx(reference.weight_N, rel=1e-9)
