@@ -305,7 +305,7 @@ def _add_arm_figure_arguments(p):
 def _add_optimizer_arguments(p):
     p.add_argument("--derivatives", choices=DERIVATIVES, default="fd-partials",
                    help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper); "
-                        "exact: exact derivatives of the simulation (no FD; planar cases, rk4 or trapezoidal)")
+                        "exact: exact derivatives of the simulation (no FD: the tangent of the integration; docs/sensitivities.md)")
     p.add_argument("--tol", type=_positive_float, default=1e-6, help="SLSQP tolerance on the scaled objective")
     p.add_argument("--maxiter", type=_maxiter, default=100, help="SLSQP iteration limit")
     p.add_argument("--move-limit", type=_move_limit, default=DEFAULT_MOVE_LIMIT, metavar="FRACTION",

@@ -27,7 +27,11 @@ def _driver_cases(path) -> int:
 def test_interrupted_run_says_so_in_one_line(tmp_path, sig, code, name):
     path = tmp_path / "run.sql"
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm", "optimize", CASE, "--record", str(path), "--quiet"],
+    # a deliberately slow run (rk4 at 25 us, ~4x the case's cost per simulation): under load the recording may
+    # be unreadable for seconds while the run writes it, and a fast run could end before the signal arrives
+    slow = ["--set", 'simulation.integrator="rk4"', "--set", "simulation.max_step_s=2.5e-5"]
+    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm", "optimize", CASE, "--record", str(path), "--quiet",
+                             *slow],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     deadline = time.monotonic() + 120
     try:
