@@ -15,6 +15,12 @@ ROOT = Path(__file__).resolve().parents[1]
 CASE = str(ROOT / "cases" / "two_link_deploy_horizontal.toml")
 
 
+def _default_sigint():
+    """In the child: SIGINT back to its default.  A shell starts background jobs with SIGINT ignored, and
+    Python then installs no KeyboardInterrupt handler: the suite run as `pytest &` would see the signal lost."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _driver_cases(path) -> int:
     try:
         with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=1) as db:
@@ -27,12 +33,9 @@ def _driver_cases(path) -> int:
 def test_interrupted_run_says_so_in_one_line(tmp_path, sig, code, name):
     path = tmp_path / "run.sql"
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    # a deliberately slow run (rk4 at 25 us, ~4x the case's cost per simulation): under load the recording may
-    # be unreadable for seconds while the run writes it, and a fast run could end before the signal arrives
-    slow = ["--set", 'simulation.integrator="rk4"', "--set", "simulation.max_step_s=2.5e-5"]
-    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm", "optimize", CASE, "--record", str(path), "--quiet",
-                             *slow],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    proc = subprocess.Popen([sys.executable, "-m", "om_flexarm", "optimize", CASE, "--record", str(path), "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env,
+                            preexec_fn=_default_sigint)
     deadline = time.monotonic() + 120
     try:
         while _driver_cases(path) < 2:

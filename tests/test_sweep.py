@@ -138,7 +138,9 @@ method = "list"
     rows = [read_point(tmp_path / "out", p.id) for p in plan(spec, simulate_only=True)]
     assert rows[0]["status"] == "ok" and rows[0]["max_deviation_m"] > 1e-3      # 50 mm: 1.5 mm, infeasible
     assert rows[0]["feasible"] is False
-    assert rows[1]["status"] == "error" and rows[1]["error"].startswith("SimulationError: ")
+    # 5 mm: esdirk4 integrates it, and the model refuses the result (rk4 at 0.1 ms diverged: SimulationError)
+    assert rows[1]["status"] == "error" and rows[1]["error"].startswith("ValidityError: ")
+    assert "small-deformation range" in rows[1]["error"]
     assert (report.ok, report.failed) == (1, 1)
     # simulate-only and optimise are different runs: different ids
     assert {p.id for p in plan(spec)}.isdisjoint(p.id for p in plan(spec, simulate_only=True))
