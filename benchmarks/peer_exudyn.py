@@ -59,8 +59,16 @@ def tube_section(D, wall_ratio, E, rho, nu=0.33):
 
 def build_and_solve(case, n_el_per_link: int, steps: int, shear_factor: float = 10.0,
                     spectral_radius: float = 0.9, fast: bool = True, newton_rtol: float = 1e-6,
-                    newton_atol: float = 1e-6, table_dt: float = 1e-4):
-    """One Exudyn simulation; returns (t, r_E (n, 2), wall_s of SolveDynamic, wall_s of set-up)."""
+                    newton_atol: float = 1e-6, table_dt: float = 1e-4, linear_solver: str = "EXUdense",
+                    modified_newton: bool | None = None, prestep_offsets: bool = False,
+                    adaptive_step: bool = True):
+    """One Exudyn simulation; returns (t, r_E (n, 2), wall_s of SolveDynamic, wall_s of set-up).
+
+    ``linear_solver`` names an ``exudyn.LinearSolverType`` (EXUdense, EigenDense, EigenSparse);
+    ``modified_newton`` None keeps this module's MODIFIED_NEWTON; ``prestep_offsets`` sets the joint-angle
+    offsets of the constraints once per step in a pre-step user function (to the angle at the step's end) instead
+    of evaluating an offset user function at every Newton iteration; ``adaptive_step`` False stops Exudyn from
+    halving a step whose Newton iteration fails (the run then fails instead of silently taking more steps)."""
     exu = import_exudyn(fast)
     import exudyn.itemInterface as ii
 
@@ -123,17 +131,30 @@ def build_and_solve(case, n_el_per_link: int, steps: int, shear_factor: float = 
                     + (u3 - u2) * m[i + 1])
         return uf
 
+    def offset_kw(k):
+        return {} if prestep_offsets else dict(offsetUserFunction=angle_offset(k))
+
+    angle_constraints = []
     base = link_nodes[0][0]
     for c in (0, 1):
         mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[m_ground, coord(base, c)]))
-    mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[m_ground, coord(base, 2)],
-                                          offsetUserFunction=angle_offset(0)))
+    angle_constraints.append(mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[m_ground, coord(base, 2)],
+                                                                   **offset_kw(0))))
     for k in range(1, len(link_nodes)):
         a, b = link_nodes[k - 1][-1], link_nodes[k][0]
         for c in (0, 1):
             mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[coord(a, c), coord(b, c)]))
-        mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[coord(a, 2), coord(b, 2)],
-                                              offsetUserFunction=angle_offset(k)))
+        angle_constraints.append(mbs.AddObject(ii.CoordinateConstraint(markerNumbers=[coord(a, 2), coord(b, 2)],
+                                                                       **offset_kw(k))))
+    if prestep_offsets:
+        offsets = [angle_offset(k) for k in range(len(link_nodes))]
+        def prestep(mbs_, t):
+            # Exudyn passes the time the step is solved for: the result is bit-identical to the offset user
+            # functions (checked on 4 elements/link, 200 steps; tests/test_peer_work_precision.py)
+            for k, obj in enumerate(angle_constraints):
+                mbs_.SetObjectParameter(obj, "offset", offsets[k](mbs_, t, obj, 0.0))
+            return True
+        mbs.SetPreStepUserFunction(prestep)
     tip = link_nodes[-1][-1]
     sensor = mbs.AddSensor(ii.SensorNode(nodeNumber=tip, outputVariableType=exu.OutputVariableType.Position,
                                          storeInternal=True, writeToFile=False))
@@ -143,7 +164,9 @@ def build_and_solve(case, n_el_per_link: int, steps: int, shear_factor: float = 
     ss.timeIntegration.numberOfSteps = steps
     ss.timeIntegration.verboseMode = VERBOSE
     ss.timeIntegration.generalizedAlpha.spectralRadius = spectral_radius
-    ss.timeIntegration.newton.useModifiedNewton = MODIFIED_NEWTON
+    ss.timeIntegration.newton.useModifiedNewton = MODIFIED_NEWTON if modified_newton is None else modified_newton
+    ss.timeIntegration.adaptiveStep = adaptive_step
+    ss.linearSolver.solverType = getattr(exu.LinearSolverType, linear_solver)
     ss.timeIntegration.newton.relativeTolerance = newton_rtol
     ss.timeIntegration.newton.absoluteTolerance = newton_atol
     ss.solution.file.write = False
