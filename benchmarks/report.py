@@ -401,6 +401,7 @@ def write(res):
     w("python benchmarks/run.py                # everything; --quick for a short run; --only sim,scaling,...")
     w("python benchmarks/profile_sim.py        # the two profiles alone")
     w("python benchmarks/peer_exudyn.py        # the Exudyn comparison alone")
+    w("python benchmarks/peer_work_precision.py   # work-precision against Exudyn at matched accuracy")
     w("python benchmarks/peer_exudyn_spatial.py   # the spatial Exudyn comparison (docs/spatial.md)")
     w("python benchmarks/run.py --only spatial # one simulation of the paper case (both models) and the spatial examples")
     w("python benchmarks/report.py             # re-render this page from benchmarks/results.json")
