@@ -296,7 +296,7 @@ def figure(res, path=FIGURE):
         ax.grid(True, which="both", lw=0.3)
     axes[0].legend(fontsize=7, loc="lower left")
     fig.suptitle("Work-precision, paper deployment (horizontal plane); time: om_flexarm's whole simulate, Exudyn's "
-                 "SolveDynamic; dashed: the matched levels; circles: each code's cheapest setting at a level, "
+                 "SolveDynamic\ndashed: the matched levels; circles: each code's cheapest setting at a level, "
                  "labelled Exudyn/om_flexarm", fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
