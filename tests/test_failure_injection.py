@@ -22,7 +22,7 @@ def _raiser(exc):
 STAGES = {
     "modes": (invariants, "clamped_free_modes", np.linalg.LinAlgError("Matrix is not positive definite")),
     "invariants": (dynamics, "link_invariants", ZeroDivisionError("float division by zero")),
-    "integration": (integration, "_simulate_compiled", fa.SimulationError("rk4 integration failed: overflow")),
+    "integration": (integration, "_simulate_dirk", fa.SimulationError("esdirk4 integration failed: overflow")),
     "recovery": (integration, "recover", MemoryError("Unable to allocate 7.5 GiB")),
     "budget": (integration, "checked_dynamics", fa.BudgetError("needs 1e11 integration steps, above the budget")),
 }

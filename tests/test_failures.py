@@ -15,8 +15,10 @@ import pytest
 import om_flexarm as fa
 from om_flexarm.components import ResponseRecovery, arm_simulation
 
-# all diameters at the 5 mm lower bound, with gravity: the arm sags and the response is not finite
-FAILING = ["links.*.outer_diameters_m=[0.005,0.005]", "model.gravity_m_s2=[0.0,-9.81]"]
+# all diameters at the 5 mm lower bound, with gravity: the arm sags and the explicit rk4 at 0.1 ms diverges,
+# the response is not finite (esdirk4, the cases' integrator, stays finite there: the validity check refuses it)
+FAILING = ["links.*.outer_diameters_m=[0.005,0.005]", "model.gravity_m_s2=[0.0,-9.81]",
+           'simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
 
 
 def test_the_failing_design_really_fails(case_with):

@@ -19,9 +19,12 @@ from om_flexarm.model.integration import SimulationError
 # MCC optimum of the horizontal-plane reading (prescribed driving, no gravity, deviation from positions,
 # 0.6 m move, N_t = 201, rk4 at 1e-4 s): a regression value, cross-checked by the critical-point optimum,
 # which reaches it by another route (docs/reproduction-horizontal.md: 11.589 N both); esdirk4 at 2.5 ms gives
-# 11.5895 N (46.455, 37.659, 32.496, 22.941 mm)
+# 11.5895 N (46.455, 37.659, 32.496, 22.941 mm) with plain SLSQP; with the move limit (the default, the
+# cases' esdirk4) the same weight at (46.39, 37.63, 32.59, 22.98) mm: MCC's kink leaves the diameters 0.3 %
+# apart along a valley of nearly constant weight, so they are held to 5e-3 and the weight to 2e-4
 MCC_WEIGHT_N = 11.5894
 MCC_DIAMETERS_MM = [46.45, 37.66, 32.50, 22.94]
+MCC_DIAMETERS_RTOL = 5e-3
 
 
 @pytest.fixture(scope="session")
@@ -56,7 +59,7 @@ def test_mcc_optimum(table1):
     r = results["MCC"]
     assert r.success
     assert r.weight_N == pytest.approx(MCC_WEIGHT_N, rel=2e-4)
-    np.testing.assert_allclose(r.diameters_mm, MCC_DIAMETERS_MM, rtol=2e-3)
+    np.testing.assert_allclose(r.diameters_mm, MCC_DIAMETERS_MM, rtol=MCC_DIAMETERS_RTOL)
     # the deviation constraint is active at the optimum, the stress constraints are far from it
     assert r.max_deviation_m == pytest.approx(case.constraints.max_deviation_m, rel=1e-5)
     assert r.max_abs_stress_Pa < 0.2 * case.constraints.allowable_stress_Pa

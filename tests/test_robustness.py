@@ -85,10 +85,13 @@ def test_full_width_digits_are_not_a_link_number():
 
 # --- the budget and the validity range ----------------------------------------------------------------------
 
+# rk4, the explicit scheme: its stable step (set by the stiffest coupled frequency) is what the budget bounds
+RK4 = ['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]
+
 @pytest.mark.parametrize("overrides, key", [
     (["simulation.max_step_s=1e-7", "simulation.settle_time_s=1e4"], "simulation.max_step_s"),
     (["simulation.n_time_points=1000000", "links.*.n_elements=512"], "simulation.n_time_points"),
-    (["links.*.density_kg_m3=1.0", "links.*.youngs_modulus_Pa=1e13", "simulation.settle_time_s=1e3"],
+    (["links.*.density_kg_m3=1.0", "links.*.youngs_modulus_Pa=1e13", "simulation.settle_time_s=1e3", *RK4],
      "stiffest coupled frequency"),
 ])
 def test_over_budget_is_refused_at_once_naming_the_key(overrides, key, capsys):
@@ -102,7 +105,7 @@ def test_over_budget_is_refused_at_once_naming_the_key(overrides, key, capsys):
 
 
 def test_budget_is_overridable_and_long_runs_warn(monkeypatch):
-    case = fa.load_case(CASE)
+    case = fa.load_case(CASE, RK4)
     monkeypatch.setenv("OM_FLEXARM_MAX_STEPS", "1000")
     with pytest.raises(fa.BudgetError, match="OM_FLEXARM_MAX_STEPS"):
         fa.simulate(case)
@@ -132,7 +135,7 @@ def test_hundred_one_element_links_warn_before_they_start(monkeypatch):
     path = Path(os.environ.get("TMPDIR", "/tmp")) / f"hundred_{os.getpid()}.toml"
     path.write_text(head + ("[[links]]" + link) * 100 + rest)
     try:
-        case = fa.load_case(path)
+        case = fa.load_case(path, RK4)          # the run that took 210 s was rk4's
     finally:
         path.unlink()
     monkeypatch.setenv("OM_FLEXARM_MAX_STEPS", "10")
