@@ -182,3 +182,41 @@ def test_critical_points_optimum_against_mcc(horizontal_case):
     assert cp.fine_constraint_min >= mcc.fine_constraint_min  # at least as feasible as MCC between samples
     assert cp.weight_N <= 1.005 * mcc.weight_N
     assert cp.weight_N >= 0.995 * mcc.weight_N                # and not lighter by violating the constraint
+
+
+# the critical-point optimum of the paper's case found at N_t = 101 on the N_t samples alone (before the dense
+# grid; benchmarks/convergence_results.json): its deviation peaks between the samples, 0.6 um above the limit
+CP_101_OPTIMUM_MM = [57.519008, 45.947752, 37.451311, 26.140300]
+
+
+def test_critical_points_locate_the_peak_between_the_samples(case_with):
+    """At N_t = 101 (5 ms) the chain of critical points runs on the dense grid (1 ms, 501 samples): its most
+    critical value is the minimum of g of an independent 2001-point simulation (0.25 ms samples, a different rk4
+    step: 0.083 against 0.1 ms) to 1e-5 (measured 1.9e-6), where the N_t samples alone miss it by 6e-4."""
+    case = case_with("simulation.n_time_points=101")
+    fine = fine_grid_check(case, np.array(CP_101_OPTIMUM_MM) * 1e-3, factor=20)     # N_t = 2001
+    assert fine["fine_n_time_points"] == 2001
+    values, shapes = {}, {}
+    for label, options in (("dense", {}), ("plain", {"dense_spacing_s": 1.0})):
+        prob = fa.build_problem(case, "critical-points", aggregation_options=options)
+        prob.set_val("design.D", CP_101_OPTIMUM_MM, units="mm")
+        prob.run_model()
+        values[label] = float(prob.get_val("aggregate.g_cp").min())
+        shapes[label] = prob.get_val("aggregate.g_cp").shape
+        n_chain = prob.get_val("simulation.t").size
+        assert n_chain == {"dense": 501, "plain": 101}[label]
+    assert shapes["dense"] == shapes["plain"]                      # the constraints do not grow with the grid
+    assert fine["fine_constraint_min"] < -5e-4                     # the design violates the limit between samples
+    assert abs(values["dense"] - fine["fine_constraint_min"]) < 1e-5
+    assert values["plain"] - fine["fine_constraint_min"] > 5e-4    # the N_t samples alone: 6.0e-4 too optimistic
+
+
+def test_dense_grid_factor_and_setting():
+    from om_flexarm.components.aggregations import aggregation as entry, aggregation_settings, dense_factor
+    assert dense_factor(5e-3, 1e-3) == 5                           # exactly 5 spacings: not 6
+    assert dense_factor(2.5e-3, 1e-3) == 3 and dense_factor(1e-3, 1e-3) == 1 and dense_factor(1e-3, 1.0) == 1
+    with pytest.raises(ValueError, match=r"aggregation_options.dense_spacing_s: expected a positive number"):
+        aggregation_settings({"dense_spacing_s": 0.0})
+    with pytest.raises(ValueError, match=r"aggregation_options.dense_spacing_s: expected a number"):
+        aggregation_settings({"dense_spacing_s": "1 ms"})
+    assert not entry("ks-adaptive").dense and entry("critical-points").dense

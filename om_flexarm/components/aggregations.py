@@ -16,16 +16,25 @@ ks-lower         om.KSComp, lower_flag                        KS <= ln(N_t)/rho 
 ie               induced exponential (InducedExponential)     g_bar >= 0 (optimistic)               Kennedy & Hicken 2015
 integral         mean-square violation (ViolationIntegral)    psi <= integral_tol                   paper ref. [2]
 critical-points  local minima of the C1 interpolant           g_cp >= 0 (max_points per history)    Haug & Arora
-                 (CriticalPoints)
+                 (CriticalPoints), on the dense grid
 all              none: every grid point                       g >= 0
 ================ ============================================ ===================================== ===========
 
 Settings (``aggregation_options``, validated by :func:`aggregation_settings`): ``rho`` (KS factor c of ks,
-ks-lower, ie; the first rho of ks-adaptive), ``threshold`` and ``max_points`` (critical-points),
-``integral_tol`` (integral), ``adaptive_tol``, ``adaptive_max_rounds``, ``adaptive_rho_max`` (ks-adaptive).
+ks-lower, ie; the first rho of ks-adaptive), ``threshold``, ``max_points`` and ``dense_spacing_s``
+(critical-points), ``integral_tol`` (integral), ``adaptive_tol``, ``adaptive_max_rounds``, ``adaptive_rho_max``
+(ks-adaptive).
+
+The dense grid (critical-points, :meth:`Aggregation.chain_case`): the simulation, recovery and histories of a
+dynamic design run on ``(N_t - 1) f + 1`` samples, ``f`` the smallest integer that makes their spacing at most
+``dense_spacing_s`` (default 1 ms), so that the peaks are located on the integrator's own states between the
+case's N_t samples; the number of constraints (``max_points`` slots per history) does not change with ``f``.
+1 ms was chosen by measurement (docs/convergence.md, "Critical points between the samples"): the located
+peak is then within 7e-6 of the true one on the paper's case and its faster motion, against 6e-4 at N_t = 101.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -33,15 +42,16 @@ from typing import Callable
 import numpy as np
 import openmdao.api as om
 
+from ..case import Case
 from ..constraints.ks import ks_bias_bound
 from .critical_points import CriticalPoints
 from .induced_exponential import InducedExponential
 from .most_critical import MostCritical
 from .violation_integral import ViolationIntegral
 
-DEFAULT_SETTINGS = {"rho": 50.0, "threshold": 1.0, "max_points": 6, "integral_tol": 1e-8,
+DEFAULT_SETTINGS = {"rho": 50.0, "threshold": 1.0, "max_points": 6, "dense_spacing_s": 1e-3, "integral_tol": 1e-8,
                     "adaptive_tol": 1e-3, "adaptive_max_rounds": 5, "adaptive_rho_max": 5000.0}
-_POSITIVE = ("rho", "integral_tol", "adaptive_tol", "adaptive_rho_max")
+_POSITIVE = ("rho", "dense_spacing_s", "integral_tol", "adaptive_tol", "adaptive_rho_max")
 
 
 def aggregation_settings(options: dict | None = None, **overrides) -> dict:
@@ -86,6 +96,25 @@ class Aggregation:
     ref: Callable[[dict], float | None] = lambda s: None
     uses_rho: bool = False
     adaptive: bool = False             # rho raised between SLSQP restarts (om_flexarm.problem.adaptive)
+    dense: bool = False                # the chain runs on the dense grid (dense_spacing_s; chain_case)
+
+    def dense_factor(self, case: Case, settings: dict) -> int:
+        """Samples of the chain's grid per interval of the case's N_t grid: 1, or for a ``dense`` aggregation
+        the smallest integer ``f`` with ``interval / f <= dense_spacing_s``."""
+        if not self.dense:
+            return 1
+        return dense_factor((case.duration_s + case.simulation.settle_time_s) / (case.simulation.n_time_points - 1),
+                            settings["dense_spacing_s"])
+
+    def chain_case(self, case: Case, settings: dict) -> Case:
+        """``case`` with the output grid its simulation, recovery and histories run on: the case itself, or
+        ``(N_t - 1) f + 1`` samples over the same time span (:meth:`dense_factor`; the case's N_t samples are
+        every f-th of them)."""
+        f = self.dense_factor(case, settings)
+        if f == 1:
+            return case
+        n = f * (case.simulation.n_time_points - 1) + 1
+        return dataclasses.replace(case, simulation=dataclasses.replace(case.simulation, n_time_points=n))
 
     def add_constraint(self, group: om.Group, n_t: int, settings: dict) -> None:
         """Declare this aggregation's constraint on ``group`` (an ArmDesignGroup)."""
@@ -97,6 +126,12 @@ class Aggregation:
         values = np.ravel(values)
         b = self.bound(n_t, settings)
         return values - b if self.sense == "lower" else b - values
+
+
+def dense_factor(interval_s: float, spacing_s: float) -> int:
+    """The smallest integer ``f >= 1`` with ``interval_s / f <= spacing_s`` (to 1e-9 of a sample, so that an
+    interval of exactly ``k`` spacings gives ``k``)."""
+    return max(1, math.ceil(interval_s / spacing_s - 1e-9))
 
 
 def _ks(n_c, n_t, s):
@@ -127,10 +162,11 @@ AGGREGATIONS: dict[str, Aggregation] = {a.name: a for a in (
                 lambda n_c, n_t, s: ViolationIntegral(n_constraints=n_c, n_time_points=n_t),
                 "aggregate.psi", "upper", bound=lambda n_t, s: s["integral_tol"], ref=lambda s: s["integral_tol"]),
     Aggregation("critical-points", "every local minimum over time of each history as its own constraint, "
-                "re-identified at every design (max_points slots per history)",
+                "re-identified at every design (max_points slots per history), located on a dense grid of the "
+                "response (spacing <= dense_spacing_s, 1 ms)",
                 lambda n_c, n_t, s: CriticalPoints(n_constraints=n_c, n_time_points=n_t,
                                                    max_points=int(s["max_points"]), threshold=float(s["threshold"])),
-                "aggregate.g_cp", "lower"),
+                "aggregate.g_cp", "lower", dense=True),
     Aggregation("all", "no aggregation: every time point of every history is a constraint (the reference)",
                 lambda n_c, n_t, s: None, "histories.g", "lower"),
 )}

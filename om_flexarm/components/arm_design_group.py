@@ -63,11 +63,15 @@ def objective_ref(case: Case, first_step_mm: float = 1.0) -> float:
 def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bool) -> None:
     """Add the chain simulation -> recovery -> histories -> aggregate of a single-task ``case`` to ``group``;
     its inputs ``simulation.D`` (m) and ``recovery.c`` are connected by the caller.  ``opts`` holds the
-    simulation's :data:`SIMULATION_OPTIONS`."""
-    n_t = case.simulation.n_time_points
+    simulation's :data:`SIMULATION_OPTIONS`.  A dense aggregation (critical points) runs the chain of a dynamic
+    design on its dense grid (:meth:`Aggregation.chain_case`); its constraints do not change in number."""
+    n_t = case.simulation.n_time_points          # the case's N_t (the bound of ks-lower)
     if case.is_spatial and opts["method"] != "dynamic":
         raise CaseError(f"{case.source}: method: expected 'dynamic' for a spatial case (the posture methods are "
                         f"planar), got {opts['method']!r}")
+    if opts["method"] == "dynamic":
+        case = agg.chain_case(case, settings)
+    n_chain = case.simulation.n_time_points
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                     fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
                                                     method=opts["method"],
@@ -75,7 +79,7 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
     group.add_subsystem("recovery", (SpatialResponseRecovery if case.is_spatial else ResponseRecovery)(case=case))
     act = case.actuators
     hist = group.add_subsystem("histories", ConstraintHistories(
-        n_time_points=n_t, stress_labels=case.stress_labels,
+        n_time_points=n_chain, stress_labels=case.stress_labels,
         allowable_stress_Pa=float(case.constraints.allowable_stress_Pa),
         max_deviation_m=float(case.constraints.max_deviation_m),
         peak_torque_Nm=tuple(act.peak_torque_Nm), rms_torque_Nm=tuple(act.rms_torque_Nm)))
@@ -85,7 +89,7 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
     group.connect("recovery.deviation", "histories.deviation")
     if act.limited("peak") or act.limited("rms"):
         group.connect("simulation.torque", "histories.torque")
-    component = agg.make(len(hist.labels), n_t, settings)
+    component = agg.make(len(hist.labels), n_chain, settings)
     if component is not None:
         group.add_subsystem("aggregate", component)
         group.connect("histories.g", "aggregate.g")

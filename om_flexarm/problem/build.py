@@ -78,6 +78,9 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     ``'static-postures'`` / ``'quasi-static-postures'`` at ``n_postures`` instants over the task
     (:mod:`om_flexarm.model.postures`; the design is then checked dynamically by
     :func:`om_flexarm.run_problem`'s fine-grid check, which always simulates).
+    ``aggregation_options``: the aggregation's settings (:func:`om_flexarm.components.aggregation_settings`),
+    e.g. ``{"dense_spacing_s": 5e-4}``: critical points run the simulation on a grid of spacing at most this
+    (default 1 ms; :meth:`~om_flexarm.components.Aggregation.chain_case`).
     ``move_limit``: SLSQP's every step moves each diameter by at most this fraction of its current value
     (default 0.2), and ``confirm_restarts`` (default 3) restarts of SLSQP from its end confirm its success
     (:mod:`om_flexarm.problem.move_limit`, docs/convergence.md); ``move_limit=None`` is plain SLSQP, the
@@ -102,14 +105,16 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     _confirm(confirm_restarts)
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    # the work and memory of one simulation of every task at the initial design, before anything is built
+    settings = aggregation_settings(aggregation_options)
+    # the work and memory of one simulation of every task at the initial design, before anything is built (on
+    # the grid the chain runs on: the dense grid of critical points, Aggregation.chain_case)
     for k in range(len(case.task_list)):
-        case.for_task(k).check_budget()         # planar or spatial: om_flexarm.model.budget
+        task = case.for_task(k)
+        (aggregation_entry(aggregation).chain_case(task, settings) if method == "dynamic" else task).check_budget()
     if method != "dynamic":
         if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
             raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")
         case = posture_case(case, n_postures)
-    settings = aggregation_settings(aggregation_options)
     model = ArmDesignGroup(case=case, aggregation=aggregation, ks_rho=float(ks_rho),
                            aggregation_options={k: v for k, v in settings.items() if k != "rho"},
                            derivatives=derivatives, fd_step=float(fd_step), fd_form=fd_form,
