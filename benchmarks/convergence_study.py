@@ -148,12 +148,15 @@ def run_one(strategy: str, reading: str, aggregation: str, n_t: int) -> dict:
     path, overrides = READINGS[reading]
     case = fa.load_case(path, overrides + [f"simulation.n_time_points={n_t}"])
     start = time.perf_counter()
-    r = run_problem(build(strategy, case, aggregation)).to_dict()
+    prob = build(strategy, case, aggregation)
+    chain_n_t = int(prob.model.simulation.options["case"].simulation.n_time_points)   # critical points: dense
+    r = run_problem(prob).to_dict()
     keep = ("success", "exit_status", "message", "weight_N", "diameters_mm", "iterations", "model_evaluations",
             "gradient_evaluations", "simulations", "simulation_failures", "constraint_min", "fine_constraint_min",
             "fine_worst_constraint", "fine_max_deviation_m", "rho_history", "wall_s")
     out = {"strategy": strategy, "reading": reading, "aggregation": aggregation, "n_t": n_t}
     out.update({k: r[k] for k in keep})
+    out["chain_n_t"] = chain_n_t        # the samples the chain ran on (rows without it: N_t, before the dense grid)
     out["total_s"] = time.perf_counter() - start
     return out
 

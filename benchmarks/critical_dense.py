@@ -53,7 +53,7 @@ def optimum_mm(reading: str) -> list[float]:
     rows = json.loads((ROOT / "benchmarks" / "convergence_results.json").read_text())["runs"]
     for r in rows:
         if (r["strategy"], r["reading"], r["aggregation"], r["n_t"]) == ("move-0.2-c3", reading, "critical-points",
-                                                                          101) and "dense_spacing_s" not in r:
+                                                                          101) and "chain_n_t" not in r:
             return r["diameters_mm"]
     return {"vertical": [57.519008, 45.947752, 37.451311, 26.140300],   # the rows as first measured
             "horizontal": [46.428469, 37.709887, 32.468669, 22.949146],

@@ -251,6 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"equivalent time-independent constraints, default {DEFAULT_AGGREGATION}; one of "
                         f"{', '.join(AGGREGATIONS)} (each described below)")
     p.add_argument("--rho", type=_positive_float, default=50.0, help="KS aggregation factor c (default 50)")
+    p.add_argument("--dense-spacing", type=_positive_float, default=None, metavar="SECONDS",
+                   help="critical-points: largest sample spacing (s) of the grid the simulation runs on, to locate "
+                        "the peaks between the case's N_t samples (default 1e-3; docs/convergence.md)")
     p.add_argument("--method", choices=METHODS, default="dynamic",
                    help="design basis: the coupled dynamic simulation (default, the paper), or the conventional "
                         "static-postures (gravity and payload) or quasi-static-postures (plus the rigid motion's "
@@ -335,8 +338,9 @@ def cmd_optimize(args) -> int:
     case = load_case(args.case, args.overrides)
     with tempfile.TemporaryDirectory() as tmp:
         record = args.record if args.record is not None else str(Path(tmp) / "run.sql")
+        options = {} if args.dense_spacing is None else {"dense_spacing_s": args.dense_spacing}
         prob = build_problem(case, args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
-                             recorder=record, tol=args.tol, maxiter=args.maxiter,
+                             aggregation_options=options, recorder=record, tol=args.tol, maxiter=args.maxiter,
                              progress=not (args.quiet or args.json), overwrite=args.overwrite,
                              method=args.method, n_postures=args.postures, move_limit=args.move_limit,
                              confirm_restarts=args.confirm_restarts)

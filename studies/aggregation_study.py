@@ -44,8 +44,9 @@ def run_one(case_label: str, method: str, n_t: int, record: str | None) -> dict:
     warnings.filterwarnings("ignore")
     case = fa.load_case(CASE, CASES[case_label] + [f"simulation.n_time_points={n_t}"])
     prob = fa.build_problem(case, method, ks_rho=RHO, recorder=record)
+    chain_n_t = int(prob.model.simulation.options["case"].simulation.n_time_points)   # critical points: dense
     r = fa.run_problem(prob).to_dict()
-    r.update(case=case_label, n_time_points=n_t)
+    r.update(case=case_label, n_time_points=n_t, chain_n_t=chain_n_t)
     if record:
         cr = om.CaseReader(record)
         cases = [cr.get_case(c) for c in cr.list_cases("driver", recurse=False, out_stream=None)]
@@ -158,7 +159,12 @@ def report(results: list[dict], figures: list[Path]) -> str:
              "first rho of adaptive KS.  'fine g' is the worst normalised constraint (feasible when >= 0; "
              "1e-3 = 1 um of deviation) of the optimum re-simulated on a 10x finer time grid; a design is "
              f"counted feasible when fine g >= -{FEASIBLE_TOL:g}.  The options are described in "
-             "`om_flexarm/time_constraints.py`.", ""]
+             "`om_flexarm/components/aggregations.py`.  Critical points locate every local minimum of a history "
+             "on the C1 interpolant of its samples; since the dense grid (docs/convergence.md, \"Critical points "
+             "between the samples\") those samples are the response every 1 ms at most, whatever N_t"
+             + (", where the rows below, measured before it, used the N_t samples only (hence the fine g of "
+                "-5.7e-4 of the faster motion at N_t = 101)."
+                if any(r["aggregation"] == "critical-points" and "chain_n_t" not in r for r in ok) else "."), ""]
     for case_label in CASES:
         rows = [r for r in ok if r["case"] == case_label]
         if not rows:

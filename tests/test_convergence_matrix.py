@@ -13,11 +13,10 @@ import om_flexarm as fa
 
 N_TS = (101, 151, 201, 501)
 AGGREGATIONS = ("critical-points", "ks-adaptive", "ks")
-# Fine-grid feasibility: 0.1 um of the 1 mm deviation allowance, except critical points on the two coarse grids,
-# which locate a deviation peak from samples 5 and 3.3 ms apart while the first bending mode's period is 6-8 ms:
-# the interpolated peak is 0.6 and 0.2 um below the true one (docs/convergence.md), so 1 um is allowed there.
+# Fine-grid feasibility: 0.1 um of the 1 mm deviation allowance, for every aggregation at every N_t; critical
+# points meet it at N_t = 101 and 151 too since they locate the peaks on the dense grid (1 ms; on the N_t samples
+# alone, 5 and 3.3 ms apart, they missed the peak by 0.6 and 0.2 um: docs/convergence.md)
 FINE_TOL = 1e-4
-COARSE_TOL = {("critical-points", 101): 1e-3, ("critical-points", 151): 1e-3}
 START_WEIGHT_N = 22.47      # the paper's 50 mm start (section 4); every optimum is lighter
 
 
@@ -38,7 +37,7 @@ def test_converges_and_is_feasible_on_the_fine_grid_at_every_n_t(results, aggreg
         r = results[aggregation, n_t]
         assert r.success, (aggregation, n_t, r.message)
         assert r.exit_status == "SUCCESS"
-        assert r.fine_constraint_min >= -COARSE_TOL.get((aggregation, n_t), FINE_TOL), (aggregation, n_t)
+        assert r.fine_constraint_min >= -FINE_TOL, (aggregation, n_t, r.fine_constraint_min)
         assert r.weight_N < START_WEIGHT_N                     # not the 39-43 N stop at the 5 mm bounds
         assert min(r.diameters_mm) > 20.0                      # ... nor anywhere near those bounds
         assert r.iterations <= 60, (aggregation, n_t, r.iterations)

@@ -148,13 +148,19 @@ def test_exact_histories_match_a_complex_step_with_newton_eigenpairs(paper_case,
         assert _relative(a, b) < 1e-9
 
 
-def test_exact_totals_of_the_whole_problem(paper_case):
+@pytest.mark.parametrize("aggregation", ["ks", "critical-points"])
+def test_exact_totals_of_the_whole_problem(paper_case, aggregation):
     """assert_check_totals of the whole design problem with exact partials against finite differences of the
-    whole model (central, the step of the smoothness study)."""
+    whole model (central, the step of the smoothness study); critical points at N_t = 101 run on the dense grid
+    (501 samples): the tangent is recorded at every one of them."""
     from openmdao.utils.assert_utils import assert_check_totals
-    case = _variant(paper_case, integrator="trapezoidal", max_step_s=1.25e-3)
-    prob = fa.build_problem(case, "ks", derivatives="exact")
+    case = _variant(paper_case, integrator="trapezoidal", max_step_s=1.25e-3,
+                    n_time_points=101 if aggregation == "critical-points" else paper_case.simulation.n_time_points)
+    prob = fa.build_problem(case, aggregation, derivatives="exact")
     prob.setup()
+    if aggregation == "critical-points":
+        assert prob.get_val("simulation.t").size == 501
+        prob.set_val("design.D", [52.0, 46.0, 40.0, 30.0], units="mm")   # off the initial design's ties
     prob.run_model()
     data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
     assert_check_totals(data, atol=1e-6, rtol=1e-5)

@@ -5,6 +5,10 @@
 (:func:`om_flexarm.constraints.critical_points.critical_points`).  Analytic partials: by the envelope theorem the
 derivative of a local minimum's value is the interpolant's derivative with respect to the samples at the
 minimum, eight non-zeros at most per slot; declared as a dense block per row.
+
+In a design group the histories ``g`` are those of the dense grid (``dense_spacing_s``, 1 ms by default:
+:meth:`om_flexarm.components.Aggregation.chain_case`), so that the peaks are located on the response between the
+case's N_t samples; ``critical_index`` counts samples of that grid (``simulation.t``).
 """
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ class CriticalPoints(om.ExplicitComponent):
         self.add_output("g_cp", shape=(n_c, k), units=None,
                         desc="critical-point constraints per history, most critical first (feasible when >= 0)")
         self.add_output("critical_index", shape=(n_c, k), units=None,
-                        desc="fractional time index of each critical point (-1 in unused slots)")
+                        desc="fractional index of each critical point on the grid of g, simulation.t (-1 in unused slots)")
         # slot (j, s) depends on row j of g: a dense (k, n_t) block per row
         rows = np.repeat(np.arange(n_c * k), n_t)
         cols = (np.repeat(np.arange(n_c), k * n_t) * n_t + np.tile(np.arange(n_t), n_c * k))
