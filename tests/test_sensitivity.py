@@ -107,7 +107,11 @@ def test_exact_histories_of_richer_models_match_central_differences(paper_case):
 
 def _newton_mode_tangent(K, M, dK, dM, modes):
     """(dphi, domega) from eigenpairs of the complex-stepped matrices, solved by Newton's method on
-    (K - lambda M) phi = 0, phi^T M phi = 1 in complex arithmetic (no Nelson formula)."""
+    (K - lambda M) phi = 0, phi^T M phi = 1 in complex arithmetic (no Nelson formula); directions one by one
+    when ``dK``, ``dM`` carry a leading axis of them."""
+    if np.ndim(dK) == 3:
+        pairs = [_newton_mode_tangent(K, M, dK_j, dM_j, modes) for dK_j, dM_j in zip(dK, dM)]
+        return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
     h = sensitivity.COMPLEX_STEP
     Kc, Mc = K + 1j * h * dK, M + 1j * h * dM
     n_free = K.shape[0]

@@ -170,3 +170,60 @@ def contracted_invariants(link: Link, link_number: int, mesh: fem.LinkMesh, K, q
         J_rot=float(J), SN=SN, g1=np.einsum("p,p,pm->m", w, x, Nx), gJ=np.einsum("p,p,pm->m", w, x, Ny),
         MNN=MNN, Y=Y, r_psi=J * c_tip, R_psi=J * np.outer(c_tip, c_tip), N_tip=tip[:2] @ phi, c_tip=c_tip,
         K=Kmod, KG=KG, D=D, stress=stress, stress_points=stress_points_of(link_number, link.n_elements))
+
+
+def invariant_tangents(link: Link, invariants: LinkInvariants, mesh: fem.LinkMesh, K, q: fem.QuadraturePoints,
+                       dK, dw, dphi, geometric_stiffening: bool = False, rayleigh_alpha_1_s: float = 0.0,
+                       rayleigh_beta_s: float = 0.0) -> dict:
+    """The derivatives of :func:`contracted_invariants` along P design directions at once, as a dict of the
+    :class:`LinkInvariants` field names the equations of motion read to arrays with a leading axis of P (not
+    ``stress``: the stresses are recovered from the nodal displacements downstream).
+
+    ``invariants``: the link's (real) invariants; ``dK`` (P, n_free, n_free), ``dw`` (P, n_pts) the derivatives
+    of the free-DOF stiffness and of the quadrature's mass weights, ``dphi`` (P, n_free, m) of the mode shapes
+    (:func:`~om_flexarm.model.modes.mode_derivatives`).  Every
+    invariant is a polynomial in ``w``, ``phi``, ``K`` and the section, so this is its product rule, term by
+    term (the tip body's mass and rotary inertia do not depend on the design).
+    """
+    phi = invariants.modes.phi
+    P = dphi.shape[0]
+    tip = fem.node_selector(mesh, -1)
+    x = np.append(q.x, link.length_m)
+    w = np.append(q.w, link.tip_mass_kg)
+    dw = np.concatenate([dw, np.zeros((P, 1))], axis=1)
+    S = np.concatenate([q.S, tip[None, :2]], axis=0)                # (n_pts, 2, n_free)
+    N = S @ phi                                                      # (n_pts, 2, m)
+    dN = np.einsum("xan,Pnm->Pxam", S, dphi)
+    Nx, Ny, dNx, dNy = N[:, 0], N[:, 1], dN[:, :, 0], dN[:, :, 1]
+    wdN = w[None, :, None, None] * dN
+    dSN = np.einsum("Px,xam->Pam", dw, N) + wdN.sum(axis=1)
+    cross = np.einsum("Pxai,xaj->Pij", wdN, N)
+    dMNN = np.einsum("Px,xai,xaj->Pij", dw, N, N) + cross + cross.transpose(0, 2, 1)
+    dY = (np.einsum("Px,xi,xj->Pij", dw, Ny, Nx) + np.einsum("Pxi,xj->Pij", wdN[:, :, 1], Nx)
+          + np.einsum("xi,Pxj->Pij", w[:, None] * Ny, dNx))
+    dY = dY - dY.transpose(0, 2, 1)
+    c_tip = invariants.c_tip
+    dc_tip = dphi.transpose(0, 2, 1) @ tip[2]                        # (P, m)
+    J = link.tip_rotary_inertia_kg_m2
+    Kphi = K @ phi
+    half = dphi.transpose(0, 2, 1) @ Kphi
+    dKmod = half + half.transpose(0, 2, 1) + phi.T @ dK @ phi
+    if geometric_stiffening:
+        mu = link.density_kg_m3 * np.asarray(link.section.area_m2)
+        G = fem.geometric_stiffness(q, centrifugal_axial_force(mesh, mu, link.tip_mass_kg, q.x))
+        half = dphi.transpose(0, 2, 1) @ (G @ phi)
+        # the axial force is affine in the mass per length (the tip mass enters as a constant)
+        dmu = dw[:, :-1].reshape(P, mesh.n_elements, fem.N_GAUSS).sum(axis=2) / mesh.element_length
+        dG = np.stack([fem.geometric_stiffness(q, centrifugal_axial_force(mesh, dmu[j], 0.0, q.x))
+                       for j in range(P)])
+        dKG = half + half.transpose(0, 2, 1) + phi.T @ dG @ phi
+    else:
+        dKG = np.zeros_like(dKmod)
+    dMNN_D = rayleigh_alpha_1_s * dMNN + rayleigh_beta_s * dKmod
+    return dict(
+        m=dw.sum(axis=1), sx=dw @ x, I0=dw @ x**2, J_rot=np.zeros(P), SN=dSN,
+        g1=np.einsum("Px,x,xm->Pm", dw, x, Nx) + np.einsum("x,Pxm->Pm", w * x, dNx),
+        gJ=np.einsum("Px,x,xm->Pm", dw, x, Ny) + np.einsum("x,Pxm->Pm", w * x, dNy),
+        MNN=dMNN, Y=dY, r_psi=J * dc_tip,
+        R_psi=J * (dc_tip[:, :, None] * c_tip[None, None, :] + c_tip[None, :, None] * dc_tip[:, None, :]),
+        N_tip=np.einsum("an,Pnm->Pam", tip[:2], dphi), c_tip=dc_tip, K=dKmod, KG=dKG, D=dMNN_D)

@@ -72,39 +72,47 @@ def _families(n_free, n_bending, n_axial):
 
 def mode_derivatives(K, M, dK, dM, modes: Modes, families=None):
     """Exact derivatives ``(dphi, domega)`` of ``modes`` (from :func:`clamped_free_modes` of ``K``, ``M``, with
-    ``M`` the eigenproblem's mass, :func:`eigenproblem_mass`) along a design change ``dK``, ``dM``.
+    ``M`` the eigenproblem's mass, :func:`eigenproblem_mass`) along a design change ``dK``, ``dM``; with a leading
+    axis of P directions on ``dK`` and ``dM`` (P, n, n), the results carry it too ((P, n, m) and (P, m)).
 
     Nelson's method (Nelson, AIAA J. 14, 1976), family by family, for the normalisation phi^T M phi = 1 and
     distinct eigenvalues (those of a clamped-free beam family are): with F = dK - lambda dM,
     dlambda = phi^T F phi, and dphi = v + c phi, where v solves (K - lambda M) v = (dlambda M - F) phi with its
-    entry of the largest |phi| held at zero, and c = -phi^T M v - phi^T dM phi / 2.  The sign convention
-    (positive tip displacement) is locally constant, so it does not enter the derivative.  ``families``: the
-    ``(free DOF, count)`` of each eigenproblem in the order of the modes (default: the planar bending and axial
-    ones; the spatial model passes its four).
+    entry of the largest |phi| held at zero, and c = -phi^T M v - phi^T dM phi / 2.  The matrix of that solve
+    does not depend on the direction: it is factorised once per mode, and all directions are its right-hand
+    sides.  The sign convention (positive tip displacement) is locally constant, so it does not enter the
+    derivative.  ``families``: the ``(free DOF, count)`` of each eigenproblem in the order of the modes (default:
+    the planar bending and axial ones; the spatial model passes its four).
     """
+    single = np.ndim(dK) == 2
+    dK = np.asarray(dK)[None] if single else np.asarray(dK)
+    dM = np.asarray(dM)[None] if single else np.asarray(dM)
     phi, omega = modes.phi, modes.omega_rad_s
     if families is None:
         n_bending = sum(kind == "bending" for kind in modes.kinds)
         families = [(dofs, count) for dofs, count, _, _ in
                     _families(K.shape[0], n_bending, len(modes.kinds) - n_bending)]
-    dphi = np.zeros_like(phi)
-    domega = np.zeros_like(omega)
+    P = dK.shape[0]
+    dphi = np.zeros((P,) + phi.shape)
+    domega = np.zeros((P,) + omega.shape)
     col = 0
     for dofs, count in families:
         if count == 0:
             continue
         ix = np.ix_(dofs, dofs)
-        Kf, Mf, dKf, dMf = K[ix], M[ix], dK[ix], dM[ix]
+        Kf, Mf = K[ix], M[ix]
+        dKf, dMf = dK[:, dofs[:, None], dofs[None, :]], dM[:, dofs[:, None], dofs[None, :]]
         for i in range(col, col + count):
             p = phi[dofs, i]
             lam = omega[i] ** 2
-            F = dKf - lam * dMf
-            dlam = p @ F @ p
-            rhs = dlam * (Mf @ p) - F @ p
+            Fp = dKf @ p - lam * (dMf @ p)                  # (P, n): F phi per direction
+            dMp = dMf @ p
+            dlam = Fp @ p
+            rhs = dlam[:, None] * (Mf @ p)[None] - Fp
             keep = np.arange(len(dofs)) != np.argmax(np.abs(p))
-            v = np.zeros_like(p)
-            v[keep] = np.linalg.solve((Kf - lam * Mf)[np.ix_(keep, keep)], rhs[keep])
-            dphi[dofs, i] = v - (p @ Mf @ v + 0.5 * p @ dMf @ p) * p
-            domega[i] = dlam / (2.0 * omega[i])
+            v = np.zeros((P, len(dofs)))
+            v[:, keep] = np.linalg.solve((Kf - lam * Mf)[np.ix_(keep, keep)], rhs[:, keep].T).T
+            dphi[:, dofs, i] = v - ((v @ (Mf @ p)) + 0.5 * (dMp @ p))[:, None] * p[None]
+            domega[:, i] = dlam / (2.0 * omega[i])
         col += count
-    return dphi, domega
+    return (dphi[0], domega[0]) if single else (dphi, domega)

@@ -35,7 +35,7 @@ from .arm import Arm
 from .dynamics import ArmDynamics
 from .integration import (DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled,
                           _simulate_dirk, simulate_arm)
-from .invariants import contracted_invariants, link_matrices
+from .invariants import invariant_tangents, link_matrices
 from .modes import Modes, eigenproblem_mass, mode_derivatives
 from .recovery import Response
 
@@ -66,12 +66,6 @@ class Sensitivities:
     frequencies_hz: tuple               # per link: (n_modes_k, P)
 
 
-class _Section(NamedTuple):
-    area_m2: np.ndarray
-    second_moment_m4: np.ndarray
-    fibre_distance_m: np.ndarray
-
-
 class _SteppedDynamics:
     """What the kernel reads of a model (``links``, ``eta_slices``, ``gravity``, ``K``, ``D``), complex."""
 
@@ -89,75 +83,98 @@ class _SteppedDynamics:
             self.D[e, e] = inv.D
 
 
-class _LinkBase(NamedTuple):
-    mesh: fem.LinkMesh
-    K: np.ndarray
-    M_eig: np.ndarray
-    q: fem.QuadraturePoints
+def _scatter_directions(element_matrices, dofs, n_free):
+    """:func:`~om_flexarm.model.fem.scatter` of P directions' element matrices (P, n_el, 6, 6) at once."""
+    full = np.zeros((element_matrices.shape[0], n_free + 3, n_free + 3))
+    d = dofs + 3
+    np.add.at(full, (slice(None), d[:, :, None], d[:, None, :]), element_matrices)
+    return full[:, 3:, 3:]
 
 
-def _link_bases(arm: Arm):
-    """The real matrices of every link, shared by all design directions."""
-    bases = []
-    for link in arm.links:
+class _LinkTangent(NamedTuple):
+    """One link's derivatives along all P directions, direction first."""
+
+    invariants: dict         # LinkInvariants field -> (P, ...)
+    dphi: np.ndarray         # (P, n_free, m)
+    domega: np.ndarray       # (P, m), rad/s
+
+
+def _link_tangents(arm: Arm, dyn: ArmDynamics, tangents: Sequence[Sequence[SectionTangent]]):
+    """The derivatives of every link's invariants, mode shapes and frequencies along all design directions:
+    ``dK`` and ``dM`` assembled from the section tangents, Nelson's method with every direction a right-hand
+    side of one factorisation per mode, and the product rule of the invariants, vectorised over directions."""
+    out = []
+    for k, (link, inv) in enumerate(zip(arm.links, dyn.links)):
         mesh, K, M, q = link_matrices(link)
-        bases.append(_LinkBase(mesh, K, eigenproblem_mass(M, link.tip_mass_kg, link.tip_rotary_inertia_kg_m2,
-                                                          link.modes_include_attached), q))
-    return bases
-
-
-def _stepped_links(arm: Arm, dyn: ArmDynamics, bases, tangent: Sequence[SectionTangent], h: float):
-    """Complex invariants ``value + i h derivative`` of every link along one design direction, and the
-    frequency derivatives (rad/s) per link."""
-    links, domegas = [], []
-    for k, (link, inv, base, tan) in enumerate(zip(arm.links, dyn.links, bases, tangent)):
-        dA = np.asarray(tan.area_m2, dtype=float)
-        dI = np.asarray(tan.second_moment_m4, dtype=float)
-        dc = np.asarray(tan.fibre_distance_m, dtype=float)
-        mesh = base.mesh
-        dK = fem.scatter(fem.element_stiffness(link.youngs_modulus_Pa, dA, dI, mesh.element_length),
-                         mesh.element_dofs(), mesh.n_free)
+        M_eig = eigenproblem_mass(M, link.tip_mass_kg, link.tip_rotary_inertia_kg_m2, link.modes_include_attached)
+        dA = np.stack([np.asarray(t[k].area_m2, dtype=float) for t in tangents])
+        dI = np.stack([np.asarray(t[k].second_moment_m4, dtype=float) for t in tangents])
+        dK = _scatter_directions(fem.element_stiffness(link.youngs_modulus_Pa, dA, dI, mesh.element_length),
+                                 mesh.element_dofs(), mesh.n_free)
         # the quadrature's mass weights are linear in the mass per length: w = rho A dx per Gauss point
-        dw = np.repeat(link.density_kg_m3 * dA, fem.N_GAUSS) * base.q.dx
-        dM = np.einsum("p,pai,paj->ij", dw, base.q.S, base.q.S)
+        dw = np.repeat(link.density_kg_m3 * dA, fem.N_GAUSS, axis=1) * q.dx[None, :]
+        dM = np.einsum("Pp,pai,paj->Pij", dw, q.S, q.S)
+        dphi, domega = mode_derivatives(K, M_eig, dK, dM, inv.modes)
+        out.append(_LinkTangent(invariant_tangents(link, inv, mesh, K, q, dK, dw, dphi, arm.geometric_stiffening,
+                                                   arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s), dphi, domega))
+    return out
+
+
+def _lane_invariants(arm_r: kernel.ArmInvariants, dyn: ArmDynamics, link_tangents, P: int):
+    """The derivatives of the packed invariants (:func:`~om_flexarm.model.kernel.pack`) as lanes, direction
+    last (:func:`~om_flexarm.model.kernel_tangent.lanes`), and of the block-diagonal modal stiffness and
+    damping (n_modes, n_modes, P)."""
+    fields = {}
+    for name in kernel.ArmInvariants._fields:
+        value = getattr(arm_r, name)
+        fields[name] = value if value.dtype.kind == "i" else np.zeros(value.shape + (P,))
+    nr, nm = dyn.n_links, dyn.n_modes
+    dK = np.zeros((nm, nm, P))
+    dD = np.zeros((nm, nm, P))
+    for k, (lt, sl) in enumerate(zip(link_tangents, dyn.eta_slices)):
+        for name, d in lt.invariants.items():
+            if name not in fields or fields[name].dtype.kind == "i":
+                continue
+            d = np.moveaxis(d, 0, -1)
+            fields[name][(k,) + tuple(slice(0, s) for s in d.shape[:-1])] = d
+        e = slice(sl.start - nr, sl.stop - nr)
+        dK[e, e] = np.moveaxis(lt.invariants["K"], 0, -1)
+        dD[e, e] = np.moveaxis(lt.invariants["D"], 0, -1)
+    return kernel.ArmInvariants(**fields), dK, dD
+
+
+def _stepped_dynamics(dyn: ArmDynamics, link_tangents, j: int, h: float):
+    """A complex copy of ``dyn`` (what the kernel reads of it), invariants ``value + i h derivative`` along
+    direction ``j``: the complex-step kernel's input (``method='complex'``, torque driving)."""
+    links = []
+    for inv, lt in zip(dyn.links, link_tangents):
         modes = inv.modes
-        dphi, domega = mode_derivatives(base.K, base.M_eig, dK, dM, modes)
-        sec = link.section
-        stepped_link = dataclasses.replace(link, section=_Section(sec.area_m2 + 1j * h * dA,
-                                                                  sec.second_moment_m4 + 1j * h * dI,
-                                                                  sec.fibre_distance_m + 1j * h * dc))
-        q = dataclasses.replace(base.q, w=base.q.w + 1j * h * dw)
-        stepped_modes = Modes(modes.phi + 1j * h * dphi, modes.omega_rad_s + 1j * h * domega, modes.kinds)
-        links.append(contracted_invariants(stepped_link, k + 1, mesh, base.K + 1j * h * dK, q, stepped_modes,
-                                           arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s))
-        domegas.append(domega)
-    return links, domegas
+        stepped_modes = Modes(modes.phi + 1j * h * lt.dphi[j], modes.omega_rad_s + 1j * h * lt.domega[j], modes.kinds)
+        links.append(dataclasses.replace(inv, modes=stepped_modes,
+                                         **{name: getattr(inv, name) + 1j * h * d[j]
+                                            for name, d in lt.invariants.items()}))
+    return _SteppedDynamics(dyn, links)
 
 
-def _equilibrium_jacobian(dyn: ArmDynamics, theta0, eta0):
-    """d f_modes / d eta at the static equilibrium, column by column by complex step on the real model."""
-    nr, nm = dyn.n_links, dyn.n_modes
-    zero = np.zeros(nr)
-    arm_r = kernel.ArmInvariants(*(a.astype(complex) if a.dtype.kind == "f" else a for a in kernel.pack(dyn)))
-    work_r = kernel.workspace(arm_r, dyn.n)
-    jac = np.empty((nm, nm))
-    for j in range(nm):
-        e = eta0.astype(complex)
-        e[j] += 1j * COMPLEX_STEP
-        kernel.eom(arm_r, np.asarray(theta0, dtype=float), e, zero, np.zeros(nm, complex), work_r)
-        jac[:, j] = work_r.f[nr:].imag / COMPLEX_STEP
-    return jac
-
-
-def _static_deflection_tangent(dyn: ArmDynamics, stepped: _SteppedDynamics, theta0, eta0, h: float, jac):
-    """d eta0: the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0, with ``jac`` its
-    Jacobian in eta (:func:`_equilibrium_jacobian`)."""
-    nr, nm = dyn.n_links, dyn.n_modes
-    arm_c = kernel.pack(stepped)
-    work = kernel.workspace(arm_c, dyn.n)
-    kernel.eom(arm_c, np.asarray(theta0, dtype=float), eta0.astype(complex), np.zeros(nr), np.zeros(nm, complex),
-               work)
-    return np.linalg.solve(jac, -work.f[nr:].imag / h)           # d f / d design moves the equilibrium
+def _static_deflection_tangents(arm_r: kernel.ArmInvariants, darm: kernel.ArmInvariants, dyn: ArmDynamics,
+                                theta0, eta0):
+    """d eta0 (n_modes, P): the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0,
+    ``-(d f_modes / d eta)^-1 d f_modes / d design``, both from the tangent equations of motion
+    (:func:`~om_flexarm.model.kernel_tangent.eom_tangent`): the Jacobian with the unit vectors as lanes."""
+    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    P = darm.m.shape[-1]
+    theta0 = np.asarray(theta0, dtype=float)
+    eta0 = np.ascontiguousarray(eta0, dtype=float)
+    zero_r, zero_m = np.zeros(nr), np.zeros(nm)
+    work = kernel.workspace(arm_r, n)
+    still = kernel.ArmInvariants(*(a if a.dtype.kind == "i" else np.zeros(a.shape[:-1] + (nm,)) for a in darm))
+    tw = kernel_tangent.tangent_workspace(arm_r, n, nm)
+    kernel_tangent.eom_tangent(arm_r, still, theta0, eta0, np.eye(nm), zero_r, zero_m, np.zeros((nm, nm)), work, tw)
+    jac = tw.df[nr:].copy()
+    tw = kernel_tangent.tangent_workspace(arm_r, n, P)
+    kernel_tangent.eom_tangent(arm_r, darm, theta0, eta0, np.zeros((nm, P)), zero_r, zero_m, np.zeros((nm, P)),
+                               work, tw)
+    return np.linalg.solve(jac, -tw.df[nr:])          # d f / d design moves the equilibrium
 
 
 def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequence[SectionTangent]],
@@ -193,9 +210,6 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     d_theta = np.zeros((n_t, nr, P))
     d_eta = np.zeros((n_t, nm, P))
     d_tau = np.zeros((n_t, nr, P))
-    d_freq = [np.zeros((inv.n_modes, P)) for inv in dyn.links]
-    d_nodal = []
-    bases = _link_bases(arm)
     h = COMPLEX_STEP
     if method not in ("lanes", "complex"):
         raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
@@ -203,46 +217,38 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
              and (options.integrator not in DIRK_METHODS
                   or kernel_implicit.TABLEAUX[DIRK_METHODS[options.integrator][0]].explicit_first))
     integrate = _simulate_dirk if options.integrator in DIRK_METHODS else _simulate_compiled
-    stepped_models, deta0s, domega_sets, jac = [], [], [], None
-    for j, tangent in enumerate(tangents):
-        links, domegas = _stepped_links(arm, dyn, bases, tangent, h)
-        stepped = _SteppedDynamics(dyn, links)
-        if options.initial_state == "static" and jac is None:
-            jac = _equilibrium_jacobian(dyn, theta0, eta0)
-        deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h, jac) if options.initial_state == "static"
-                 else np.zeros(nm))
-        stepped_models.append(stepped)
-        deta0s.append(deta0)
-        domega_sets.append(domegas)
+    link_tangents = _link_tangents(arm, dyn, tangents) if P else []
+    d_freq = [np.zeros((inv.n_modes, P)) for inv in dyn.links]
+    d_nodal = np.zeros((n_t, sum(3 * (link.n_elements + 1) for link in arm.links), P))
+    if P:
+        arm_r = kernel.pack(dyn)
+        darm, dstiffness, ddamping = _lane_invariants(arm_r, dyn, link_tangents, P)
+        deta0 = (_static_deflection_tangents(arm_r, darm, dyn, theta0, eta0) if options.initial_state == "static"
+                 else np.zeros((nm, P)))
         if lanes:
-            continue
-        theta, eta, _, _, torques, _ = integrate(dyn, trajectory, t_grid, theta0, eta0 + 1j * h * deta0, options,
-                                                 stepped=stepped)
-        d_eta[:, :, j] = eta.imag / h
-        d_tau[:, :, j] = np.asarray(torques).imag / h
-        if options.driving != "prescribed":
-            d_theta[:, :, j] = theta.imag / h
-    if lanes and P:
-        darm = kernel_tangent.lanes([kernel.ArmInvariants(*(a.imag / h if a.dtype.kind == "c" else a
-                                                            for a in kernel.pack(st))) for st in stepped_models])
-        dx0 = np.zeros((2 * nm, P))
-        dx0[:nm] = np.stack(deta0s, axis=-1)
-        run = kernel_tangent.LaneRun(darm, dx0, np.stack([st.K.imag / h for st in stepped_models], axis=-1),
-                                     np.stack([st.D.imag / h for st in stepped_models], axis=-1), dyn.K, dyn.D,
-                                     TRAPEZOIDAL_ITERATIONS)
-        integrate(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
-        d_eta[:] = run.dstates[:, :nm]
-        d_tau[:] = run.dtorques
-    for j, stepped in enumerate(stepped_models):
-        links, domegas = stepped.links, domega_sets[j]
-        per_link = []
-        for k, (inv, stepped_inv, sl) in enumerate(zip(dyn.links, links, dyn.eta_slices)):
+            dx0 = np.zeros((2 * nm, P))
+            dx0[:nm] = deta0
+            run = kernel_tangent.LaneRun(darm, dx0, dstiffness, ddamping, dyn.K, dyn.D, TRAPEZOIDAL_ITERATIONS)
+            integrate(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
+            d_eta[:] = run.dstates[:, :nm]
+            d_tau[:] = run.dtorques
+        else:
+            for j in range(P):
+                stepped = _stepped_dynamics(dyn, link_tangents, j, h)
+                theta, eta, _, _, torques, _ = integrate(dyn, trajectory, t_grid, theta0, eta0 + 1j * h * deta0[:, j],
+                                                         options, stepped=stepped)
+                d_eta[:, :, j] = eta.imag / h
+                d_tau[:, :, j] = np.asarray(torques).imag / h
+                if options.driving != "prescribed":
+                    d_theta[:, :, j] = theta.imag / h
+        col = 0
+        for k, (inv, lt, sl) in enumerate(zip(dyn.links, link_tangents, dyn.eta_slices)):
             e = slice(sl.start - nr, sl.stop - nr)
-            dphi = stepped_inv.modes.phi.imag / h
-            free = d_eta[:, e, j] @ inv.modes.phi.T + response.eta[:, e] @ dphi.T
-            per_link.append(np.concatenate([np.zeros((n_t, 3)), free], axis=1))
-            d_freq[k][:, j] = domegas[k] / (2.0 * np.pi)
-        d_nodal.append(np.concatenate(per_link, axis=1))
-    sens = Sensitivities(theta_rad=d_theta, eta=d_eta, nodal_displacements=np.stack(d_nodal, axis=-1),
+            n_free = inv.modes.phi.shape[0]
+            d_nodal[:, col + 3:col + 3 + n_free] = (np.einsum("tmP,nm->tnP", d_eta[:, e], inv.modes.phi)
+                                                     + np.einsum("tm,Pnm->tnP", response.eta[:, e], lt.dphi))
+            col += 3 + n_free
+            d_freq[k][:] = lt.domega.T / (2.0 * np.pi)
+    sens = Sensitivities(theta_rad=d_theta, eta=d_eta, nodal_displacements=d_nodal,
                          torques_Nm=d_tau, frequencies_hz=tuple(d_freq))
     return response, sens
