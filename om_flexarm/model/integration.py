@@ -33,7 +33,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from . import kernel, kernel_implicit, kernel_tangent
+from . import kernel, kernel_implicit
 from .arm import Arm
 from .budget import DRIVE_CHUNK_SAMPLES, checked_dynamics
 from .dynamics import ArmDynamics
@@ -330,10 +330,8 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
             TH, THD, THDD = joint_motion(trajectory, t_drive)
             if prescribed and lanes is not None:
                 drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
-                states, dstates = lanes.integrate(arm, drive, x, h, sub, i1 - i0 + 1, options.integrator)
+                states, dstates, tau, dtau = lanes.integrate(arm, drive, x, h, sub, i1 - i0 + 1, options.integrator)
                 out = slice(None, None, per)
-                tau, dtau = kernel_tangent.prescribed_torques_tangent(
-                    arm, lanes.darm, kernel.Drive(TH[out], THD[out], THDD[out], drive.tau), states, dstates)
                 lanes.append(dstates, dtau)
                 piece = (TH[out], THD[out], states, tau)
             elif prescribed:
@@ -442,10 +440,8 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
                     TAU = np.ascontiguousarray(np.broadcast_to(torques(t_drive), (len(t_drive), nr)), dtype=float)
                 drive = kernel.Drive(TH, THD, THDD, TAU)
             if lanes is not None:
-                states, dstates = lanes.integrate_dirk(arm, drive, x, h, sub, i1 - i0 + 1, tab.A, tab.b, n_iter)
-                out = slice(None, None, per)
-                tau_out, dtau = kernel_tangent.prescribed_torques_tangent(
-                    arm, lanes.darm, kernel.Drive(TH[out], THD[out], THDD[out], drive.tau), states, dstates)
+                states, dstates, tau_out, dtau = lanes.integrate_dirk(arm, drive, x, h, sub, i1 - i0 + 1, tab.A,
+                                                                      tab.b, n_iter)
                 lanes.append(dstates, dtau)
             else:
                 states = kernel_implicit.dirk(arm, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping,

@@ -192,15 +192,17 @@ def invariant_tangents(link: Link, invariants: LinkInvariants, mesh: fem.LinkMes
     w = np.append(q.w, link.tip_mass_kg)
     dw = np.concatenate([dw, np.zeros((P, 1))], axis=1)
     S = np.concatenate([q.S, tip[None, :2]], axis=0)                # (n_pts, 2, n_free)
+    n_pts, m = S.shape[0], phi.shape[1]
     N = S @ phi                                                      # (n_pts, 2, m)
-    dN = np.einsum("xan,Pnm->Pxam", S, dphi)
+    dN = (S.reshape(2 * n_pts, -1) @ dphi).reshape(P, n_pts, 2, m)
     Nx, Ny, dNx, dNy = N[:, 0], N[:, 1], dN[:, :, 0], dN[:, :, 1]
     wdN = w[None, :, None, None] * dN
-    dSN = np.einsum("Px,xam->Pam", dw, N) + wdN.sum(axis=1)
-    cross = np.einsum("Pxai,xaj->Pij", wdN, N)
-    dMNN = np.einsum("Px,xai,xaj->Pij", dw, N, N) + cross + cross.transpose(0, 2, 1)
-    dY = (np.einsum("Px,xi,xj->Pij", dw, Ny, Nx) + np.einsum("Pxi,xj->Pij", wdN[:, :, 1], Nx)
-          + np.einsum("xi,Pxj->Pij", w[:, None] * Ny, dNx))
+    dSN = (dw @ N.reshape(n_pts, 2 * m)).reshape(P, 2, m) + wdN.sum(axis=1)
+    cross = wdN.reshape(P, 2 * n_pts, m).transpose(0, 2, 1) @ N.reshape(2 * n_pts, m)
+    NN = np.einsum("xai,xaj->xij", N, N).reshape(n_pts, m * m)
+    dMNN = (dw @ NN).reshape(P, m, m) + cross + cross.transpose(0, 2, 1)
+    dY = ((dw @ (Ny[:, :, None] * Nx[:, None, :]).reshape(n_pts, m * m)).reshape(P, m, m)
+          + wdN[:, :, 1].transpose(0, 2, 1) @ Nx + (w[:, None] * Ny).T @ dNx)
     dY = dY - dY.transpose(0, 2, 1)
     c_tip = invariants.c_tip
     dc_tip = dphi.transpose(0, 2, 1) @ tip[2]                        # (P, m)
@@ -222,8 +224,7 @@ def invariant_tangents(link: Link, invariants: LinkInvariants, mesh: fem.LinkMes
     dMNN_D = rayleigh_alpha_1_s * dMNN + rayleigh_beta_s * dKmod
     return dict(
         m=dw.sum(axis=1), sx=dw @ x, I0=dw @ x**2, J_rot=np.zeros(P), SN=dSN,
-        g1=np.einsum("Px,x,xm->Pm", dw, x, Nx) + np.einsum("x,Pxm->Pm", w * x, dNx),
-        gJ=np.einsum("Px,x,xm->Pm", dw, x, Ny) + np.einsum("x,Pxm->Pm", w * x, dNy),
+        g1=dw @ (x[:, None] * Nx) + (w * x) @ dNx, gJ=dw @ (x[:, None] * Ny) + (w * x) @ dNy,
         MNN=dMNN, Y=dY, r_psi=J * dc_tip,
         R_psi=J * (dc_tip[:, :, None] * c_tip[None, None, :] + c_tip[None, :, None] * dc_tip[:, None, :]),
-        N_tip=np.einsum("an,Pnm->Pam", tip[:2], dphi), c_tip=dc_tip, K=dKmod, KG=dKG, D=dMNN_D)
+        N_tip=tip[:2] @ dphi, c_tip=dc_tip, K=dKmod, KG=dKG, D=dMNN_D)

@@ -498,9 +498,36 @@ def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta
 
 
 @njit(cache=True)
+def _record_torques(arm, work, tw, theta_ddot, rates, drates, tau, dtau):
+    """The joint torques ``M_joint,: [theta_ddot, eta_ddot] - f_joint`` and their lanes into ``tau`` (N) and
+    ``dtau`` (N, P), from the evaluation that :func:`prescribed_rates_tangent` just left in ``work`` and ``tw``
+    and its ``rates``, ``drates``."""
+    N = arm.length_m.shape[0]
+    nm = rates.shape[0] // 2
+    P = drates.shape[1]
+    M = work.M
+    f = work.f
+    for j in range(N):
+        s = -f[j]
+        for c in range(N):
+            s += M[j, c] * theta_ddot[c]
+        for i in range(nm):
+            s += M[j, N + i] * rates[nm + i]
+        tau[j] = s
+        for p in range(P):
+            ds = -tw.df[j, p]
+            for c in range(N):
+                ds += tw.dM[j, c, p] * theta_ddot[c]
+            for i in range(nm):
+                ds += tw.dM[j, N + i, p] * rates[nm + i] + M[j, N + i] * drates[nm + i, p]
+            dtau[j, p] = ds
+
+
+@njit(cache=True)
 def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     """:func:`~om_flexarm.model.kernel.rk4` (prescribed joints) and its lanes: (states (n_out, ns),
-    derivatives (n_out, ns, P))."""
+    derivatives (n_out, ns, P), joint torques (n_out, N), their derivatives (n_out, N, P)); the torques come
+    from the first stage of each output interval, which is evaluated at the output state."""
     ns = x0.shape[0]
     P = dx0.shape[1]
     nm = ns // 2
@@ -518,12 +545,17 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     dxs = np.zeros((ns, P))
     col = np.zeros(nm)
     sol = np.zeros(nm)
+    N = arm.length_m.shape[0]
+    tau = np.zeros((n_out, N))
+    dtau = np.zeros((n_out, N, P))
     step = 0
     for i in range(1, n_out):
         for j in range(sub):
             a = 2 * step
             prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[a], drive.theta_dot[a],
                                      drive.theta_ddot[a], k[0], dk[0], col, sol)
+            if j == 0:
+                _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
             for st in range(1, 4):
                 frac = 0.5 if st < 3 else 1.0
                 for c in range(ns):
@@ -540,14 +572,19 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
             step += 1
         out[i] = x
         dout[i] = dx
-    return out, dout
+    a = 2 * step
+    prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a],
+                             k[0], dk[0], col, sol)
+    _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[n_out - 1], dtau[n_out - 1])
+    return out, dout, tau, dtau
 
 
 @njit(cache=True)
 def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, n_iter):
     """:func:`~om_flexarm.model.kernel.trapezoidal` (prescribed joints) and its lanes, Newton iteration by
     Newton iteration (the iteration matrix S = M + a D + a^2 K is differentiated too); ``dstiffness``,
-    ``ddamping``: (m, m, P)."""
+    ``ddamping``: (m, m, P).  Returns as :func:`rk4_tangent` (the torques from the rates at each output state,
+    which the next step starts from)."""
     ns = x0.shape[0]
     P = dx0.shape[1]
     m = ns // 2
@@ -578,8 +615,11 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     sol = np.zeros(m)
     a = 0.5 * h
     step = 0
+    tau = np.zeros((n_out, lo))
+    dtau = np.zeros((n_out, lo, P))
     prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[0], drive.theta_dot[0], drive.theta_ddot[0],
                              f0, df0, col, sol)
+    _record_torques(arm, work, tw, drive.theta_ddot[0], f0, df0, tau[0], dtau[0])
     for i in range(1, n_out):
         for j in range(sub):
             for c in range(ns):
@@ -623,9 +663,10 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
             prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[step + 1], drive.theta_dot[step + 1],
                                      drive.theta_ddot[step + 1], f0, df0, col, sol)
             step += 1
+        _record_torques(arm, work, tw, drive.theta_ddot[step], f0, df0, tau[i], dtau[i])
         out[i] = x
         dout[i] = dx
-    return out, dout
+    return out, dout, tau, dtau
 
 
 @njit(cache=True)
@@ -654,7 +695,8 @@ def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, thet
 @njit(cache=True)
 def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, A, b, n_iter):
     """:func:`~om_flexarm.model.kernel_implicit.dirk` (prescribed joints, an explicit first stage) and its lanes,
-    stage by stage and Newton iteration by Newton iteration: (states (n_out, ns), derivatives (n_out, ns, P))."""
+    stage by stage and Newton iteration by Newton iteration; returns as :func:`rk4_tangent` (the torques from the
+    explicit first stage of each output interval, at the output state)."""
     ns = x0.shape[0]
     P = dx0.shape[1]
     m = ns // 2
@@ -686,12 +728,16 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
     sol = np.zeros(m)
     out[0] = x
     dout[0] = dx
+    tau = np.zeros((n_out, lo))
+    dtau = np.zeros((n_out, lo, P))
     step = 0
     for i in range(1, n_out):
         for j in range(sub):
             row = step * s
             prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[row], drive.theta_dot[row],
                                      drive.theta_ddot[row], Ks[0], dKs[0], col, sol)
+            if j == 0:
+                _record_torques(arm, work, tw, drive.theta_ddot[row], Ks[0], dKs[0], tau[i - 1], dtau[i - 1])
             for st in range(1, s):
                 a = h * A[st, st]
                 guess = st - 1
@@ -755,7 +801,11 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
             step += 1
         out[i] = x
         dout[i] = dx
-    return out, dout
+    row = step * s
+    prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[row], drive.theta_dot[row],
+                             drive.theta_ddot[row], Ks[0], dKs[0], col, sol)
+    _record_torques(arm, work, tw, drive.theta_ddot[row], Ks[0], dKs[0], tau[n_out - 1], dtau[n_out - 1])
+    return out, dout, tau, dtau
 
 
 @njit(cache=True)
@@ -767,8 +817,6 @@ def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     P = dstates.shape[2]
     work = workspace(arm, _n_speeds(arm, True, ns))
     tw = tangent_workspace(arm, work.M.shape[0], P)
-    M = work.M
-    f = work.f
     out = np.zeros(ns)
     dout = np.zeros((ns, P))
     col = np.zeros(nm)
@@ -776,23 +824,9 @@ def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     tau = np.zeros((states.shape[0], N))
     dtau = np.zeros((states.shape[0], N, P))
     for t in range(states.shape[0]):
-        thdd = drive.theta_ddot[t]
         prescribed_rates_tangent(arm, darm, work, tw, states[t], dstates[t], drive.theta[t], drive.theta_dot[t],
-                                 thdd, out, dout, col, sol)
-        for j in range(N):
-            s = -f[j]
-            for c in range(N):
-                s += M[j, c] * thdd[c]
-            for i in range(nm):
-                s += M[j, N + i] * out[nm + i]
-            tau[t, j] = s
-            for p in range(P):
-                ds = -tw.df[j, p]
-                for c in range(N):
-                    ds += tw.dM[j, c, p] * thdd[c]
-                for i in range(nm):
-                    ds += tw.dM[j, N + i, p] * out[nm + i] + M[j, N + i] * dout[nm + i, p]
-                dtau[t, j, p] = ds
+                                 drive.theta_ddot[t], out, dout, col, sol)
+        _record_torques(arm, work, tw, drive.theta_ddot[t], out, dout, tau[t], dtau[t])
     return tau, dtau
 
 
@@ -822,19 +856,21 @@ class LaneRun:
         self._states, self._torques = [], []
 
     def integrate_dirk(self, arm, drive, x0, h, sub, n_out, A, b, n_iter):
-        states, dstates = dirk_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out, self.stiffness,
-                                       self.dstiffness, self.damping, self.ddamping, A, b, n_iter)
+        """One chunk of output intervals: (states, their derivatives, joint torques, their derivatives)."""
+        states, dstates, tau, dtau = dirk_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out, self.stiffness,
+                                                  self.dstiffness, self.damping, self.ddamping, A, b, n_iter)
         self.dx = np.ascontiguousarray(dstates[-1])
-        return states, dstates
+        return states, dstates, tau, dtau
 
     def integrate(self, arm, drive, x0, h, sub, n_out, integrator):
+        """As :meth:`integrate_dirk`, with rk4 or the trapezoidal rule."""
         if integrator == "rk4":
-            states, dstates = rk4_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out)
+            result = rk4_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out)
         else:
-            states, dstates = trapezoidal_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out, self.stiffness,
-                                                  self.dstiffness, self.damping, self.ddamping, self.n_iter)
-        self.dx = np.ascontiguousarray(dstates[-1])
-        return states, dstates
+            result = trapezoidal_tangent(arm, self.darm, drive, x0, self.dx, h, sub, n_out, self.stiffness,
+                                         self.dstiffness, self.damping, self.ddamping, self.n_iter)
+        self.dx = np.ascontiguousarray(result[1][-1])
+        return result
 
     def append(self, dstates, dtorques):
         first = not self._states

@@ -113,7 +113,8 @@ def _link_tangents(arm: Arm, dyn: ArmDynamics, tangents: Sequence[Sequence[Secti
                                  mesh.element_dofs(), mesh.n_free)
         # the quadrature's mass weights are linear in the mass per length: w = rho A dx per Gauss point
         dw = np.repeat(link.density_kg_m3 * dA, fem.N_GAUSS, axis=1) * q.dx[None, :]
-        dM = np.einsum("Pp,pai,paj->Pij", dw, q.S, q.S)
+        n_free = mesh.n_free
+        dM = (dw @ np.einsum("pai,paj->pij", q.S, q.S).reshape(-1, n_free * n_free)).reshape(-1, n_free, n_free)
         dphi, domega = mode_derivatives(K, M_eig, dK, dM, inv.modes)
         out.append(_LinkTangent(invariant_tangents(link, inv, mesh, K, q, dK, dw, dphi, arm.geometric_stiffening,
                                                    arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s), dphi, domega))
