@@ -4,6 +4,7 @@ simulation, and a complex step whose eigenpairs come from a complex Newton solve
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -58,6 +59,44 @@ def test_mode_derivatives_of_a_uniform_tube_follow_its_scaling():
     np.testing.assert_allclose(domega[bending], modes.omega_rad_s[bending] / D, rtol=1e-9)
     np.testing.assert_allclose(domega[~bending], 0.0, atol=1e-9 * modes.omega_rad_s.max() / D)
     np.testing.assert_allclose(dphi, -modes.phi / D, rtol=0, atol=1e-9 * np.max(np.abs(modes.phi)) / D)
+
+
+def test_invariant_tangents_equal_a_complex_step_of_the_contraction():
+    """The product rule of the invariants, all directions at once (invariants.invariant_tangents), against a
+    complex step of the contraction itself (contracted_invariants on value + i h derivative of the section, the
+    quadrature weights, K and the modes), per direction, with geometric stiffening, damping and a tip body."""
+    from om_flexarm.model import fem
+    from om_flexarm.model.invariants import contracted_invariants, invariant_tangents
+    from om_flexarm.model.modes import Modes
+    tube = Tube(0.1)
+    D = np.array([0.05, 0.045, 0.04, 0.035])
+    link = Link(0.6, 4, 72e9, 2700.0, tube.properties(D), n_bending_modes=2, n_axial_modes=1, tip_mass_kg=1.5,
+                tip_rotary_inertia_kg_m2=0.02, modes_include_attached=True)
+    mesh, K, M, q = link_matrices(link)
+    modes = clamped_free_modes(K, M, 2, 1, 1.5, 0.02, True)
+    inv = contracted_invariants(link, 1, mesh, K, q, modes, True, 1.0, 2e-5)
+    dA, dI, dc = tube.derivatives(D)
+    P = D.size
+    unit = np.eye(P)
+    dAs, dIs, dcs = unit * dA, unit * dI, unit * dc            # direction j moves element j only
+    dK = np.stack([fem.scatter(fem.element_stiffness(72e9, a, i, mesh.element_length), mesh.element_dofs(),
+                               mesh.n_free) for a, i in zip(dAs, dIs)])
+    dw = np.repeat(2700.0 * dAs, fem.N_GAUSS, axis=1) * q.dx[None, :]
+    dM = np.einsum("Pp,pai,paj->Pij", dw, q.S, q.S)
+    dphi, domega = mode_derivatives(K, eigenproblem_mass(M, 1.5, 0.02, True), dK, dM, modes)
+    tangents = invariant_tangents(link, inv, mesh, K, q, dK, dw, dphi, True, 1.0, 2e-5)
+    h = sensitivity.COMPLEX_STEP
+    for j in range(P):
+        sec = link.section
+        stepped = dataclasses.replace(link, section=types.SimpleNamespace(
+            area_m2=sec.area_m2 + 1j * h * dAs[j], second_moment_m4=sec.second_moment_m4 + 1j * h * dIs[j],
+            fibre_distance_m=sec.fibre_distance_m + 1j * h * dcs[j]))
+        qc = dataclasses.replace(q, w=q.w + 1j * h * dw[j])
+        mc = Modes(modes.phi + 1j * h * dphi[j], modes.omega_rad_s + 1j * h * domega[j], modes.kinds)
+        ref = contracted_invariants(stepped, 1, mesh, K + 1j * h * dK[j], qc, mc, True, 1.0, 2e-5)
+        for name, d in tangents.items():
+            expected = np.imag(getattr(ref, name)) / h
+            assert np.max(np.abs(d[j] - expected)) <= 1e-12 * max(np.max(np.abs(expected)), 1e-300) + 1e-300, name
 
 
 @pytest.mark.parametrize("where", ["initial", "KS-50", "MCC"])

@@ -6,17 +6,21 @@ every step of :func:`~om_flexarm.model.integration.simulate_arm`:
 
 1. the free-DOF stiffness and mass matrices, which are linear in ``A`` and ``I`` element by element, so that
    ``dK`` and ``dM`` are the same assembly of the tangents;
-2. the clamped-free modes and frequencies, by Nelson's method (:func:`~om_flexarm.model.modes.mode_derivatives`);
-3. the time-invariant arrays of eq. 8, the static initial deflection (the implicit derivative of its
-   equilibrium) and the whole fixed-step time integration (rk4 or trapezoidal, with the same steps, stages
-   and Newton iterations), and the joint torques.
-
-Step 3 runs the compiled kernel once more in complex arithmetic, on ``value + i h derivative`` with
-``h`` = :data:`COMPLEX_STEP`: the kernel has no real-only operation (no ``abs``, no branch on a value but
-the positive-definiteness test of the real part), so the imaginary part of every result, divided by ``h``,
-is its exact forward-mode derivative -- the tangent of the discrete scheme, not of the differential
-equation, and free of the cancellation of finite differences (Squire and Trapp, SIAM Review 40, 1998;
-Martins, Sturdza and Alonso, ACM TOMS 29, 2003).  One such run per design direction.
+2. the clamped-free modes and frequencies, by Nelson's method (:func:`~om_flexarm.model.modes.mode_derivatives`,
+   one factorisation per mode, every design direction a right-hand side);
+3. the time-invariant arrays of eq. 8, by the product rule of their polynomials
+   (:func:`~om_flexarm.model.invariants.invariant_tangents`, all directions at once), and the static initial
+   deflection (the implicit derivative of its equilibrium, its Jacobian and load term from the tangent
+   equations of motion);
+4. the whole fixed-step time integration (rk4, trapezoidal or esdirk4, with the same steps, stages and Newton
+   iterations) and the joint torques: by default every direction is a lane of the hand-differentiated kernel
+   (:mod:`~om_flexarm.model.kernel_tangent`), beside one real integration; with ``method='complex'`` (and for
+   torque driving) the compiled kernel runs once per direction in complex arithmetic on
+   ``value + i h derivative`` with ``h`` = :data:`COMPLEX_STEP`.  The kernel has no real-only operation (no
+   ``abs``, no branch on a value but the positive-definiteness test of the real part), so the imaginary part
+   of every result, divided by ``h``, is its exact forward-mode derivative, free of the cancellation of
+   finite differences (Squire and Trapp, SIAM Review 40, 1998; Martins, Sturdza and Alonso, ACM TOMS 29,
+   2003).  Either way it is the tangent of the discrete scheme, not of the differential equation.
 
 Only the compiled fixed-step integrators have a tangent here; a SciPy integrator's adaptive steps do not
 (their responses are not smooth in the design), which :func:`simulate_with_sensitivities` refuses in one
