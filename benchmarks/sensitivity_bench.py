@@ -5,11 +5,14 @@
 
 For the paper's case (cases/two_link_deploy.toml, prescribed joint motion, 201 output points) with 8 elements per
 link and 1, 2, 4, 8 design segments per link (2 to 16 design variables), each at the case's rk4, the
-trapezoidal rule (1.25 ms steps) and esdirk4 (2.5 ms, the planar schema default), it times (medians of ``--repeats`` runs, after a warm-up that compiles):
+trapezoidal rule (1.25 ms steps) and esdirk4 (2.5 ms, the planar schema default), it times (medians of ``--repeats``
+rounds, after a warm-up that compiles; each round runs the three below in turn):
 
 * one simulation (``simulate_arm``);
 * the gradient of every output history by forward differences: one more simulation per design variable;
-* the exact gradient (``simulate_with_sensitivities`` given the response, so the simulation is not repeated);
+* the exact gradient (``simulate_with_sensitivities`` given the response, as the simulation component calls it:
+  the model's invariants are built again and the tangent kernel integrates the real states beside the
+  derivatives, but ``simulate_arm`` is not called again);
 * one evaluation of the equations of motion against its tangent with 4 directions (``eom``).
 
 It writes benchmarks/sensitivity_results.json and docs/figures/sensitivity_scaling.png.  A benchmark, not a test:
@@ -57,13 +60,26 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def median_times(fns, repeats: int) -> list:
+    """Median wall time of each of ``fns``, run in turn ``repeats`` rounds."""
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, record in zip(fns, times):
+            start = time.perf_counter()
+            fn()
+            record.append(time.perf_counter() - start)
+    return [statistics.median(t) for t in times]
+
+
 def measure(case, repeats: int) -> dict:
     d = case.initial_diameters_m
     arm, trajectory, options = case.arm(d), case.make_trajectory(), case.simulation
     tangents = case.section_tangents(d)
     response = simulate_arm(arm, trajectory, options)
     simulate_with_sensitivities(arm, trajectory, tangents, options, response=response)     # warm-up (compile)
-    sim = median_time(lambda: simulate_arm(case.arm(d), trajectory, options), repeats)
+
+    def simulation():
+        simulate_arm(case.arm(d), trajectory, options)
 
     def forward_differences():
         for j in range(d.size):
@@ -73,8 +89,8 @@ def measure(case, repeats: int) -> dict:
 
     def exact():
         simulate_with_sensitivities(case.arm(d), trajectory, case.section_tangents(d), options, response=response)
-    fd = median_time(forward_differences, repeats)
-    ex = median_time(exact, repeats)
+    # interleaved, one of each per round, so that a change of the machine's load hits all three alike
+    sim, fd, ex = median_times((simulation, forward_differences, exact), repeats)
     return dict(n_design_variables=int(d.size), simulation_s=sim, fd_gradient_s=fd, exact_gradient_s=ex,
                 fd_over_simulation=fd / sim, exact_over_simulation=ex / sim)
 
