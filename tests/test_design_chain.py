@@ -27,7 +27,11 @@ def test_totals_of_the_chain_match_finite_differences_of_the_model(aggregation):
     prob = fa.build_problem(_case(), aggregation, ks_rho=30.0, fd_form="central", fd_step=1e-5)
     prob.set_val("design.D", [52.0, 46.0, 40.0, 30.0], units="mm")   # off the initial grid of ties
     prob.run_model()
-    data = prob.check_totals(method="fd", form="central", step=1e-5, step_calc="rel_element", out_stream=None)
+    # critical points: on the dense grid two local minima of the first history (slots 4 and 5, g = 0.932,
+    # far from critical) lie 0.64 samples apart, nearly merging; a 1e-5 step of the whole model blurs their
+    # derivatives by 1e-3, a 1e-6 step agrees with the chain's to 1e-6 (central FD, the minima kept apart)
+    step = 1e-6 if aggregation == "critical-points" else 1e-5
+    data = prob.check_totals(method="fd", form="central", step=step, step_calc="rel_element", out_stream=None)
     assert_check_totals(data, atol=1e-6, rtol=2e-4)
 
 
