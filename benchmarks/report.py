@@ -219,11 +219,21 @@ def write(res):
           f"({o['iterations']} SLSQP iterations, {o['simulations']} simulations, {o['weight_N']:.3f} N; "
           f"{len(o['runs'])} runs) | {o['median_s']:.2f} s | {o['cpu_median_s']:.2f} s | <= 10 s | "
           f"{verdict(o['median_s'], 10.0, lambda v: f'{v:.1f} s')} |")
+    for name, o in res.get("opt_paper", {}).items():
+        w(f"| one optimisation of the paper's case from 50 mm, {name} (`build_problem`/`run_problem`, no recorder, "
+          f"after a warm-up; {o['iterations']} SLSQP iterations, {o['simulations']} simulations, "
+          f"{o['weight_N']:.5f} N; {len(o['runs'])} runs in turns) | {o['median_s']:.2f} s | {o['cpu_median_s']:.2f} s | "
+          f"<= 1 s | {verdict(o['median_s'], 1.0, lambda v: f'{v:.2f} s')} |")
     if "table1" in res:
         t = res["table1"]
         if "median_s" in t:
-            w(f"| `om-flexarm table1` end to end ({len(t['walls_s'])} runs, report to a temporary folder) | "
-              f"{t['median_s']:.1f} s | - | <= 60 s | {verdict(t['median_s'], 60.0, lambda v: f'{v:.0f} s')} |")
+            w(f"| `om-flexarm table1` end to end, FD partials (the paper's method; {len(t['walls_s'])} runs, report "
+              f"to a temporary folder) | {t['median_s']:.1f} s | - | <= 20 s | "
+              f"{verdict(t['median_s'], 20.0, lambda v: f'{v:.1f} s')} |")
+            if "exact_median_s" in t:
+                w(f"| `om-flexarm table1 --derivatives exact` end to end ({len(t['exact_walls_s'])} runs, in turns with "
+                  f"the FD runs) | {t['exact_median_s']:.1f} s | - | <= 5 s | "
+                  f"{verdict(t['exact_median_s'], 5.0, lambda v: f'{v:.1f} s')} |")
         else:
             w(f"| `om-flexarm table1` | - | - | <= 60 s | not run: {t.get('skipped') or t.get('error', '')[:200]} |")
     if "peer" in res and res["peer"].get("matched"):

@@ -210,13 +210,18 @@ import json, resource, time, tracemalloc
 import om_flexarm as of
 from om_flexarm.problem import build_problem, run_problem
 case = of.load_case({case!r})
+derivatives = {derivatives!r}
 of.simulate(case)                       # numba warm-up, excluded
+warm = build_problem(case, aggregation={aggregation!r}, recorder=None, derivatives=derivatives, progress=False)
+warm.setup()
+warm.run_model()
+warm.compute_totals()                   # the tangent kernels' warm-up too, excluded
 rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 trace = {trace}
 if trace:
     tracemalloc.start()
 w0, c0 = time.perf_counter(), time.process_time()
-prob = build_problem(case, aggregation={aggregation!r}, recorder=None)
+prob = build_problem(case, aggregation={aggregation!r}, recorder=None, derivatives=derivatives)
 r = run_problem(prob)
 wall, cpu = time.perf_counter() - w0, time.process_time() - c0
 peak_py = tracemalloc.get_traced_memory()[1] if trace else None
@@ -236,8 +241,9 @@ def bench_opt(args, res):
         return
     reps = 1 if args.quick else 3
 
-    def optimise(case, aggregation, trace=False):
-        return run_subprocess(OPT_CODE.format(case=str(case), aggregation=aggregation, trace=trace))
+    def optimise(case, aggregation, trace=False, derivatives="fd-partials"):
+        return run_subprocess(OPT_CODE.format(case=str(case), aggregation=aggregation, trace=trace,
+                                              derivatives=derivatives))
 
     def summary(runs):
         first = runs[0]
@@ -252,6 +258,19 @@ def bench_opt(args, res):
     res["opt"] = dict(summary(runs), maxrss_MB=max(r["maxrss_kB"] for r in runs) / 1024,
                       maxrss_before_opt_MB=max(r["maxrss_before_kB"] for r in runs) / 1024,
                       tracemalloc_peak_MB=mem["tracemalloc_peak_B"] / 2**20, tracemalloc_wall_s=mem["wall_s"])
+    # issue 14's target: one optimisation of the paper's case from 50 mm, FD partials against exact, in turns
+    paper = {}
+    for aggregation in ("ks-adaptive", "critical-points"):
+        for derivatives in ("fd-partials", "exact"):
+            paper[f"{aggregation} {derivatives}"] = []
+        for _ in range(reps):
+            for derivatives in ("fd-partials", "exact"):
+                paper[f"{aggregation} {derivatives}"].append(optimise(PAPER_CASE, aggregation,
+                                                                       derivatives=derivatives))
+    res["opt_paper"] = {k: summary(v) for k, v in paper.items()}
+    for k, v in res["opt_paper"].items():
+        print(f"[opt] paper case, {k}: {v['median_s']:.2f} s median ({v['cpu_median_s']:.2f} s CPU), "
+              f"{v['iterations']} iterations, {v['weight_N']:.5f} N", flush=True)
     o = res["opt"]
     print(f"[opt] MCC from 50 mm: {o['median_s']:.2f} s median, {o['simulations']} simulations, "
           f"maxrss {o['maxrss_MB']:.0f} MB, python peak {o['tracemalloc_peak_MB']:.1f} MB", flush=True)
@@ -264,20 +283,25 @@ def bench_table1(args, res):
     if "table1" not in help_text:
         res["table1"] = dict(skipped="om-flexarm table1 not available")
         return
-    reps = 1 if args.quick else 2
-    walls = []
+    reps = 1 if args.quick else 3
+    walls = {"fd-partials": [], "exact": []}
     for _ in range(reps):
-        with tempfile.TemporaryDirectory() as tmp:   # never overwrite docs/reproduction.md
-            w0 = time.perf_counter()
-            proc = subprocess.run([exe, "table1", "--quiet", "--json", "--doc", f"{tmp}/reproduction.md",
-                                   "--figures-dir", f"{tmp}/figures"], capture_output=True, text=True, cwd=ROOT)
-            walls.append(time.perf_counter() - w0)
-            if proc.returncode != 0:
-                res["table1"] = dict(error=proc.stderr[-2000:], wall_s=walls)
-                print("[table1] failed", flush=True)
-                return
-    res["table1"] = dict(median_s=statistics.median(walls), walls_s=walls)
-    print(f"[table1] {res['table1']['median_s']:.1f} s", flush=True)
+        for derivatives in walls:                    # in turns: the ratio from the same minutes
+            with tempfile.TemporaryDirectory() as tmp:   # never overwrite docs/reproduction.md
+                w0 = time.perf_counter()
+                proc = subprocess.run([exe, "table1", "--quiet", "--json", "--derivatives", derivatives,
+                                       "--doc", f"{tmp}/reproduction.md", "--figures-dir", f"{tmp}/figures"],
+                                      capture_output=True, text=True, cwd=ROOT)
+                walls[derivatives].append(time.perf_counter() - w0)
+                if proc.returncode != 0:
+                    res["table1"] = dict(error=proc.stderr[-2000:], wall_s=walls)
+                    print("[table1] failed", flush=True)
+                    return
+    fd = walls["fd-partials"]
+    res["table1"] = dict(median_s=statistics.median(fd), walls_s=fd,
+                         exact_median_s=statistics.median(walls["exact"]), exact_walls_s=walls["exact"])
+    print(f"[table1] the whole command (5 optimisations, report, figures): FD partials "
+          f"{res['table1']['median_s']:.1f} s, exact {res['table1']['exact_median_s']:.1f} s (medians)", flush=True)
 
 
 def bench_profile(args, res):
