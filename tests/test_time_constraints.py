@@ -12,6 +12,10 @@ from om_flexarm.components import CriticalPoints, InducedExponential, ViolationI
 from om_flexarm.constraints.critical_points import critical_points, interpolate, local_minima
 from om_flexarm.problem import fine_grid_check
 
+# rk4 at 0.1 ms: the integrator of the paper's case files until they moved to esdirk4, with which issue 6's
+# claims and the designs below were measured
+RK4 = ('simulation.integrator="rk4"', "simulation.max_step_s=1e-4")
+
 
 def random_histories(rng, n_c=7, n_t=60):
     """Smooth random histories: a few sinusoids of random frequency, amplitude and phase."""
@@ -165,13 +169,14 @@ def test_fine_grid_check(case_with):
     assert fine["fine_max_deviation_m"] >= r.deviation_m.max() - 1e-15
 
 
-def test_critical_points_optimum_against_mcc(horizontal_case):
+def test_critical_points_optimum_against_mcc(case_with):
     """From 50 mm on the paper's case: converges without wandering, feasible between the samples, and
     no heavier than MCC's optimum (computed here) by more than 0.5%.  Issue 6's claim, made with plain
     SLSQP (move_limit=None), which takes 22 iterations here; the default optimiser's path is longer in this
     reading (48 + 8 + 1 iterations over its three SLSQP runs, docs/convergence.md) and is held to its own
-    bounds in tests/test_convergence_matrix.py."""
-    case = horizontal_case
+    bounds in tests/test_convergence_matrix.py.  With rk4 at 0.1 ms, the integrator of the claim (on the
+    cases' esdirk4 both optima are feasible between the samples, MCC by 2e-5 and critical points by 1e-7)."""
+    case = case_with(*RK4, reading="horizontal")
     mcc = fa.run_problem(fa.build_problem(case, "mcc", recorder=None, move_limit=None))
     cp = fa.run_problem(fa.build_problem(case, "critical-points", recorder=None, move_limit=None))
     assert cp.success and mcc.success
@@ -193,7 +198,7 @@ def test_critical_points_locate_the_peak_between_the_samples(case_with):
     """At N_t = 101 (5 ms) the chain of critical points runs on the dense grid (1 ms, 501 samples): its most
     critical value is the minimum of g of an independent 2001-point simulation (0.25 ms samples, a different rk4
     step: 0.083 against 0.1 ms) to 1e-5 (measured 1.9e-6), where the N_t samples alone miss it by 6e-4."""
-    case = case_with("simulation.n_time_points=101")
+    case = case_with("simulation.n_time_points=101", *RK4)          # the integrator the design was found with
     fine = fine_grid_check(case, np.array(CP_101_OPTIMUM_MM) * 1e-3, factor=20)     # N_t = 2001
     assert fine["fine_n_time_points"] == 2001
     values, shapes = {}, {}
