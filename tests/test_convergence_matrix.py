@@ -3,7 +3,7 @@ N_t = 101, 151, 201 and 501 with the default optimiser (SLSQP with the move limi
 their optima are feasible on the 10x finer grid.  Plain SLSQP sent critical points at N_t = 101 and 151 to the
 5 mm bounds (39-43 N, outside the model's range); benchmarks/convergence_study.py has the whole matrix.
 
-About 2-4 min: ``python -m pytest -q -m slow tests/test_convergence_matrix.py``.
+With FD partials and with exact derivatives; on the cases' esdirk4 about 40 s for both, so in the default suite.
 """
 from __future__ import annotations
 
@@ -20,17 +20,16 @@ FINE_TOL = 1e-4
 START_WEIGHT_N = 22.47      # the paper's 50 mm start (section 4); every optimum is lighter
 
 
-@pytest.fixture(scope="module")
-def results(paper_case_path):
+@pytest.fixture(scope="module", params=["fd-partials", "exact"])
+def results(request, paper_case_path):
     out = {}
     for aggregation in AGGREGATIONS:
         for n_t in N_TS:
             case = fa.load_case(paper_case_path, [f"simulation.n_time_points={n_t}"])
-            out[aggregation, n_t] = fa.run_problem(fa.build_problem(case, aggregation))
+            out[aggregation, n_t] = fa.run_problem(fa.build_problem(case, aggregation, derivatives=request.param))
     return out
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("aggregation", AGGREGATIONS)
 def test_converges_and_is_feasible_on_the_fine_grid_at_every_n_t(results, aggregation):
     for n_t in N_TS:
@@ -43,7 +42,6 @@ def test_converges_and_is_feasible_on_the_fine_grid_at_every_n_t(results, aggreg
         assert r.iterations <= 60, (aggregation, n_t, r.iterations)
 
 
-@pytest.mark.slow
 def test_the_aggregations_agree_where_they_should(results):
     """Critical points and adaptive KS (matched to 1e-3) describe the same constraint: one optimum, to 0.1 %, at
     every N_t; KS-50 is conservative (heavier, strictly feasible on the fine grid)."""
