@@ -162,3 +162,21 @@ def test_no_restart_without_confirm_and_after_a_failure(monkeypatch):
     assert res.success and starts == [5.0]
     res, starts, _ = _confirm(monkeypatch, [(2.0, 1.0, False)])
     assert not res.success and starts == [5.0]
+
+
+def test_a_crawl_is_recognised_by_little_progress_and_backtracking():
+    from om_flexarm.problem.move_limit import CRAWL_WINDOW, _crawling
+    crawl = [(32.0 - 0.012 * k, 4 * k) for k in range(CRAWL_WINDOW + 1)]      # 0.4 % in 10 iterations, 4 evals each
+    assert _crawling(crawl)
+    assert not _crawling([(f, k) for k, (f, _) in enumerate(crawl)])           # full steps: a slow final approach
+    assert not _crawling([(32.0 - 0.2 * k, 4 * k) for k in range(CRAWL_WINDOW + 1)])   # 6 %: progress
+
+
+def test_a_crawling_run_is_restarted_and_reaches_the_optimum():
+    """The T = 0.3 s motion with KS-50 (docs/convergence.md): the first SLSQP run crawled for 40 iterations at
+    32 N and stopped falsely at 28.9 N, its restart ran out of iterations (100, not converged).  With the crawl
+    restart it converges to the optimum that plain SLSQP reaches with rk4 at 0.1 ms by another path (25.2027 N)."""
+    case = fa.load_case("cases/two_link_deploy.toml", ["trajectory.duration_s=0.3"])
+    r = fa.run_problem(fa.build_problem(case, "ks", ks_rho=50.0, recorder=None))
+    assert r.success and r.iterations < 60
+    assert r.weight_N == pytest.approx(25.2027, rel=5e-4)

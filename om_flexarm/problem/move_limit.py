@@ -48,6 +48,10 @@ DEFAULT_MOVE_LIMIT = 0.2
 DEFAULT_CONFIRM = 3          # restarts confirming SLSQP's success
 STATIONARY = 1e-4            # ... a restart changing the objective by at most this fraction confirms it
 CONFIRM_ITERATIONS = 5       # iterations a confirming restart may take beyond an exhausted maxiter
+CRAWL_WINDOW = 10            # a crawl: over this many iterations ...
+CRAWL_PROGRESS = 0.01        # ... the objective fell by less than this fraction of it ...
+CRAWL_EVALUATIONS = 3.0      # ... and every iteration's line search took this many evaluations on average
+CRAWL_RESTARTS = 2           # restarts from a crawl, at most, in one optimisation
 FLOOR = 0.1       # |x| below this (a tenth of the initial design in build_problem's scaling) counts as FLOOR
 
 
@@ -122,16 +126,36 @@ class MoveLimitedSLSQP(str):
         cons.append(self.rows(np.size(x0)))
         evaluated = {}
 
+        counts = {"evaluations": 0}
+
         def objective(x, *a):
             evaluated["x"] = np.array(x, dtype=float)
+            counts["evaluations"] += 1
             return fun(x, *a)
 
         def run(x, iterations):
-            return minimize(objective, x, args=args, method="SLSQP", jac=jac, bounds=bounds, constraints=cons,
-                            tol=tol, callback=callback, options={**options, "maxiter": iterations})
+            history, crawled = [], []                    # (objective, evaluations so far) at every iterate
+
+            def watch(intermediate_result):
+                if callback is not None:
+                    callback(np.copy(intermediate_result.x))
+                history.append((float(intermediate_result.fun), counts["evaluations"]))
+                if len(history) > CRAWL_WINDOW and _crawling(history[-CRAWL_WINDOW - 1:]):
+                    crawled.append(len(history))
+                    raise StopIteration                  # scipy ends the run at this iterate
+
+            result = minimize(objective, x, args=args, method="SLSQP", jac=jac, bounds=bounds, constraints=cons,
+                              tol=tol, callback=watch, options={**options, "maxiter": iterations})
+            result.crawled = bool(crawled)
+            return result
 
         runs = [run(np.asarray(x0, dtype=float), maxiter)]
-        kept, note = runs[0], ""
+        while runs[-1].crawled and sum(r.crawled for r in runs) <= CRAWL_RESTARTS:
+            left = maxiter - sum(int(r.nit) for r in runs)
+            if left <= 0:
+                break
+            runs.append(run(runs[-1].x, left))           # from the identity Hessian again
+        kept, note = runs[-1], ""
         while kept.success and len(runs) <= self.confirm:
             # the rest of the budget, and at least CONFIRM_ITERATIONS: at an optimum a restart takes one or two
             restart = run(kept.x, max(maxiter - sum(int(r.nit) for r in runs), CONFIRM_ITERATIONS))
@@ -160,6 +184,17 @@ class MoveLimitedSLSQP(str):
         if note:
             kept.message = f"{kept.message} ({note})"
         return kept
+
+
+def _crawling(window) -> bool:
+    """``window``: (objective, evaluations) at consecutive iterates.  True when SLSQP crawls: the objective
+    fell by less than :data:`CRAWL_PROGRESS` of it over the window while every iteration's line search
+    backtracked (:data:`CRAWL_EVALUATIONS` evaluations each on average).  Seen on the T = 0.3 s motion with
+    KS-50: 40 iterations of 4 evaluations each from 32.0 to 31.8 N, where the optimum is 25.2 N; the BFGS
+    matrix is then so poor that only a restart from the identity leaves (docs/convergence.md)."""
+    (f0, e0), (f1, e1) = window[0], window[-1]
+    steps = len(window) - 1
+    return (f0 - f1) < CRAWL_PROGRESS * abs(f0) and (e1 - e0) >= CRAWL_EVALUATIONS * steps
 
 
 def _failed(result, message):
