@@ -236,7 +236,18 @@ def write(res):
                   f"{verdict(t['exact_median_s'], 5.0, lambda v: f'{v:.1f} s')} |")
         else:
             w(f"| `om-flexarm table1` | - | - | <= 60 s | not run: {t.get('skipped') or t.get('error', '')[:200]} |")
-    if "peer" in res and res["peer"].get("matched"):
+    wp_path = Path(__file__).resolve().parent / "peer_work_precision.json"
+    if wp_path.exists():        # the work-precision comparison (benchmarks/peer_work_precision.py) supersedes the rows below
+        wp = json.loads(wp_path.read_text())
+        for m in wp.get("matched", []):
+            o, e = m["ours"], m["exudyn"]
+            w(f"| Exudyn at matched accuracy, {m['metric']} error {m['level'] * 100:g} % (work-precision, "
+              f"`python benchmarks/peer_work_precision.py`): om_flexarm {o['integrator']} {o['max_step_s'] * 1e3:g} ms, "
+              f"{o['n_el_per_link']} el, {o['bending_modes']} modes vs Exudyn {e['n_el_per_link']} el, {e['steps']} steps | "
+              f"{ms(m['exudyn_median_s'])} vs {ms(m['ours_median_s'])} | - | Exudyn >= 10x slower | "
+              f"{'met' if m['ratio'] >= 10 else '**missed**'}: Exudyn/om_flexarm = {m['ratio']:.1f} "
+              f"({m['ratio_with_setup']:.1f} with Exudyn's set-up) |")
+    if "peer" in res and res["peer"].get("matched") and not wp_path.exists():
         p = res["peer"]["matched"]
         w(f"| Exudyn at matched accuracy ({p['n_el_per_link']} elements/link, {p['steps']} steps) vs om_flexarm "
           f"paper case | {ms(p['exudyn_median_s'])} vs {ms(p['ours_median_s'])} | - | faster than the peer | "
