@@ -51,6 +51,7 @@ CONFIRM_ITERATIONS = 5       # iterations a confirming restart may take beyond a
 CRAWL_WINDOW = 10            # a crawl: over this many iterations ...
 CRAWL_PROGRESS = 0.01        # ... the objective fell by less than this fraction of it ...
 CRAWL_EVALUATIONS = 3.0      # ... and every iteration's line search took this many evaluations on average
+CRAWL_FALLING = 0.8          # ... while it fell at this fraction of them, at least (a zig-zag is not a crawl)
 CRAWL_RESTARTS = 2           # restarts from a crawl, at most, in one optimisation
 FLOOR = 0.1       # |x| below this (a tenth of the initial design in build_problem's scaling) counts as FLOOR
 
@@ -188,13 +189,15 @@ class MoveLimitedSLSQP(str):
 
 def _crawling(window) -> bool:
     """``window``: (objective, evaluations) at consecutive iterates.  True when SLSQP crawls: the objective
-    fell by less than :data:`CRAWL_PROGRESS` of it over the window while every iteration's line search
-    backtracked (:data:`CRAWL_EVALUATIONS` evaluations each on average).  Seen on the T = 0.3 s motion with
+    fell at most iterations (:data:`CRAWL_FALLING`), but by less than :data:`CRAWL_PROGRESS` of it over the
+    window, while every iteration's line search backtracked (:data:`CRAWL_EVALUATIONS` evaluations each on average).  Seen on the T = 0.3 s motion with
     KS-50: 40 iterations of 4 evaluations each from 32.0 to 31.8 N, where the optimum is 25.2 N; the BFGS
     matrix is then so poor that only a restart from the identity leaves (docs/convergence.md)."""
     (f0, e0), (f1, e1) = window[0], window[-1]
     steps = len(window) - 1
-    return (f0 - f1) < CRAWL_PROGRESS * abs(f0) and (e1 - e0) >= CRAWL_EVALUATIONS * steps
+    falls = sum(b[0] < a[0] for a, b in zip(window, window[1:]))
+    falling = falls >= CRAWL_FALLING * steps                          # not the zig-zag at a kink (MCC)
+    return falling and (f0 - f1) < CRAWL_PROGRESS * abs(f0) and (e1 - e0) >= CRAWL_EVALUATIONS * steps
 
 
 def _failed(result, message):
