@@ -33,7 +33,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from ..model.budget import ModelLimitError
+from ..model.budget import ModelLimitError, checked_dynamics
 from ..model.integration import FIXED_STEP, SimulationError, simulate_arm
 from ..model.postures import POSTURE_METHODS, posture_response
 from ..model.sensitivity import simulate_with_sensitivities
@@ -112,18 +112,26 @@ class ArmSimulation(om.ExplicitComponent):
                                   step_calc=opts["fd_step_calc"])
 
     def _response(self, diameters_m):
+        return self._simulated(diameters_m)[0]
+
+    def _simulated(self, diameters_m):
+        """(response or None, the planar ArmDynamics it was simulated with or None), cached by design: with
+        exact derivatives the dynamics (modes, invariants) are kept for :meth:`sensitivities`."""
         key = np.asarray(diameters_m, dtype=float).tobytes()
         if key in self._cache:
             self._cache.move_to_end(key)
             return self._cache[key]
         self.n_simulations += 1
+        dyn = None
         try:
             case = self.options["case"]
             if self.options["method"] == "dynamic" and case.is_spatial:     # om_flexarm.case.spatial
                 response = case.simulate(np.array(diameters_m, dtype=float))
             elif self.options["method"] == "dynamic":
-                response = simulate_arm(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
-                                        case.simulation)
+                arm, trajectory = case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory()
+                if self.options["derivatives"] == "exact":      # built (and budget-checked) once for both
+                    dyn = checked_dynamics(arm, trajectory, case.simulation)
+                response = simulate_arm(arm, trajectory, case.simulation, dynamics=dyn)
             else:
                 response = posture_response(case.arm(np.array(diameters_m, dtype=float)), case.make_trajectory(),
                                             case.simulation.n_time_points, self.options["method"],
@@ -135,8 +143,8 @@ class ArmSimulation(om.ExplicitComponent):
                 raise om.AnalysisError(f"{self.msginfo}: simulation failed at D = {design_mm} mm: {exc}") from exc
             warnings.warn(f"{self.pathname}: simulation failed at D = {np.asarray(diameters_m) * 1e3} mm "
                           f"({exc}); returning penalty values", RuntimeWarning, stacklevel=2)
-            response = None
-        self._cache[key] = response
+            response, dyn = None, None
+        self._cache[key] = (response, dyn)
         while len(self._cache) > self.options["cache_size"]:
             self._cache.popitem(last=False)
         return response
@@ -173,7 +181,7 @@ class ArmSimulation(om.ExplicitComponent):
         key = np.asarray(diameters_m, dtype=float).tobytes()
         if self._sensitivities[0] == key:
             return self._sensitivities[1]
-        response = self._response(diameters_m)
+        response, dyn = self._simulated(diameters_m)
         sens = None
         if response is not None:
             case = self.options["case"]
@@ -184,7 +192,8 @@ class ArmSimulation(om.ExplicitComponent):
                                                     case.spatial_options, response=response)
                 else:
                     _, sens = simulate_with_sensitivities(case.arm(d), case.make_trajectory(),
-                                                          case.section_tangents(d), case.simulation, response=response)
+                                                          case.section_tangents(d), case.simulation, dynamics=dyn,
+                                                          response=response)
             except MODEL_FAILURES as exc:
                 warnings.warn(f"{self.pathname}: sensitivities failed at D = {d * 1e3} mm ({exc}); partials set "
                               "to zero", RuntimeWarning, stacklevel=2)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .arm import Arm
-from .invariants import LinkInvariants, link_invariants
+from .invariants import LinkInvariants, link_invariants, link_matrices
 
 J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -70,9 +70,13 @@ class ArmDynamics(KaneSolutions):
 
     def __init__(self, arm: Arm):
         self.arm = arm
+        # each link's mesh, free-DOF K and M and quadrature points (kept for the design derivatives,
+        # om_flexarm.model.sensitivity)
+        self.link_matrices = [link_matrices(link) for link in arm.links]
         self.links: list[LinkInvariants] = [
-            link_invariants(link, k + 1, arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s)
-            for k, link in enumerate(arm.links)]
+            link_invariants(link, k + 1, arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s,
+                            matrices=matrices)
+            for k, (link, matrices) in enumerate(zip(arm.links, self.link_matrices))]
         self.n_links = len(self.links)
         sizes = [inv.n_modes for inv in self.links]
         self.n_modes = int(sum(sizes))

@@ -124,9 +124,11 @@ def stress_points_of(link_number: int, n_elements: int) -> tuple[StressPoint, ..
 
 
 def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool = False,
-                    rayleigh_alpha_1_s: float = 0.0, rayleigh_beta_s: float = 0.0) -> LinkInvariants:
-    """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points."""
-    mesh, K, M, q = link_matrices(link)
+                    rayleigh_alpha_1_s: float = 0.0, rayleigh_beta_s: float = 0.0,
+                    matrices=None) -> LinkInvariants:
+    """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points.
+    ``matrices``: :func:`link_matrices` of ``link`` if already built."""
+    mesh, K, M, q = link_matrices(link) if matrices is None else matrices
     modes = clamped_free_modes(K, M, link.n_bending_modes, link.n_axial_modes, link.tip_mass_kg,
                                link.tip_rotary_inertia_kg_m2, link.modes_include_attached)
     return contracted_invariants(link, link_number, mesh, K, q, modes, geometric_stiffening, rayleigh_alpha_1_s,

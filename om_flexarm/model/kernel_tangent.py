@@ -461,9 +461,31 @@ def ldl_solve(ws, m, b, x):
 
 
 @njit(cache=True)
+def ldl_solve_lanes(ws, m, B, X):
+    """:func:`ldl_solve` of every lane of ``B`` (m, P) into ``X`` (m, P), the lanes innermost (the same
+    operations per lane, in the same order)."""
+    P = B.shape[1]
+    for i in range(m):
+        for p in range(P):
+            X[i, p] = B[i, p]
+        for q in range(i):
+            lv = ws[i * m + q]
+            for p in range(P):
+                X[i, p] -= lv * X[q, p]
+    for i in range(m - 1, -1, -1):
+        dv = ws[i * m + i]
+        for p in range(P):
+            X[i, p] = X[i, p] / dv
+        for q in range(i + 1, m):
+            lv = ws[q * m + i]
+            for p in range(P):
+                X[i, p] -= lv * X[q, p]
+
+
+@njit(cache=True)
 def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
     """:func:`~om_flexarm.model.kernel.prescribed_rates` into ``out`` and its lanes into ``dout`` (ns, P);
-    ``col``, ``sol``: scratch of n_modes floats."""
+    ``col``, ``sol``: scratch of (n_modes, P) floats."""
     N = arm.length_m.shape[0]
     nm = x.shape[0] // 2
     P = dx.shape[1]
@@ -483,18 +505,22 @@ def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta
     acc = out[nm:]
     dM = tw.dM
     df = tw.df
-    for p in range(P):
-        for i in range(nm):
-            s = df[N + i, p]
-            for j in range(N):
-                s -= dM[N + i, j, p] * theta_ddot[j]
-            for j in range(nm):
-                s -= dM[N + i, N + j, p] * acc[j]
-            col[i] = s
-        ldl_solve(ws, nm, col, sol)
-        for i in range(nm):
+    for i in range(nm):
+        for p in range(P):
+            col[i, p] = df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, j, p] * t
+        for j in range(nm):
+            t = acc[j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, N + j, p] * t
+    ldl_solve_lanes(ws, nm, col, sol)
+    for i in range(nm):
+        for p in range(P):
             dout[i, p] = dx[nm + i, p]
-            dout[nm + i, p] = sol[i]
+            dout[nm + i, p] = sol[i, p]
 
 
 @njit(cache=True)
@@ -543,8 +569,8 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     dk = np.zeros((4, ns, P))
     xs = np.zeros(ns)
     dxs = np.zeros((ns, P))
-    col = np.zeros(nm)
-    sol = np.zeros(nm)
+    col = np.zeros((nm, P))
+    sol = np.zeros((nm, P))
     N = arm.length_m.shape[0]
     tau = np.zeros((n_out, N))
     dtau = np.zeros((n_out, N, P))
@@ -611,8 +637,8 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     dG = np.zeros((ns, P))
     b = np.zeros(m)
     dv = np.zeros(m)
-    col = np.zeros(m)
-    sol = np.zeros(m)
+    col = np.zeros((m, P))
+    sol = np.zeros((m, P))
     a = 0.5 * h
     step = 0
     tau = np.zeros((n_out, lo))
@@ -640,19 +666,26 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
                         s += M[lo + r, lo + c] * G[m + c] - a * stiffness[r, c] * G[c]
                     b[r] = s
                 chol_solve(S, b, 0, m, wsS, dv)
-                # lanes: S d(dv) = db - dS dv
-                for p in range(P):
-                    for r in range(m):
-                        s = 0.0
-                        for c in range(m):
-                            dS = dM[lo + r, lo + c, p] + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                            s += (dM[lo + r, lo + c, p] * G[m + c] + M[lo + r, lo + c] * dG[m + c, p]
-                                  - a * (dstiffness[r, c, p] * G[c] + stiffness[r, c] * dG[c, p]) - dS * dv[c])
-                        col[r] = s
-                    ldl_solve(wsS, m, col, sol)
+                # lanes: S d(dv) = db - dS dv, the lanes innermost
+                for r in range(m):
+                    for p in range(P):
+                        col[r, p] = 0.0
                     for c in range(m):
-                        dx1[m + c, p] -= sol[c]
-                        dx1[c, p] -= dG[c, p] + a * sol[c]
+                        Mrc = M[lo + r, lo + c]
+                        Krc = stiffness[r, c]
+                        gv = G[m + c]
+                        g = G[c]
+                        v = dv[c]
+                        for p in range(P):
+                            dMrc = dM[lo + r, lo + c, p]
+                            dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                            col[r, p] += (dMrc * gv + Mrc * dG[m + c, p]
+                                          - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
+                ldl_solve_lanes(wsS, m, col, sol)
+                for c in range(m):
+                    for p in range(P):
+                        dx1[m + c, p] -= sol[c, p]
+                        dx1[c, p] -= dG[c, p] + a * sol[c, p]
                 for c in range(m):
                     x1[m + c] -= dv[c]
                     x1[c] -= G[c] + a * dv[c]
@@ -686,10 +719,11 @@ def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, thet
             acc -= M[N + i, j] * theta_ddot[j]
         out[i] = acc
         for p in range(P):
-            dacc = tw.df[N + i, p]
-            for j in range(N):
-                dacc -= tw.dM[N + i, j, p] * theta_ddot[j]
-            dout[i, p] = dacc
+            dout[i, p] = tw.df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                dout[i, p] -= tw.dM[N + i, j, p] * t
 
 
 @njit(cache=True)
@@ -722,10 +756,11 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
     dFy = np.zeros((m, P))
     G = np.zeros(m)
     dG = np.zeros((m, P))
+    dW = np.zeros((m, P))
     rhs = np.zeros(m)
     dv = np.zeros(m)
-    col = np.zeros(m)
-    sol = np.zeros(m)
+    col = np.zeros((m, P))
+    sol = np.zeros((m, P))
     out[0] = x
     dout[0] = dx
     tau = np.zeros((n_out, lo))
@@ -748,11 +783,13 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                     X[c] = acc
                     Y[c] = acc + a * Ks[guess, c]
                     for p in range(P):
-                        dacc = dx[c, p]
-                        for q in range(st):
-                            dacc += h * A[st, q] * dKs[q, c, p]
-                        dX[c, p] = dacc
-                        dY[c, p] = dacc + a * dKs[guess, c, p]
+                        dX[c, p] = dx[c, p]
+                    for q in range(st):
+                        hq = h * A[st, q]
+                        for p in range(P):
+                            dX[c, p] += hq * dKs[q, c, p]
+                    for p in range(P):
+                        dY[c, p] = dX[c, p] + a * dKs[guess, c, p]
                 r_ = row + st
                 for it in range(n_iter):
                     prescribed_forces_tangent(arm, darm, work, tw, Y, dY, drive.theta[r_], drive.theta_dot[r_],
@@ -768,19 +805,29 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                             acc += M[lo + r, lo + c] * (Y[m + c] - X[m + c]) - a * stiffness[r, c] * G[c]
                         rhs[r] = acc
                     chol_solve(S, rhs, 0, m, wsS, dv)
-                    for p in range(P):
-                        for r in range(m):
-                            acc = -a * dFy[r, p]
-                            for c in range(m):
-                                dS = dM[lo + r, lo + c, p] + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                                acc += (dM[lo + r, lo + c, p] * (Y[m + c] - X[m + c])
-                                        + M[lo + r, lo + c] * (dY[m + c, p] - dX[m + c, p])
-                                        - a * (dstiffness[r, c, p] * G[c] + stiffness[r, c] * dG[c, p]) - dS * dv[c])
-                            col[r] = acc
-                        ldl_solve(wsS, m, col, sol)
+                    # lanes: S d(dv) = d(rhs) - dS dv, with dS = dM + a dD + a^2 dK, the lanes innermost
+                    for c in range(m):
+                        for p in range(P):
+                            dW[c, p] = dY[m + c, p] - dX[m + c, p]
+                    for r in range(m):
+                        for p in range(P):
+                            col[r, p] = -a * dFy[r, p]
                         for c in range(m):
-                            dY[m + c, p] -= sol[c]
-                            dY[c, p] -= dG[c, p] + a * sol[c]
+                            Mrc = M[lo + r, lo + c]
+                            Krc = stiffness[r, c]
+                            w = Y[m + c] - X[m + c]
+                            g = G[c]
+                            v = dv[c]
+                            for p in range(P):
+                                dMrc = dM[lo + r, lo + c, p]
+                                dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                                col[r, p] += (dMrc * w + Mrc * dW[c, p]
+                                              - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
+                    ldl_solve_lanes(wsS, m, col, sol)
+                    for c in range(m):
+                        for p in range(P):
+                            dY[m + c, p] -= sol[c, p]
+                            dY[c, p] -= dG[c, p] + a * sol[c, p]
                     for c in range(m):
                         Y[m + c] -= dv[c]
                         Y[c] -= G[c] + a * dv[c]
@@ -793,11 +840,10 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                 for q in range(s):
                     acc += h * b[q] * Ks[q, c]
                 x[c] = acc
-                for p in range(P):
-                    dacc = dx[c, p]
-                    for q in range(s):
-                        dacc += h * b[q] * dKs[q, c, p]
-                    dx[c, p] = dacc
+                for q in range(s):
+                    hq = h * b[q]
+                    for p in range(P):
+                        dx[c, p] += hq * dKs[q, c, p]
             step += 1
         out[i] = x
         dout[i] = dx
@@ -819,8 +865,8 @@ def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     tw = tangent_workspace(arm, work.M.shape[0], P)
     out = np.zeros(ns)
     dout = np.zeros((ns, P))
-    col = np.zeros(nm)
-    sol = np.zeros(nm)
+    col = np.zeros((nm, P))
+    sol = np.zeros((nm, P))
     tau = np.zeros((states.shape[0], N))
     dtau = np.zeros((states.shape[0], N, P))
     for t in range(states.shape[0]):

@@ -39,7 +39,7 @@ from .arm import Arm
 from .dynamics import ArmDynamics
 from .integration import (DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, SimulationOptions, _simulate_compiled,
                           _simulate_dirk, simulate_arm)
-from .invariants import invariant_tangents, link_matrices
+from .invariants import invariant_tangents
 from .modes import Modes, eigenproblem_mass, mode_derivatives
 from .recovery import Response
 
@@ -108,8 +108,8 @@ def _link_tangents(arm: Arm, dyn: ArmDynamics, tangents: Sequence[Sequence[Secti
     ``dK`` and ``dM`` assembled from the section tangents, Nelson's method with every direction a right-hand
     side of one factorisation per mode, and the product rule of the invariants, vectorised over directions."""
     out = []
-    for k, (link, inv) in enumerate(zip(arm.links, dyn.links)):
-        mesh, K, M, q = link_matrices(link)
+    for k, (link, inv, matrices) in enumerate(zip(arm.links, dyn.links, dyn.link_matrices)):
+        mesh, K, M, q = matrices
         M_eig = eigenproblem_mass(M, link.tip_mass_kg, link.tip_rotary_inertia_kg_m2, link.modes_include_attached)
         dA = np.stack([np.asarray(t[k].area_m2, dtype=float) for t in tangents])
         dI = np.stack([np.asarray(t[k].second_moment_m4, dtype=float) for t in tangents])
@@ -117,8 +117,9 @@ def _link_tangents(arm: Arm, dyn: ArmDynamics, tangents: Sequence[Sequence[Secti
                                  mesh.element_dofs(), mesh.n_free)
         # the quadrature's mass weights are linear in the mass per length: w = rho A dx per Gauss point
         dw = np.repeat(link.density_kg_m3 * dA, fem.N_GAUSS, axis=1) * q.dx[None, :]
-        n_free = mesh.n_free
-        dM = (dw @ np.einsum("pai,paj->pij", q.S, q.S).reshape(-1, n_free * n_free)).reshape(-1, n_free, n_free)
+        # dM = sum over points g of dw_g S_g^T S_g, all directions: (S^T diag(dw) S) as one batched product
+        S2 = q.S.reshape(-1, mesh.n_free)                                   # (points * rows, n_free)
+        dM = np.matmul(S2.T[None] * np.repeat(dw, q.S.shape[1], axis=1)[:, None, :], S2)
         dphi, domega = mode_derivatives(K, M_eig, dK, dM, inv.modes)
         out.append(_LinkTangent(invariant_tangents(link, inv, mesh, K, q, dK, dw, dphi, arm.geometric_stiffening,
                                                    arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s), dphi, domega))
@@ -234,7 +235,7 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
             dx0 = np.zeros((2 * nm, P))
             dx0[:nm] = deta0
             run = kernel_tangent.LaneRun(darm, dx0, dstiffness, ddamping, dyn.K, dyn.D, TRAPEZOIDAL_ITERATIONS)
-            integrate(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run)
+            integrate(dyn, trajectory, t_grid, theta0, eta0, options, lanes=run, arm=arm_r)
             d_eta[:] = run.dstates[:, :nm]
             d_tau[:] = run.dtorques
         else:
@@ -250,8 +251,10 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
         for k, (inv, lt, sl) in enumerate(zip(dyn.links, link_tangents, dyn.eta_slices)):
             e = slice(sl.start - nr, sl.stop - nr)
             n_free = inv.modes.phi.shape[0]
-            d_nodal[:, col + 3:col + 3 + n_free] = (np.einsum("tmP,nm->tnP", d_eta[:, e], inv.modes.phi)
-                                                     + np.einsum("tm,Pnm->tnP", response.eta[:, e], lt.dphi))
+            # d(phi eta) = phi d eta + d phi eta, every time and direction (as matrix products)
+            d_nodal[:, col + 3:col + 3 + n_free] = (
+                np.matmul(inv.modes.phi, d_eta[:, e])
+                + np.tensordot(response.eta[:, e], lt.dphi, axes=([1], [2])).transpose(0, 2, 1))
             col += 3 + n_free
             d_freq[k][:] = lt.domega.T / (2.0 * np.pi)
     sens = Sensitivities(theta_rad=d_theta, eta=d_eta, nodal_displacements=d_nodal,
