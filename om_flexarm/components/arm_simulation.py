@@ -147,7 +147,7 @@ class ArmSimulation(om.ExplicitComponent):
         self._cache[key] = (response, dyn)
         while len(self._cache) > self.options["cache_size"]:
             self._cache.popitem(last=False)
-        return response
+        return response, dyn
 
     def compute(self, inputs, outputs):
         response = self._response(inputs["D"])
