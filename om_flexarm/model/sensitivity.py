@@ -126,6 +126,11 @@ def _link_tangents(arm: Arm, dyn: ArmDynamics, tangents: Sequence[Sequence[Secti
     return out
 
 
+def _lanes_last(a):
+    """``a`` (P, ...) as a view (..., P): ``np.moveaxis(a, 0, -1)`` without its argument checks."""
+    return a.transpose(tuple(range(1, a.ndim)) + (0,))
+
+
 def _lane_invariants(arm_r: kernel.ArmInvariants, dyn: ArmDynamics, link_tangents, P: int):
     """The derivatives of the packed invariants (:func:`~om_flexarm.model.kernel.pack`) as lanes, direction
     last (:func:`~om_flexarm.model.kernel_tangent.lanes`), and of the block-diagonal modal stiffness and
@@ -141,11 +146,11 @@ def _lane_invariants(arm_r: kernel.ArmInvariants, dyn: ArmDynamics, link_tangent
         for name, d in lt.invariants.items():
             if name not in fields or fields[name].dtype.kind == "i":
                 continue
-            d = np.moveaxis(d, 0, -1)
+            d = _lanes_last(d)
             fields[name][(k,) + tuple(slice(0, s) for s in d.shape[:-1])] = d
         e = slice(sl.start - nr, sl.stop - nr)
-        dK[e, e] = np.moveaxis(lt.invariants["K"], 0, -1)
-        dD[e, e] = np.moveaxis(lt.invariants["D"], 0, -1)
+        dK[e, e] = _lanes_last(lt.invariants["K"])
+        dD[e, e] = _lanes_last(lt.invariants["D"])
     return kernel.ArmInvariants(**fields), dK, dD
 
 
