@@ -157,14 +157,19 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
                 s += MNN[i, j] * q[j]
             Mq[i] = s
             Iom += 2.0 * g1[i] * q[i] + q[i] * s
+            # the real values of the lane loops in scalars: the loops' stores cannot alias them
+            qi = q[i]
+            sn0 = SN[0, i]
+            sn1 = SN[1, i]
+            g1i = g1[i]
             for p in range(P):
-                s_[_F0, p] += dSN[0, i, p] * q[i] + SN[0, i] * dq[i, p]
-                s_[_F1, p] += dSN[1, i, p] * q[i] + SN[1, i] * dq[i, p]
+                s_[_F0, p] += dSN[0, i, p] * qi + sn0 * dq[i, p]
+                s_[_F1, p] += dSN[1, i, p] * qi + sn1 * dq[i, p]
                 ds = 0.0
                 for j in range(mk):
                     ds += dMNN[i, j, p] * q[j] + MNN[i, j] * dq[j, p]
                 dMq[i, p] = ds
-                s_[_IOM, p] += 2.0 * (dg1[i, p] * q[i] + g1[i] * dq[i, p]) + dq[i, p] * s + q[i] * ds
+                s_[_IOM, p] += 2.0 * (dg1[i, p] * qi + g1i * dq[i, p]) + dq[i, p] * s + qi * ds
         # Mz and its lanes
         Mz[0, 0] = mass
         Mz[0, 1] = 0.0
@@ -211,11 +216,17 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
         for a in range(3):
             for c in range(n):
                 if c <= k or (c >= N and c < off):
-                    V[a, c] = Mz[a, 0] * Tw[0, c] + Mz[a, 1] * Tw[1, c] + Mz[a, 2] * Tom[c]
+                    t0 = Tw[0, c]
+                    t1 = Tw[1, c]
+                    t2 = Tom[c]
+                    z0 = Mz[a, 0]
+                    z1 = Mz[a, 1]
+                    z2 = Mz[a, 2]
+                    V[a, c] = z0 * t0 + z1 * t1 + z2 * t2
                     for p in range(P):
-                        dV[a, c, p] = (dMz[a, 0, p] * Tw[0, c] + Mz[a, 0] * dTw[0, c, p]
-                                       + dMz[a, 1, p] * Tw[1, c] + Mz[a, 1] * dTw[1, c, p]
-                                       + dMz[a, 2, p] * Tom[c] + Mz[a, 2] * dTom[c, p])
+                        dV[a, c, p] = (dMz[a, 0, p] * t0 + z0 * dTw[0, c, p]
+                                       + dMz[a, 1, p] * t1 + z1 * dTw[1, c, p]
+                                       + dMz[a, 2, p] * t2 + z2 * dTom[c, p])
         for r_ in range(n):
             if not (r_ <= k or (r_ >= N and r_ < off)):
                 continue
@@ -224,17 +235,23 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
             u2 = Tom[r_]
             for c in range(r_, n):
                 if c <= k or (c >= N and c < off):
-                    M[r_, c] += u0 * V[0, c] + u1 * V[1, c] + u2 * V[2, c]
+                    v0 = V[0, c]
+                    v1 = V[1, c]
+                    v2 = V[2, c]
+                    M[r_, c] += u0 * v0 + u1 * v1 + u2 * v2
                     for p in range(P):
-                        dM[r_, c, p] += (dTw[0, r_, p] * V[0, c] + u0 * dV[0, c, p]
-                                         + dTw[1, r_, p] * V[1, c] + u1 * dV[1, c, p]
-                                         + dTom[r_, p] * V[2, c] + u2 * dV[2, c, p])
+                        dM[r_, c, p] += (dTw[0, r_, p] * v0 + u0 * dV[0, c, p]
+                                         + dTw[1, r_, p] * v1 + u1 * dV[1, c, p]
+                                         + dTom[r_, p] * v2 + u2 * dV[2, c, p])
             for j in range(mk):
-                M[r_, off + j] += u0 * Mz[0, 3 + j] + u1 * Mz[1, 3 + j] + u2 * Mz[2, 3 + j]
+                z0 = Mz[0, 3 + j]
+                z1 = Mz[1, 3 + j]
+                z2 = Mz[2, 3 + j]
+                M[r_, off + j] += u0 * z0 + u1 * z1 + u2 * z2
                 for p in range(P):
-                    dM[r_, off + j, p] += (dTw[0, r_, p] * Mz[0, 3 + j] + u0 * dMz[0, 3 + j, p]
-                                           + dTw[1, r_, p] * Mz[1, 3 + j] + u1 * dMz[1, 3 + j, p]
-                                           + dTom[r_, p] * Mz[2, 3 + j] + u2 * dMz[2, 3 + j, p])
+                    dM[r_, off + j, p] += (dTw[0, r_, p] * z0 + u0 * dMz[0, 3 + j, p]
+                                           + dTw[1, r_, p] * z1 + u1 * dMz[1, 3 + j, p]
+                                           + dTom[r_, p] * z2 + u2 * dMz[2, 3 + j, p])
         for i in range(mk):
             for j in range(i, mk):
                 M[off + i, off + j] += Mz[3 + i, 3 + j]
@@ -332,11 +349,17 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
                                          + dSN[1, i, p] * gb1 + SN[1, i] * s_[_GB1, p])
         for c in range(n):
             if c <= k or (c >= N and c < off):
-                f[c] += Tw[0, c] * force[0] + Tw[1, c] * force[1] + Tom[c] * force[2]
+                t0 = Tw[0, c]
+                t1 = Tw[1, c]
+                t2 = Tom[c]
+                fo0 = force[0]
+                fo1 = force[1]
+                fo2 = force[2]
+                f[c] += t0 * fo0 + t1 * fo1 + t2 * fo2
                 for p in range(P):
-                    df[c, p] += (dTw[0, c, p] * force[0] + Tw[0, c] * dforce[0, p]
-                                 + dTw[1, c, p] * force[1] + Tw[1, c] * dforce[1, p]
-                                 + dTom[c, p] * force[2] + Tom[c] * dforce[2, p])
+                    df[c, p] += (dTw[0, c, p] * fo0 + t0 * dforce[0, p]
+                                 + dTw[1, c, p] * fo1 + t1 * dforce[1, p]
+                                 + dTom[c, p] * fo2 + t2 * dforce[2, p])
         for i in range(mk):
             f[off + i] += force[3 + i]
             for p in range(P):
