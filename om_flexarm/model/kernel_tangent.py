@@ -55,7 +55,7 @@ _W0, _W1, _AW0, _AW1, _OM, _PHI, _F0, _F1, _IOM, _SQ0, _SQ1, _H0, _H1, _H2, _P0,
     _S0, _S1, _U0, _U1, _GB0, _GB1, _R, _HI, _EL, _T = range(30)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work, tw):
     """:func:`~om_flexarm.model.kernel.eom` (into ``work``) and its derivatives along the lanes (into ``tw.dM``,
     ``tw.df``); ``deta``, ``deta_dot``: (n_modes, P); the joint motion is prescribed (no derivative)."""
@@ -725,7 +725,7 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     return out, dout, tau, dtau
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
     """The forces ``f_modal - M_modal,joint theta_ddot`` of :func:`om_flexarm.model.kernel_implicit._stage_forces`
     (prescribed joints) into ``out`` and their lanes into ``dout`` (nm, P); ``work.M``, ``tw.dM`` hold the mass
