@@ -505,8 +505,7 @@ def ldl_solve_lanes(ws, m, B, X):
                 X[i, p] -= lv * X[q, p]
 
 
-@njit(cache=True)
-def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
+def _rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
     """:func:`~om_flexarm.model.kernel.prescribed_rates` into ``out`` and its lanes into ``dout`` (ns, P);
     ``col``, ``sol``: scratch of (n_modes, P) floats."""
     N = arm.length_m.shape[0]
@@ -544,6 +543,12 @@ def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta
         for p in range(P):
             dout[i, p] = dx[nm + i, p]
             dout[nm + i, p] = sol[i, p]
+
+
+prescribed_rates_tangent = njit(cache=True)(_rates_tangent)
+# the same, inlined at rk4_tangent's one call site per stage (a call passing the invariants' tuples costs
+# about a tenth of an evaluation; inlined into dirk_tangent's explicit stage it saved nothing measurable)
+_rates_tangent_inline = njit(cache=True, inline="always")(_rates_tangent)
 
 
 @njit(cache=True)
@@ -601,19 +606,24 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     for i in range(1, n_out):
         for j in range(sub):
             a = 2 * step
-            prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[a], drive.theta_dot[a],
-                                     drive.theta_ddot[a], k[0], dk[0], col, sol)
-            if j == 0:
-                _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
-            for st in range(1, 4):
-                frac = 0.5 if st < 3 else 1.0
-                for c in range(ns):
-                    xs[c] = x[c] + frac * h * k[st - 1, c]
-                    for p in range(P):
-                        dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
-                b = a + 1 if st < 3 else a + 2
-                prescribed_rates_tangent(arm, darm, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
-                                         drive.theta_ddot[b], k[st], dk[st], col, sol)
+            for st in range(4):      # one call site of the (inlined) rates: stage 0 at x itself
+                if st == 0:
+                    for c in range(ns):
+                        xs[c] = x[c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p]
+                    b = a
+                else:
+                    frac = 0.5 if st < 3 else 1.0
+                    for c in range(ns):
+                        xs[c] = x[c] + frac * h * k[st - 1, c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
+                    b = a + 1 if st < 3 else a + 2
+                _rates_tangent_inline(arm, darm, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
+                                      drive.theta_ddot[b], k[st], dk[st], col, sol)
+                if st == 0 and j == 0:
+                    _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
             for c in range(ns):
                 x[c] += h / 6.0 * (k[0, c] + 2.0 * k[1, c] + 2.0 * k[2, c] + k[3, c])
                 for p in range(P):
