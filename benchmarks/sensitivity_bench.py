@@ -10,9 +10,10 @@ rounds, after a warm-up that compiles; each round runs the three below in turn):
 
 * one simulation (``simulate_arm``);
 * the gradient of every output history by forward differences: one more simulation per design variable;
-* the exact gradient (``simulate_with_sensitivities`` given the response, as the simulation component calls it:
-  the model's invariants are built again and the tangent kernel integrates the real states beside the
-  derivatives, but ``simulate_arm`` is not called again);
+* the exact gradient (``simulate_with_sensitivities`` given the response and the ``ArmDynamics`` the simulation
+  was run with, as the simulation component calls it: the component keeps the primal's dynamics, so the modes
+  and invariants are not built again; the tangent kernel integrates the real states beside the derivatives,
+  but ``simulate_arm`` is not called again);
 * one evaluation of the equations of motion against its tangent with 4 directions (``eom``).
 
 It writes benchmarks/sensitivity_results.json and docs/figures/sensitivity_scaling.png.  A benchmark, not a test:
@@ -36,6 +37,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 import om_flexarm as fa                                               # noqa: E402
+from om_flexarm.model.dynamics import ArmDynamics                   # noqa: E402
 from om_flexarm.model.integration import simulate_arm                # noqa: E402
 from om_flexarm.model.sensitivity import simulate_with_sensitivities  # noqa: E402
 from om_flexarm.model.threads import single_threaded_blas             # noqa: E402
@@ -75,8 +77,10 @@ def measure(case, repeats: int) -> dict:
     d = case.initial_diameters_m
     arm, trajectory, options = case.arm(d), case.make_trajectory(), case.simulation
     tangents = case.section_tangents(d)
-    response = simulate_arm(arm, trajectory, options)
-    simulate_with_sensitivities(arm, trajectory, tangents, options, response=response)     # warm-up (compile)
+    dynamics = ArmDynamics(arm)         # what ArmSimulation keeps of the primal for compute_partials
+    response = simulate_arm(arm, trajectory, options, dynamics=dynamics)
+    simulate_with_sensitivities(arm, trajectory, tangents, options, dynamics=dynamics,
+                                response=response)                                           # warm-up (compile)
 
     def simulation():
         simulate_arm(case.arm(d), trajectory, options)
@@ -88,7 +92,8 @@ def measure(case, repeats: int) -> dict:
             simulate_arm(case.arm(step), trajectory, options)
 
     def exact():
-        simulate_with_sensitivities(case.arm(d), trajectory, case.section_tangents(d), options, response=response)
+        simulate_with_sensitivities(case.arm(d), trajectory, case.section_tangents(d), options, dynamics=dynamics,
+                                    response=response)
     # interleaved, one of each per round, so that a change of the machine's load hits all three alike
     sim, fd, ex = median_times((simulation, forward_differences, exact), repeats)
     return dict(n_design_variables=int(d.size), simulation_s=sim, fd_gradient_s=fd, exact_gradient_s=ex,
