@@ -55,7 +55,7 @@ _W0, _W1, _AW0, _AW1, _OM, _PHI, _F0, _F1, _IOM, _SQ0, _SQ1, _H0, _H1, _H2, _P0,
     _S0, _S1, _U0, _U1, _GB0, _GB1, _R, _HI, _EL, _T = range(30)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work, tw):
     """:func:`~om_flexarm.model.kernel.eom` (into ``work``) and its derivatives along the lanes (into ``tw.dM``,
     ``tw.df``); ``deta``, ``deta_dot``: (n_modes, P); the joint motion is prescribed (no derivative)."""
@@ -157,14 +157,19 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
                 s += MNN[i, j] * q[j]
             Mq[i] = s
             Iom += 2.0 * g1[i] * q[i] + q[i] * s
+            # the real values of the lane loops in scalars: the loops' stores cannot alias them
+            qi = q[i]
+            sn0 = SN[0, i]
+            sn1 = SN[1, i]
+            g1i = g1[i]
             for p in range(P):
-                s_[_F0, p] += dSN[0, i, p] * q[i] + SN[0, i] * dq[i, p]
-                s_[_F1, p] += dSN[1, i, p] * q[i] + SN[1, i] * dq[i, p]
+                s_[_F0, p] += dSN[0, i, p] * qi + sn0 * dq[i, p]
+                s_[_F1, p] += dSN[1, i, p] * qi + sn1 * dq[i, p]
                 ds = 0.0
                 for j in range(mk):
                     ds += dMNN[i, j, p] * q[j] + MNN[i, j] * dq[j, p]
                 dMq[i, p] = ds
-                s_[_IOM, p] += 2.0 * (dg1[i, p] * q[i] + g1[i] * dq[i, p]) + dq[i, p] * s + q[i] * ds
+                s_[_IOM, p] += 2.0 * (dg1[i, p] * qi + g1i * dq[i, p]) + dq[i, p] * s + qi * ds
         # Mz and its lanes
         Mz[0, 0] = mass
         Mz[0, 1] = 0.0
@@ -211,11 +216,17 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
         for a in range(3):
             for c in range(n):
                 if c <= k or (c >= N and c < off):
-                    V[a, c] = Mz[a, 0] * Tw[0, c] + Mz[a, 1] * Tw[1, c] + Mz[a, 2] * Tom[c]
+                    t0 = Tw[0, c]
+                    t1 = Tw[1, c]
+                    t2 = Tom[c]
+                    z0 = Mz[a, 0]
+                    z1 = Mz[a, 1]
+                    z2 = Mz[a, 2]
+                    V[a, c] = z0 * t0 + z1 * t1 + z2 * t2
                     for p in range(P):
-                        dV[a, c, p] = (dMz[a, 0, p] * Tw[0, c] + Mz[a, 0] * dTw[0, c, p]
-                                       + dMz[a, 1, p] * Tw[1, c] + Mz[a, 1] * dTw[1, c, p]
-                                       + dMz[a, 2, p] * Tom[c] + Mz[a, 2] * dTom[c, p])
+                        dV[a, c, p] = (dMz[a, 0, p] * t0 + z0 * dTw[0, c, p]
+                                       + dMz[a, 1, p] * t1 + z1 * dTw[1, c, p]
+                                       + dMz[a, 2, p] * t2 + z2 * dTom[c, p])
         for r_ in range(n):
             if not (r_ <= k or (r_ >= N and r_ < off)):
                 continue
@@ -224,17 +235,23 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
             u2 = Tom[r_]
             for c in range(r_, n):
                 if c <= k or (c >= N and c < off):
-                    M[r_, c] += u0 * V[0, c] + u1 * V[1, c] + u2 * V[2, c]
+                    v0 = V[0, c]
+                    v1 = V[1, c]
+                    v2 = V[2, c]
+                    M[r_, c] += u0 * v0 + u1 * v1 + u2 * v2
                     for p in range(P):
-                        dM[r_, c, p] += (dTw[0, r_, p] * V[0, c] + u0 * dV[0, c, p]
-                                         + dTw[1, r_, p] * V[1, c] + u1 * dV[1, c, p]
-                                         + dTom[r_, p] * V[2, c] + u2 * dV[2, c, p])
+                        dM[r_, c, p] += (dTw[0, r_, p] * v0 + u0 * dV[0, c, p]
+                                         + dTw[1, r_, p] * v1 + u1 * dV[1, c, p]
+                                         + dTom[r_, p] * v2 + u2 * dV[2, c, p])
             for j in range(mk):
-                M[r_, off + j] += u0 * Mz[0, 3 + j] + u1 * Mz[1, 3 + j] + u2 * Mz[2, 3 + j]
+                z0 = Mz[0, 3 + j]
+                z1 = Mz[1, 3 + j]
+                z2 = Mz[2, 3 + j]
+                M[r_, off + j] += u0 * z0 + u1 * z1 + u2 * z2
                 for p in range(P):
-                    dM[r_, off + j, p] += (dTw[0, r_, p] * Mz[0, 3 + j] + u0 * dMz[0, 3 + j, p]
-                                           + dTw[1, r_, p] * Mz[1, 3 + j] + u1 * dMz[1, 3 + j, p]
-                                           + dTom[r_, p] * Mz[2, 3 + j] + u2 * dMz[2, 3 + j, p])
+                    dM[r_, off + j, p] += (dTw[0, r_, p] * z0 + u0 * dMz[0, 3 + j, p]
+                                           + dTw[1, r_, p] * z1 + u1 * dMz[1, 3 + j, p]
+                                           + dTom[r_, p] * z2 + u2 * dMz[2, 3 + j, p])
         for i in range(mk):
             for j in range(i, mk):
                 M[off + i, off + j] += Mz[3 + i, 3 + j]
@@ -332,11 +349,17 @@ def eom_tangent(arm, darm, theta, eta, deta, theta_dot, eta_dot, deta_dot, work,
                                          + dSN[1, i, p] * gb1 + SN[1, i] * s_[_GB1, p])
         for c in range(n):
             if c <= k or (c >= N and c < off):
-                f[c] += Tw[0, c] * force[0] + Tw[1, c] * force[1] + Tom[c] * force[2]
+                t0 = Tw[0, c]
+                t1 = Tw[1, c]
+                t2 = Tom[c]
+                fo0 = force[0]
+                fo1 = force[1]
+                fo2 = force[2]
+                f[c] += t0 * fo0 + t1 * fo1 + t2 * fo2
                 for p in range(P):
-                    df[c, p] += (dTw[0, c, p] * force[0] + Tw[0, c] * dforce[0, p]
-                                 + dTw[1, c, p] * force[1] + Tw[1, c] * dforce[1, p]
-                                 + dTom[c, p] * force[2] + Tom[c] * dforce[2, p])
+                    df[c, p] += (dTw[0, c, p] * fo0 + t0 * dforce[0, p]
+                                 + dTw[1, c, p] * fo1 + t1 * dforce[1, p]
+                                 + dTom[c, p] * fo2 + t2 * dforce[2, p])
         for i in range(mk):
             f[off + i] += force[3 + i]
             for p in range(P):
@@ -461,9 +484,30 @@ def ldl_solve(ws, m, b, x):
 
 
 @njit(cache=True)
-def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
+def ldl_solve_lanes(ws, m, B, X):
+    """:func:`ldl_solve` of every lane of ``B`` (m, P) into ``X`` (m, P), the lanes innermost (the same
+    operations per lane, in the same order)."""
+    P = B.shape[1]
+    for i in range(m):
+        for p in range(P):
+            X[i, p] = B[i, p]
+        for q in range(i):
+            lv = ws[i * m + q]
+            for p in range(P):
+                X[i, p] -= lv * X[q, p]
+    for i in range(m - 1, -1, -1):
+        dv = ws[i * m + i]
+        for p in range(P):
+            X[i, p] = X[i, p] / dv
+        for q in range(i + 1, m):
+            lv = ws[q * m + i]
+            for p in range(P):
+                X[i, p] -= lv * X[q, p]
+
+
+def _rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
     """:func:`~om_flexarm.model.kernel.prescribed_rates` into ``out`` and its lanes into ``dout`` (ns, P);
-    ``col``, ``sol``: scratch of n_modes floats."""
+    ``col``, ``sol``: scratch of (n_modes, P) floats."""
     N = arm.length_m.shape[0]
     nm = x.shape[0] // 2
     P = dx.shape[1]
@@ -483,18 +527,28 @@ def prescribed_rates_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta
     acc = out[nm:]
     dM = tw.dM
     df = tw.df
-    for p in range(P):
-        for i in range(nm):
-            s = df[N + i, p]
-            for j in range(N):
-                s -= dM[N + i, j, p] * theta_ddot[j]
-            for j in range(nm):
-                s -= dM[N + i, N + j, p] * acc[j]
-            col[i] = s
-        ldl_solve(ws, nm, col, sol)
-        for i in range(nm):
+    for i in range(nm):
+        for p in range(P):
+            col[i, p] = df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, j, p] * t
+        for j in range(nm):
+            t = acc[j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, N + j, p] * t
+    ldl_solve_lanes(ws, nm, col, sol)
+    for i in range(nm):
+        for p in range(P):
             dout[i, p] = dx[nm + i, p]
-            dout[nm + i, p] = sol[i]
+            dout[nm + i, p] = sol[i, p]
+
+
+prescribed_rates_tangent = njit(cache=True)(_rates_tangent)
+# the same, inlined at rk4_tangent's one call site per stage (a call passing the invariants' tuples costs
+# about a tenth of an evaluation; inlined into dirk_tangent's explicit stage it saved nothing measurable)
+_rates_tangent_inline = njit(cache=True, inline="always")(_rates_tangent)
 
 
 @njit(cache=True)
@@ -543,8 +597,8 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     dk = np.zeros((4, ns, P))
     xs = np.zeros(ns)
     dxs = np.zeros((ns, P))
-    col = np.zeros(nm)
-    sol = np.zeros(nm)
+    col = np.zeros((nm, P))
+    sol = np.zeros((nm, P))
     N = arm.length_m.shape[0]
     tau = np.zeros((n_out, N))
     dtau = np.zeros((n_out, N, P))
@@ -552,19 +606,24 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     for i in range(1, n_out):
         for j in range(sub):
             a = 2 * step
-            prescribed_rates_tangent(arm, darm, work, tw, x, dx, drive.theta[a], drive.theta_dot[a],
-                                     drive.theta_ddot[a], k[0], dk[0], col, sol)
-            if j == 0:
-                _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
-            for st in range(1, 4):
-                frac = 0.5 if st < 3 else 1.0
-                for c in range(ns):
-                    xs[c] = x[c] + frac * h * k[st - 1, c]
-                    for p in range(P):
-                        dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
-                b = a + 1 if st < 3 else a + 2
-                prescribed_rates_tangent(arm, darm, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
-                                         drive.theta_ddot[b], k[st], dk[st], col, sol)
+            for st in range(4):      # one call site of the (inlined) rates: stage 0 at x itself
+                if st == 0:
+                    for c in range(ns):
+                        xs[c] = x[c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p]
+                    b = a
+                else:
+                    frac = 0.5 if st < 3 else 1.0
+                    for c in range(ns):
+                        xs[c] = x[c] + frac * h * k[st - 1, c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
+                    b = a + 1 if st < 3 else a + 2
+                _rates_tangent_inline(arm, darm, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
+                                      drive.theta_ddot[b], k[st], dk[st], col, sol)
+                if st == 0 and j == 0:
+                    _record_torques(arm, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
             for c in range(ns):
                 x[c] += h / 6.0 * (k[0, c] + 2.0 * k[1, c] + 2.0 * k[2, c] + k[3, c])
                 for p in range(P):
@@ -611,8 +670,8 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     dG = np.zeros((ns, P))
     b = np.zeros(m)
     dv = np.zeros(m)
-    col = np.zeros(m)
-    sol = np.zeros(m)
+    col = np.zeros((m, P))
+    sol = np.zeros((m, P))
     a = 0.5 * h
     step = 0
     tau = np.zeros((n_out, lo))
@@ -640,19 +699,26 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
                         s += M[lo + r, lo + c] * G[m + c] - a * stiffness[r, c] * G[c]
                     b[r] = s
                 chol_solve(S, b, 0, m, wsS, dv)
-                # lanes: S d(dv) = db - dS dv
-                for p in range(P):
-                    for r in range(m):
-                        s = 0.0
-                        for c in range(m):
-                            dS = dM[lo + r, lo + c, p] + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                            s += (dM[lo + r, lo + c, p] * G[m + c] + M[lo + r, lo + c] * dG[m + c, p]
-                                  - a * (dstiffness[r, c, p] * G[c] + stiffness[r, c] * dG[c, p]) - dS * dv[c])
-                        col[r] = s
-                    ldl_solve(wsS, m, col, sol)
+                # lanes: S d(dv) = db - dS dv, the lanes innermost
+                for r in range(m):
+                    for p in range(P):
+                        col[r, p] = 0.0
                     for c in range(m):
-                        dx1[m + c, p] -= sol[c]
-                        dx1[c, p] -= dG[c, p] + a * sol[c]
+                        Mrc = M[lo + r, lo + c]
+                        Krc = stiffness[r, c]
+                        gv = G[m + c]
+                        g = G[c]
+                        v = dv[c]
+                        for p in range(P):
+                            dMrc = dM[lo + r, lo + c, p]
+                            dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                            col[r, p] += (dMrc * gv + Mrc * dG[m + c, p]
+                                          - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
+                ldl_solve_lanes(wsS, m, col, sol)
+                for c in range(m):
+                    for p in range(P):
+                        dx1[m + c, p] -= sol[c, p]
+                        dx1[c, p] -= dG[c, p] + a * sol[c, p]
                 for c in range(m):
                     x1[m + c] -= dv[c]
                     x1[c] -= G[c] + a * dv[c]
@@ -669,7 +735,7 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     return out, dout, tau, dtau
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
     """The forces ``f_modal - M_modal,joint theta_ddot`` of :func:`om_flexarm.model.kernel_implicit._stage_forces`
     (prescribed joints) into ``out`` and their lanes into ``dout`` (nm, P); ``work.M``, ``tw.dM`` hold the mass
@@ -686,10 +752,11 @@ def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, thet
             acc -= M[N + i, j] * theta_ddot[j]
         out[i] = acc
         for p in range(P):
-            dacc = tw.df[N + i, p]
-            for j in range(N):
-                dacc -= tw.dM[N + i, j, p] * theta_ddot[j]
-            dout[i, p] = dacc
+            dout[i, p] = tw.df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                dout[i, p] -= tw.dM[N + i, j, p] * t
 
 
 @njit(cache=True)
@@ -722,10 +789,11 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
     dFy = np.zeros((m, P))
     G = np.zeros(m)
     dG = np.zeros((m, P))
+    dW = np.zeros((m, P))
     rhs = np.zeros(m)
     dv = np.zeros(m)
-    col = np.zeros(m)
-    sol = np.zeros(m)
+    col = np.zeros((m, P))
+    sol = np.zeros((m, P))
     out[0] = x
     dout[0] = dx
     tau = np.zeros((n_out, lo))
@@ -748,11 +816,13 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                     X[c] = acc
                     Y[c] = acc + a * Ks[guess, c]
                     for p in range(P):
-                        dacc = dx[c, p]
-                        for q in range(st):
-                            dacc += h * A[st, q] * dKs[q, c, p]
-                        dX[c, p] = dacc
-                        dY[c, p] = dacc + a * dKs[guess, c, p]
+                        dX[c, p] = dx[c, p]
+                    for q in range(st):
+                        hq = h * A[st, q]
+                        for p in range(P):
+                            dX[c, p] += hq * dKs[q, c, p]
+                    for p in range(P):
+                        dY[c, p] = dX[c, p] + a * dKs[guess, c, p]
                 r_ = row + st
                 for it in range(n_iter):
                     prescribed_forces_tangent(arm, darm, work, tw, Y, dY, drive.theta[r_], drive.theta_dot[r_],
@@ -768,19 +838,29 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                             acc += M[lo + r, lo + c] * (Y[m + c] - X[m + c]) - a * stiffness[r, c] * G[c]
                         rhs[r] = acc
                     chol_solve(S, rhs, 0, m, wsS, dv)
-                    for p in range(P):
-                        for r in range(m):
-                            acc = -a * dFy[r, p]
-                            for c in range(m):
-                                dS = dM[lo + r, lo + c, p] + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                                acc += (dM[lo + r, lo + c, p] * (Y[m + c] - X[m + c])
-                                        + M[lo + r, lo + c] * (dY[m + c, p] - dX[m + c, p])
-                                        - a * (dstiffness[r, c, p] * G[c] + stiffness[r, c] * dG[c, p]) - dS * dv[c])
-                            col[r] = acc
-                        ldl_solve(wsS, m, col, sol)
+                    # lanes: S d(dv) = d(rhs) - dS dv, with dS = dM + a dD + a^2 dK, the lanes innermost
+                    for c in range(m):
+                        for p in range(P):
+                            dW[c, p] = dY[m + c, p] - dX[m + c, p]
+                    for r in range(m):
+                        for p in range(P):
+                            col[r, p] = -a * dFy[r, p]
                         for c in range(m):
-                            dY[m + c, p] -= sol[c]
-                            dY[c, p] -= dG[c, p] + a * sol[c]
+                            Mrc = M[lo + r, lo + c]
+                            Krc = stiffness[r, c]
+                            w = Y[m + c] - X[m + c]
+                            g = G[c]
+                            v = dv[c]
+                            for p in range(P):
+                                dMrc = dM[lo + r, lo + c, p]
+                                dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                                col[r, p] += (dMrc * w + Mrc * dW[c, p]
+                                              - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
+                    ldl_solve_lanes(wsS, m, col, sol)
+                    for c in range(m):
+                        for p in range(P):
+                            dY[m + c, p] -= sol[c, p]
+                            dY[c, p] -= dG[c, p] + a * sol[c, p]
                     for c in range(m):
                         Y[m + c] -= dv[c]
                         Y[c] -= G[c] + a * dv[c]
@@ -793,11 +873,10 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                 for q in range(s):
                     acc += h * b[q] * Ks[q, c]
                 x[c] = acc
-                for p in range(P):
-                    dacc = dx[c, p]
-                    for q in range(s):
-                        dacc += h * b[q] * dKs[q, c, p]
-                    dx[c, p] = dacc
+                for q in range(s):
+                    hq = h * b[q]
+                    for p in range(P):
+                        dx[c, p] += hq * dKs[q, c, p]
             step += 1
         out[i] = x
         dout[i] = dx
@@ -819,8 +898,8 @@ def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     tw = tangent_workspace(arm, work.M.shape[0], P)
     out = np.zeros(ns)
     dout = np.zeros((ns, P))
-    col = np.zeros(nm)
-    sol = np.zeros(nm)
+    col = np.zeros((nm, P))
+    sol = np.zeros((nm, P))
     tau = np.zeros((states.shape[0], N))
     dtau = np.zeros((states.shape[0], N, P))
     for t in range(states.shape[0]):
