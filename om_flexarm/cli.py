@@ -35,7 +35,7 @@ from .sweep.cli import add_parser as add_sweep_parser
 from .sweep.cli import run as run_sweep
 
 # the vertical-plane case's optimum (`om-flexarm optimize cases/two_link_deploy.toml --json`, ks-adaptive)
-OPTIMUM_MM = "57.51,46.02,37.43,26.11"
+OPTIMUM_MM = "57.41,46.17,37.42,26.08"
 
 # Every example below is run by tests/test_new_user.py (test_help_examples): keep each one true to its comment.
 EXAMPLES = {
