@@ -20,7 +20,7 @@ from om_flexarm.model.integration import SimulationError
 # 0.6 m move, N_t = 201, rk4 at 1e-4 s): a regression value, cross-checked by the critical-point optimum,
 # which reaches it by another route (docs/reproduction-horizontal.md: 11.589 N both); esdirk4 at 2.5 ms gives
 # 11.5895 N (46.455, 37.659, 32.496, 22.941 mm) with plain SLSQP; with the move limit (the default, the
-# cases' esdirk4) the same weight at (46.39, 37.63, 32.59, 22.98) mm: MCC's kink leaves the diameters 0.3 %
+# cases' esdirk4) the same weight at (46.37, 37.63, 32.60, 23.04) mm: MCC's kink leaves the diameters 0.4 %
 # apart along a valley of nearly constant weight, so they are held to 5e-3 and the weight to 2e-4
 MCC_WEIGHT_N = 11.5894
 MCC_DIAMETERS_MM = [46.45, 37.66, 32.50, 22.94]
