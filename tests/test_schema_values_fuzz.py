@@ -130,6 +130,9 @@ def test_schema_ends_simulate_or_fail_in_one_line(capsys, overrides):
 
 
 @pytest.mark.slow
+# esdirk4 has no stable-step limit, so this mesh passes the step budget and is warned of its eigenproblems
+# ("om-flexarm: warning: this simulation will take long ..."): the warning is shown, not raised
+@pytest.mark.filterwarnings("default::om_flexarm.model.budget.LongRunWarning")
 def test_the_largest_mesh_simulates_or_fails_in_one_line(capsys):
     check_simulate(capsys, ["links.*.n_elements=512"])
 

@@ -236,7 +236,9 @@ def test_an_infeasible_setting_fails_that_point_only(tmp_path, client):
 @pytest.mark.slow
 def test_a_worker_killed_mid_task_has_its_task_retried(tmp_path, client):
     body = DURATIONS.replace("0.45, 0.5, 0.55, 0.6", "0.5, 0.6")
-    spec = load_sweep(write_sweep(tmp_path / "retry.toml", body, fixed=[]))     # ~8 s per point
+    # rk4 at 0.1 ms: ~8 s per point, so that a worker is still busy when it is killed (esdirk4 takes ~1 s)
+    spec = load_sweep(write_sweep(tmp_path / "retry.toml", body,
+                                  fixed=['simulation.integrator="rk4"', "simulation.max_step_s=1e-4"]))
     pids = client.run(os.getpid)
     import threading
     killed = []
