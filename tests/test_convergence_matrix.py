@@ -3,7 +3,7 @@ N_t = 101, 151, 201 and 501 with the default optimiser (SLSQP with the move limi
 their optima are feasible on the 10x finer grid.  Plain SLSQP sent critical points at N_t = 101 and 151 to the
 5 mm bounds (39-43 N, outside the model's range); benchmarks/convergence_study.py has the whole matrix.
 
-With FD partials and with exact derivatives; on the cases' esdirk4 about 40 s for both, so in the default suite.
+With FD partials (about 20 s on the cases' esdirk4, in the default suite) and with exact derivatives (``-m slow``).
 """
 from __future__ import annotations
 
@@ -20,7 +20,8 @@ FINE_TOL = 1e-4
 START_WEIGHT_N = 22.47      # the paper's 50 mm start (section 4); every optimum is lighter
 
 
-@pytest.fixture(scope="module", params=["fd-partials", "exact"])
+# FD partials in the default suite; exact derivatives under -m slow (the same matrix, about 16 s more)
+@pytest.fixture(scope="module", params=["fd-partials", pytest.param("exact", marks=pytest.mark.slow)])
 def results(request, paper_case_path):
     out = {}
     for aggregation in AGGREGATIONS:

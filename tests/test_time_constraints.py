@@ -169,6 +169,7 @@ def test_fine_grid_check(case_with):
     assert fine["fine_max_deviation_m"] >= r.deviation_m.max() - 1e-15
 
 
+@pytest.mark.slow          # two rk4 optimisations, about 15 s: issue 6's claim, kept as it was measured
 def test_critical_points_optimum_against_mcc(case_with):
     """From 50 mm on the paper's case: converges without wandering, feasible between the samples, and
     no heavier than MCC's optimum (computed here) by more than 0.5%.  Issue 6's claim, made with plain
