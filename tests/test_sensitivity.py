@@ -100,7 +100,9 @@ def test_invariant_tangents_equal_a_complex_step_of_the_contraction():
 
 
 @pytest.mark.parametrize("where", ["initial", "KS-50", "MCC"])
-@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
+# rk4 (no longer the cases' integrator) under -m slow: its tangent and complex kernels cost about a minute
+# of numba compile on a fresh machine, which the default suite's ten minutes cannot spare
+@pytest.mark.parametrize("integrator", [pytest.param("rk4", marks=pytest.mark.slow), "trapezoidal", "esdirk4"])
 def test_exact_histories_match_central_differences(paper_case, paper_designs, where, integrator):
     """Every output history of the simulation (nodal displacements, joint torques) against central
     differences of the whole simulation, at the initial design and at a Table 1 design, to 1e-5 relative."""
@@ -217,7 +219,9 @@ def test_exact_derivatives_refuse_what_has_no_tangent(paper_case):
         fa.build_problem(case, "ks", derivatives="exact").setup()
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
+# rk4 (no longer the cases' integrator) under -m slow: its tangent and complex kernels cost about a minute
+# of numba compile on a fresh machine, which the default suite's ten minutes cannot spare
+@pytest.mark.parametrize("integrator", [pytest.param("rk4", marks=pytest.mark.slow), "trapezoidal", "esdirk4"])
 def test_tangent_kernel_equals_the_complex_step_kernel(paper_case, integrator):
     """The hand-differentiated kernel (all directions beside one real run, model.kernel_tangent) against the
     complex-step run of the real kernel per direction: two independent derivations of the same tangent,
