@@ -638,6 +638,43 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     return out, dout, tau, dtau
 
 
+@njit(cache=True, inline='always')
+def _newton_correction(M, dM, lo, m, P, a, stiffness, dstiffness, damping, ddamping, w, dw, G, dG,
+                       S, rhs, col, wsS, dv, sol, y, dy):
+    """One simplified Newton correction of an implicit stage ``y = (q, v)`` (the trapezoidal rule and the DIRK
+    stages) and its lanes: ``S dv = rhs + M w - a K G`` with ``S = M + a D + a^2 K``, then ``v -= dv``,
+    ``q -= G + a dv``; the lanes solve ``S d(dv) = d(rhs) + d(M w - a K G) - dS dv`` against the same factor,
+    the lanes innermost.  ``rhs`` and ``col`` come in holding the stage's own terms (zero, or ``-a F`` and its
+    lanes) and are accumulated into; ``G``, ``w`` and their lanes ``dG``, ``dw`` are read for ``c < m``."""
+    for r in range(m):
+        acc = rhs[r]
+        for c in range(m):
+            S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
+            acc += M[lo + r, lo + c] * w[c] - a * stiffness[r, c] * G[c]
+        rhs[r] = acc
+    chol_solve(S, rhs, 0, m, wsS, dv)
+    for r in range(m):
+        for c in range(m):
+            Mrc = M[lo + r, lo + c]
+            Krc = stiffness[r, c]
+            wc = w[c]
+            g = G[c]
+            v = dv[c]
+            for p in range(P):
+                dMrc = dM[lo + r, lo + c, p]
+                dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
+                col[r, p] += (dMrc * wc + Mrc * dw[c, p]
+                              - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
+    ldl_solve_lanes(wsS, m, col, sol)
+    for c in range(m):
+        for p in range(P):
+            dy[m + c, p] -= sol[c, p]
+            dy[c, p] -= dG[c, p] + a * sol[c, p]
+    for c in range(m):
+        y[m + c] -= dv[c]
+        y[c] -= G[c] + a * dv[c]
+
+
 @njit(cache=True)
 def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, n_iter):
     """:func:`~om_flexarm.model.kernel.trapezoidal` (prescribed joints) and its lanes, Newton iteration by
@@ -693,35 +730,11 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
                     for p in range(P):
                         dG[c, p] = dx1[c, p] - dx[c, p] - a * (df0[c, p] + df1[c, p])
                 for r in range(m):
-                    s = 0.0
-                    for c in range(m):
-                        S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
-                        s += M[lo + r, lo + c] * G[m + c] - a * stiffness[r, c] * G[c]
-                    b[r] = s
-                chol_solve(S, b, 0, m, wsS, dv)
-                # lanes: S d(dv) = db - dS dv, the lanes innermost
-                for r in range(m):
+                    b[r] = 0.0
                     for p in range(P):
                         col[r, p] = 0.0
-                    for c in range(m):
-                        Mrc = M[lo + r, lo + c]
-                        Krc = stiffness[r, c]
-                        gv = G[m + c]
-                        g = G[c]
-                        v = dv[c]
-                        for p in range(P):
-                            dMrc = dM[lo + r, lo + c, p]
-                            dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                            col[r, p] += (dMrc * gv + Mrc * dG[m + c, p]
-                                          - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
-                ldl_solve_lanes(wsS, m, col, sol)
-                for c in range(m):
-                    for p in range(P):
-                        dx1[m + c, p] -= sol[c, p]
-                        dx1[c, p] -= dG[c, p] + a * sol[c, p]
-                for c in range(m):
-                    x1[m + c] -= dv[c]
-                    x1[c] -= G[c] + a * dv[c]
+                _newton_correction(M, dM, lo, m, P, a, stiffness, dstiffness, damping, ddamping, G[m:], dG[m:], G, dG,
+                                   S, b, col, wsS, dv, sol, x1, dx1)
             for c in range(ns):
                 x[c] = x1[c]
                 for p in range(P):
@@ -789,6 +802,7 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
     dFy = np.zeros((m, P))
     G = np.zeros(m)
     dG = np.zeros((m, P))
+    W = np.zeros(m)
     dW = np.zeros((m, P))
     rhs = np.zeros(m)
     dv = np.zeros(m)
@@ -831,39 +845,14 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                         G[c] = Y[c] - X[c] - a * Y[m + c]
                         for p in range(P):
                             dG[c, p] = dY[c, p] - dX[c, p] - a * dY[m + c, p]
-                    for r in range(m):
-                        acc = -a * Fy[r]
-                        for c in range(m):
-                            S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
-                            acc += M[lo + r, lo + c] * (Y[m + c] - X[m + c]) - a * stiffness[r, c] * G[c]
-                        rhs[r] = acc
-                    chol_solve(S, rhs, 0, m, wsS, dv)
-                    # lanes: S d(dv) = d(rhs) - dS dv, with dS = dM + a dD + a^2 dK, the lanes innermost
                     for c in range(m):
+                        W[c] = Y[m + c] - X[m + c]
+                        rhs[c] = -a * Fy[c]
                         for p in range(P):
                             dW[c, p] = dY[m + c, p] - dX[m + c, p]
-                    for r in range(m):
-                        for p in range(P):
-                            col[r, p] = -a * dFy[r, p]
-                        for c in range(m):
-                            Mrc = M[lo + r, lo + c]
-                            Krc = stiffness[r, c]
-                            w = Y[m + c] - X[m + c]
-                            g = G[c]
-                            v = dv[c]
-                            for p in range(P):
-                                dMrc = dM[lo + r, lo + c, p]
-                                dS = dMrc + a * ddamping[r, c, p] + a * a * dstiffness[r, c, p]
-                                col[r, p] += (dMrc * w + Mrc * dW[c, p]
-                                              - a * (dstiffness[r, c, p] * g + Krc * dG[c, p]) - dS * v)
-                    ldl_solve_lanes(wsS, m, col, sol)
-                    for c in range(m):
-                        for p in range(P):
-                            dY[m + c, p] -= sol[c, p]
-                            dY[c, p] -= dG[c, p] + a * sol[c, p]
-                    for c in range(m):
-                        Y[m + c] -= dv[c]
-                        Y[c] -= G[c] + a * dv[c]
+                            col[c, p] = -a * dFy[c, p]
+                    _newton_correction(M, dM, lo, m, P, a, stiffness, dstiffness, damping, ddamping, W, dW, G, dG,
+                                       S, rhs, col, wsS, dv, sol, Y, dY)
                 for c in range(ns):
                     Ks[st, c] = (Y[c] - X[c]) / a
                     for p in range(P):
