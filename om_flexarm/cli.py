@@ -139,12 +139,10 @@ def _move_limit(text: str):
     if text.strip().lower() == "off":
         return None
     try:
-        value = _number(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive fraction (e.g. 0.2) or off, got {short_repr(text)}")
-    return value
+        return _positive_float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected a positive fraction (e.g. 0.2) or off, got {short_repr(text)}") \
+            from None
 
 
 def _confirm_restarts(text: str) -> int:
