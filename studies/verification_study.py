@@ -5,7 +5,7 @@ Regenerate docs/verification.md and docs/figures/deviation_initial.png with
     python studies/verification_study.py
 
 (about 10-20 minutes with the pure-Python right-hand side; every simulation result is cached in
-``--cache`` (default /tmp/om_flexarm_verification_cache.json), so a re-run only computes what is missing;
+``--cache`` (default ``studies/.cache/verification.json``, untracked), so a re-run only computes what is missing;
 ``--fresh`` ignores the cache; ``--only figure`` redraws docs/figures/deviation_initial.png alone, from
 three simulations).  The analytic reference values come from the test modules in ``tests/``
 (they are independent of the code under test: closed forms, frequency equations, published data).
@@ -97,6 +97,7 @@ class Cache:
             value = compute()
             print(f"  [{time.perf_counter() - t0:6.1f} s] {key}", flush=True)
             self.data[key] = value
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             self.path.write_text(json.dumps(self.data, indent=1))
         return self.data[key]
 
@@ -133,7 +134,8 @@ def interpretation_rows(cache):
 # ------------------------------------------------------------------------------------------ main
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cache", type=Path, default=Path("/tmp/om_flexarm_verification_cache.json"))
+    p.add_argument("--cache", type=Path, default=ROOT / "studies" / ".cache" / "verification.json",
+                   help="results of earlier runs (default: studies/.cache/verification.json)")
     p.add_argument("--fresh", action="store_true", help="ignore the cache")
     p.add_argument("--only", choices=("matrix", "checks", "all", "figure"), default="all",
                    help="figure: only docs/figures/deviation_initial.png (three simulations)")
