@@ -266,3 +266,21 @@ def test_grid_values_keep_integer_keys_integer(tmp_path):
     assert [p.inputs["simulation.n_time_points"] for p in points[::3]] == [51, 101, 151, 201]
     assert [p.inputs["links.2.tip_mass_kg"] for p in points[:3]] == [0.5, 1.0, 1.5]
     assert points[0].overrides[-2:] == ("simulation.n_time_points=51", "links.2.tip_mass_kg=0.5")
+
+
+def test_a_simulate_only_point_is_judged_on_every_task_and_every_constraint(tmp_path, capsys):
+    """A multi-task case: the point's smallest constraint is the worst over all its tasks, as the simulate
+    command reports each task's (every constraint of the case, torque limits and buckling included)."""
+    from om_flexarm.cli import main
+    from om_flexarm.sweep.runner import run_point
+    case = ROOT / "cases" / "two_link_pick_and_place.toml"
+    row = run_point({"id": "p", "case_name": case.name, "case_source": str(case), "case_text": case.read_text(),
+                     "overrides": FAST, "simulate_only": True, "optimization": None})
+    assert row["status"] == "ok", row["error"]
+    assert main(["simulate", str(case), "--json", *sum((["--set", o] for o in FAST), [])]) == 0
+    tasks = json.loads(capsys.readouterr().out)["tasks"]
+    margins = {n: t["sampled_constraint_min"] for n, t in tasks.items()}
+    assert len(margins) == 3 and max(margins.values()) - min(margins.values()) > 1e-3   # the tasks differ
+    assert row["constraint_min"] == pytest.approx(min(margins.values()), rel=1e-12)
+    critical = min(margins, key=margins.get)
+    assert row["max_deviation_m"] == pytest.approx(tasks[critical]["max_deviation_m"], rel=1e-12)

@@ -37,7 +37,10 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 import om_flexarm as fa
+from ..problem.run import response_constraints
 
 from .plan import Point, plan
 from .spec import SweepSpec
@@ -99,9 +102,7 @@ def run_point(task: dict) -> dict:
             case = fa.load_case(case_file, task["overrides"])
             row["design_labels"] = list(case.design_labels)
             if task["simulate_only"]:
-                summary = fa.simulate(case).summary()
-                g = min(1.0 - summary["max_deviation_m"] / case.constraints.max_deviation_m,
-                        1.0 - summary["max_abs_stress_Pa"] / case.constraints.allowable_stress_Pa)
+                summary, g = _simulated_margin(case)
                 row.update(weight_N=summary["weight_N"], diameters_mm=[d * 1e3 for d in case.initial_diameters_m],
                            max_deviation_m=summary["max_deviation_m"],
                            max_abs_stress_Pa=summary["max_abs_stress_Pa"],
@@ -141,6 +142,20 @@ def run_point(task: dict) -> dict:
     if recording is not None:
         row["_recording"] = recording
     return row
+
+
+def _simulated_margin(case) -> tuple[dict, float]:
+    """The start design of ``case`` simulated in every task: the critical task's summary and the smallest
+    normalised constraint over every task's samples, with every constraint the case sets (stress, deviation,
+    torque limits, local buckling, drive limits: :func:`om_flexarm.problem.run.response_constraints`)."""
+    worst = None
+    for name in [t.name for t in case.task_list]:
+        task = case.for_task(name) if case.tasks else case
+        response = fa.simulate(task)
+        g = float(np.min(response_constraints(task, response, task.initial_diameters_m)[0]))
+        if worst is None or g < worst[1]:
+            worst = (response.summary(), g)
+    return worst
 
 
 def point_task(spec: SweepSpec, point: Point, simulate_only: bool) -> dict:
