@@ -79,6 +79,9 @@ def pytest_configure(config):
     (it writes there while the test modules are collected, before any fixture runs)."""
     config.stash[_HYPOTHESIS_HOME] = home = Path(tempfile.mkdtemp(prefix="om_flexarm-hypothesis-"))
     set_hypothesis_home_dir(home)
+    # OpenMDAO writes a '{problem name}_out' folder per Problem into OPENMDAO_WORKDIR, by default the working
+    # directory: the suite's go to the session's temporary folder too (subprocesses inherit it)
+    os.environ["OPENMDAO_WORKDIR"] = str(home / "openmdao")
 
 
 def pytest_unconfigure(config):

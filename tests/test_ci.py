@@ -2,6 +2,7 @@
 import os
 import stat
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -26,3 +27,16 @@ def test_ci_run_returns_the_exit_code_of_pytest(pytest_exit, repo_root, tmp_path
     assert run.returncode == pytest_exit, run.stderr
     calls = log.read_text().splitlines()
     assert calls[-1] == "-m pytest -q -n 2 --dist loadscope"   # the README's test command ran last, nothing after it
+
+
+def test_the_suite_leaves_no_openmdao_output_folders_in_the_repository(repo_root, paper_case):
+    """OpenMDAO writes a '<problem>_out' folder for every Problem into its work directory; conftest points that
+    at the session's temporary folder, so that running the suite does not litter the checkout."""
+    import openmdao.api as om
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("c", om.ExecComp("y = 2 * x"))
+    prob.setup()
+    prob.run_model()
+    out = Path(prob.get_outputs_dir()).resolve()
+    assert Path(os.environ["OPENMDAO_WORKDIR"]).resolve() in out.parents
+    assert repo_root not in out.parents
