@@ -36,7 +36,7 @@ from .problem import DenseGridError, RecorderExistsError, RecordingPathError, bu
 from .problem.build import DEFAULT_POSTURES
 from .problem.drives import optimize_with_catalog
 from .problem.move_limit import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT
-from .problem.run import response_constraints
+from .problem.run import response_constraints, settling_report
 from .reproduction import run_table1, table1_text, write_reproduction
 from .sweep.cli import add_parser as add_sweep_parser
 from .sweep.cli import run as run_sweep
@@ -616,11 +616,14 @@ def cmd_simulate(args) -> int:
     summaries, runs = {}, {}
     for name in chosen:
         task = case.for_task(name) if case.tasks else case
+        if args.diameters_mm is not None and task.trajectory.shaping != "none":
+            task = task.at_design(args.diameters_mm)          # the shaper tuned to the design simulated
         response = simulate(task, args.diameters_mm)
         runs[name] = (task, response)
         summaries[name] = {**response.summary(), "sampled_constraint_min": _sampled_margin(task, response, diam),
                            # issue 23: every design's local buckling margin (reported also where it is no constraint)
-                           **buckling_check(task, diam, response.stress_Pa)}
+                           **buckling_check(task, diam, response.stress_Pa),
+                           **settling_report(task, response)}
     critical = min(summaries, key=lambda n: summaries[n]["sampled_constraint_min"])
     head = {"case": case.name, "diameters_mm": [float(d) * 1e3 for d in diam]}
     if not case.tasks:          # one task: the response's summary, as before
@@ -667,6 +670,13 @@ def _print_response(summary, c) -> None:
     print(f"  max deviation {summary['max_deviation_m'] * 1e3:.4f} mm at t = "
           f"{summary['time_of_max_deviation_s']:.4f} s  ({_use(summary['max_deviation_m'], c.max_deviation_m)} "
           f"the allowable {c.max_deviation_m * 1e3:g} mm)")
+    if "residual_amplitude_m" in summary:
+        print(_settling_text(summary, c))
+    if "shaping" in summary:
+        sh = summary["shaping"]
+        print(f"  shaping       {sh['kind'].upper()} for the first mode at the final pose, {sh['frequency_hz']:.3f} Hz, "
+              f"damping ratio {sh['damping_ratio']:.4f}: {len(sh['impulse_times_s'])} impulses, the motion "
+              f"{sh['cycle_time_penalty_s'] * 1e3:.2f} ms longer (its cycle-time penalty)")
     print(f"  max |stress|  {summary['max_abs_stress_Pa'] / 1e6:.3f} MPa at {summary['critical_stress_point']}  "
           f"({_use(summary['max_abs_stress_Pa'], c.allowable_stress_Pa)} the allowable "
           f"{c.allowable_stress_Pa / 1e6:g} MPa)")
@@ -683,6 +693,23 @@ def _print_response(summary, c) -> None:
           + "  (normal modes plus static shapes, links.*.basis)")
     print(f"  simulated in {summary['wall_s']:.2f} s: the equations of motion were evaluated "
           f"{summary['rhs_evaluations']} times for {summary['n_time_points']} output time points")
+
+
+def _settling_text(summary, c) -> str:
+    """The post-motion window in words: the peak during the motion, the residual amplitude, the settling time."""
+    window = f"after T + {c.settle_time_s:g} s" if c.settle_time_s > 0 else "after the motion"
+    residual = summary["residual_amplitude_m"]
+    text = (f"  settling      peak {summary['max_deviation_in_motion_m'] * 1e3:.4f} mm during the motion; residual "
+            + ("(no sample)" if residual is None else f"{residual * 1e3:.4f} mm") + f" {window} (simulated "
+            f"{summary['post_motion_window_s']:.4g} s after T)")
+    if "settling_time_s" in summary:
+        ts = summary["settling_time_s"]
+        tol = summary["settle_tolerance_m"] * 1e3
+        text += ("\n                " + (f"settles within {tol:g} mm {ts:.4f} s after T" if ts is not None else
+                                         f"not settled within {tol:g} mm in the simulated window"))
+        if c.settling:
+            text += f" (required: {c.settle_time_s:g} s)"
+    return text
 
 
 def _basis_check_text(check: dict) -> str:

@@ -24,7 +24,10 @@ from ..model.joints import Controller, Joint
 from ..model.materials import MATERIALS, material
 from ..model.sections import Tube
 from ..model.sensitivity import SectionTangent
-from ..model.trajectory import CartesianLineCycloidal, JointCycloidal, UnreachablePathError, forward_kinematics
+from ..model.dynamics import ArmDynamics
+from ..model.linear_modes import first_mode
+from ..model.trajectory import (CartesianLineCycloidal, JointCycloidal, ShapedTrajectory, UnreachablePathError,
+                                forward_kinematics, shaper)
 from ..model.waypoints import CartesianWaypoints, JointWaypoints
 from .drives import DrivesCase, drives_from_table
 from .kind import PLANAR, HasKind, ModelKind
@@ -74,6 +77,7 @@ class TrajectoryCase:
     segment_durations_s: tuple[float, ...] = ()
     dwell_s: tuple[float, ...] = ()
     blend: str = "cycloidal"
+    shaping: str = "none"                  # input shaping, "zv" | "zvd" (om_flexarm.model.trajectory.shaper)
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,13 @@ class ConstraintsCase:
     max_deviation_m: float
     local_buckling: bool = True            # local buckling of the designed walls as a constraint (always reported)
     fatigue_life_h: float = 0.0            # required fatigue life, h (0: reported only)
+    settle_time_s: float = 0.0             # settling: after T + settle_time_s the deviation stays within ...
+    settle_tolerance_m: float = 0.0        # ... this tolerance (0: no settling constraint; docs/settling.md)
+
+    @property
+    def settling(self) -> bool:
+        """The settling constraint is on (a tolerance is given)."""
+        return self.settle_tolerance_m > 0.0
 
 
 @dataclass(frozen=True)
@@ -354,8 +365,20 @@ class Case(HasKind):
         return tangents
 
     def make_trajectory(self):
-        """The trajectory of the case's (first) task; built once per trajectory and arm geometry."""
-        return trajectory_of(self.trajectory, tuple(link.length_m for link in self.links))
+        """The trajectory of the case's (first) task; built once per trajectory and arm geometry.  With
+        ``[trajectory] shaping`` the reference is shaped for the first mode of the case's design (its links'
+        ``outer_diameters_m``) at the final pose (:func:`shaped_trajectory`; built once per case)."""
+        base = trajectory_of(self.trajectory, tuple(link.length_m for link in self.links))
+        if self.trajectory.shaping == "none":
+            return base
+        return shaped_trajectory(base, self.trajectory.shaping, self)
+
+    def at_design(self, diameters_m) -> "Case":
+        """This case with ``diameters_m`` (m) as its links' diameters: its design, to which a shaped reference is
+        tuned (``simulate --diameters-mm``)."""
+        parts = self.split_diameters(diameters_m)
+        return replace(self, links=tuple(replace(link, outer_diameters_m=tuple(float(v) for v in d))
+                                         for link, d in zip(self.links, parts)))
 
 
 def settle_samples(duration_s: float, settle_time_s: float, n_time_points: int) -> tuple[int, float]:
@@ -369,6 +392,28 @@ def settle_samples(duration_s: float, settle_time_s: float, n_time_points: int) 
     h = duration_s / (n_time_points - 1)
     samples = max(1, math.ceil(settle_time_s / h - 1e-9))
     return samples, samples * h
+
+
+_SHAPED: dict = {}
+SHAPED_ENTRIES = 32           # shaped references kept (one per case, design and task)
+
+
+def shaped_trajectory(base, kind: str, case: "Case") -> ShapedTrajectory:
+    """``base`` shaped (``kind``: 'zv' or 'zvd', :func:`~om_flexarm.model.trajectory.shaper`) for the first mode
+    of ``case``'s arm at its design, linearised at the final pose under the case's driving
+    (:func:`~om_flexarm.model.linear_modes.first_mode`); remembered for the last few designs, so that a case's
+    trajectory is one object for every use (the joint-motion cache of the integration keys on it)."""
+    key = (id(base), kind, case.simulation, case.links, case.model, case.tip_masses_kg)
+    hit = _SHAPED.get(key)
+    if hit is not None and hit.base is base:
+        return hit
+    theta_final = np.asarray(base.joint_motion(float(base.duration_s))[0], dtype=float)
+    omega, zeta = first_mode(ArmDynamics(case.arm()), case.simulation, theta_final)
+    shaped = ShapedTrajectory(base, shaper(kind, omega, zeta))
+    _SHAPED[key] = shaped
+    while len(_SHAPED) > SHAPED_ENTRIES:
+        _SHAPED.pop(next(iter(_SHAPED)))
+    return shaped
 
 
 @lru_cache(maxsize=64)
@@ -498,6 +543,7 @@ def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
         raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
                         f"got {design.lower_m:g}")
     sim = sections["simulation"]
+    sim["settle_time_s"] = settle_simulation(sim["settle_time_s"], sections["constraints"], source)
     sim["control"] = _control(data, sim, tuple(links), actuators, source)
     if sim["integrator"] in COMPILED_ONLY and sim["kernel"] != "compiled":
         raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator {sim['integrator']!r} (it "
@@ -518,7 +564,7 @@ def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
     for k in range(len(case.task_list)):
         try:
             case.for_task(k).make_trajectory()
-        except UnreachablePathError as exc:
+        except (UnreachablePathError, ValueError) as exc:      # ValueError: trajectory.shaping (linear_modes)
             where = f"tasks.{k + 1} ({case.task_list[k].name}): " if tasks else ""
             raise CaseError(f"{source}: {where}{exc}") from None
     return with_drives(case, data, source)
@@ -535,6 +581,25 @@ def with_drives(case: Case, data: dict, source: str) -> Case:
         raise CaseError(f"{source}: simulation.driving: expected 'prescribed' with [drives] (the drive limits are "
                         f"on the prescribed motion's torques and speeds), got {case.simulation.driving!r}")
     return replace(case, drives=drives_from_table(data["drives"], len(case.links), source))
+
+
+def settle_simulation(simulated_s: float, constraints: dict, source: str) -> float:
+    """The simulated window after the motion (``[simulation] settle_time_s``) with a settling constraint
+    (``[constraints] settle_tolerance_m > 0``): as given when it is longer than ``[constraints] settle_time_s``,
+    twice that settle time when it is 0; anything else is a one-line CaseError (the constraint would have no
+    sample).  Without a settling constraint, as given."""
+    settle, tolerance = constraints["settle_time_s"], constraints["settle_tolerance_m"]
+    if settle > 0 and not tolerance > 0:
+        raise CaseError(f"{source}: constraints.settle_tolerance_m: expected a tolerance > 0 m with "
+                        f"constraints.settle_time_s = {settle:g} s, got 0")
+    if not tolerance > 0:
+        return simulated_s
+    if simulated_s > settle:
+        return simulated_s
+    if simulated_s == 0.0 and settle > 0:
+        return 2.0 * settle
+    raise CaseError(f"{source}: simulation.settle_time_s: expected more than constraints.settle_time_s "
+                    f"({settle:g} s; or 0, which simulates twice that) with a settling tolerance, got {simulated_s:g}")
 
 
 def _control(data: dict, sim: dict, links: tuple[LinkCase, ...], actuators: ActuatorsCase, source: str):

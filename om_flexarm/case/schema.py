@@ -123,6 +123,12 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "every waypoint from the start to the end (one value each); none by default", lo=0, hi=1e4),
         Key("blend", "str", "", "cycloidal", "waypoint kinds: the point-to-point profile of each segment "
             "(zero velocity and acceleration at both ends)", choices=("cycloidal", "quintic")),
+        Key("shaping", "str", "", "none", "input shaping of the joint reference (Singer and Seering 1990): 'zv' "
+            "(two impulses, half a damped period) or 'zvd' (three, one period), tuned to the first mode of the "
+            "linearised arm (links, joints, controller) at the final pose of the case's design: the reference is "
+            "the sum of the impulses' delayed, scaled copies, and the motion lasts the shaper's duration longer "
+            "(reported as its cycle-time penalty); planar cases; 'none' (docs/settling.md)",
+            choices=("none", "zv", "zvd")),
     ),
     "model": (
         Key("kind", "str", "", "planar", "'planar': the paper's planar arm (the [[links]] and [model] keys of "
@@ -194,6 +200,15 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "Goodman, Miner; om_flexarm.model.fatigue) as a constraint of every stress point of a link with a "
             "material, 1 - life_required / life >= 0, and checked at the optimum (fatigue_margin); 0: no "
             "constraint, the life is reported only (fatigue_life_h)", lo=0, hi=1e9),
+        Key("settle_time_s", "float", "s", 0.0, "settling window: from T + settle_time_s (T the end of the motion) "
+            "to the end of the simulated post-motion window the end-effector deviation (its distance from the target, "
+            "the joints holding the final pose) must stay within settle_tolerance_m, a time-dependent constraint "
+            "aggregated with the others (the deviation's own limit max_deviation_m still holds over the whole "
+            "history); needs settle_tolerance_m; the simulation continues for [simulation] settle_time_s after T "
+            "(0: twice this settle time); 0: no settling constraint (docs/settling.md)", lo=0, hi=1e4),
+        Key("settle_tolerance_m", "float", "m", 0.0, "settling tolerance: the largest end-effector deviation "
+            "allowed after T + settle_time_s; also the tolerance of the settling time reported by simulate "
+            "(settling_time_s); 0: none", lo=0, hi=1e3),
     ),
     "duty": (
         Key("cycles_per_hour", "float", "1/h", 0.0, "duty cycles per hour, one cycle being every task of the case "

@@ -32,7 +32,8 @@ from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube
 from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, SimulationOptions
 from ..model.trajectory import UnreachablePathError
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, TrajectoryCase, _check_trajectory,
-                   _tasks, check_fatigue_materials, checked_top_and_links, material_allowable, with_drives)
+                   _tasks, check_fatigue_materials, checked_top_and_links, material_allowable, settle_simulation,
+                   with_drives)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
 from .schema import SCHEMA, CaseError, check_table, short_repr
 
@@ -494,6 +495,12 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
     if given.get("integrator", defaults["integrator"]) in FIXED_STEP[1:]:
         defaults.pop("max_step_s")
     sim.update({key: value for key, value in defaults.items() if key not in given})
+    sim["settle_time_s"] = settle_simulation(sim["settle_time_s"], sections["constraints"], source)
+    for k, task_tr in enumerate([tr] + [t.trajectory for t in tasks]):
+        if task_tr.shaping != "none":        # the shaper's mode is the planar linearisation's (docs/settling.md)
+            where = "trajectory" if k == 0 else f"tasks.{k}"
+            raise CaseError(f"{source}: {where}.shaping: expected 'none' in a spatial case (input shaping is in "
+                            f"the planar core only), got {task_tr.shaping!r}")
     if sim["driving"] == "closed-loop" or "control" in data:      # the planar core only, for now (issue 24)
         raise CaseError(f"{source}: simulation.driving: expected 'prescribed' or 'torque' without [control] in a "
                         f"spatial case (closed-loop driving is in the planar core only), got {sim['driving']!r}")

@@ -27,6 +27,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
+from ..constraints.histories import settle_start
 from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, aggregation, aggregation_settings, settings_with_rho
 from ..model.postures import POSTURE_METHODS
 from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
@@ -116,7 +117,8 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
         n_time_points=n_chain, stress_labels=case.stress_labels,
         allowable_stress_Pa=float(case.constraints.allowable_stress_Pa),
         max_deviation_m=float(case.constraints.max_deviation_m),
-        peak_torque_Nm=tuple(act.peak_torque_Nm), rms_torque_Nm=tuple(act.rms_torque_Nm), buckling=buckling))
+        peak_torque_Nm=tuple(act.peak_torque_Nm), rms_torque_Nm=tuple(act.rms_torque_Nm), buckling=buckling,
+        **settle_options(case)))
     if buckling:
         group.connect(normal_stress_output(case), "histories.normal_stress")
     for name in ("theta", "nodal_displacements", "failed"):
@@ -135,6 +137,16 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
             group.add_constraint("histories.g_rms", lower=0.0)
     if case.drives is not None:
         add_drive_limits(group, case, agg, settings, n_t, declare)
+
+
+def settle_options(case: Case) -> dict:
+    """The settling row's options of :class:`ConstraintHistories` on ``case``'s output grid (none without a
+    settling tolerance): the tolerance and the first sample at or after T + ``[constraints] settle_time_s``."""
+    c = case.constraints
+    if not c.settling:
+        return {}
+    return {"settle_tolerance_m": float(c.settle_tolerance_m),
+            "settle_start": settle_start(case.time_grid_s, case.duration_s, c.settle_time_s)}
 
 
 def drive_output(agg) -> str:

@@ -6,7 +6,9 @@ Rows of ``g`` (shape ``(2 n_s + 1, N_t)``, time along the last axis as ``om.KSCo
 peak-torque limit, ``1 - tau/tau_max`` and ``1 + tau/tau_max`` (actuator limits), then, with ``buckling``,
 the local buckling rows ``1 + sigma_n/sigma_cr`` of every stress point (normal stress ``sigma_n``, tension
 positive, against the buckling stress ``sigma_cr`` of :class:`~om_flexarm.components.BucklingStress`: equal to
-``1 - compression/sigma_cr`` where the wall is compressed, and smooth).  The map is linear but for the
+``1 - compression/sigma_cr`` where the wall is compressed, and smooth), then, with a settling tolerance, the
+settling row ``1 - delta/delta_settle`` on the samples from ``settle_start`` on, 1 before
+(:func:`om_flexarm.constraints.histories.settle_row`; the deviation row keeps constraining the whole history).  The map is linear but for the
 buckling rows; the other partials are constant and declared once.  Joints with an RMS-torque limit get ``g_rms = 1 -
 rms(tau)/rms_max`` (one value per joint over the task, constrained as it is).
 """
@@ -15,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import openmdao.api as om
 
-from ..constraints.histories import (buckling_rows, constraint_histories, constraint_labels, rms_torque,
-                                    torque_histories, torque_labels)
+from ..constraints.histories import (SETTLE_LABEL, buckling_rows, constraint_histories, constraint_labels, rms_torque,
+                                    settle_row, torque_histories, torque_labels)
 from ..constraints.violation_integral import trapezoid_weights
 
 
@@ -34,6 +36,10 @@ class ConstraintHistories(om.ExplicitComponent):
                              desc="RMS torque limit of each joint over the task (N m; 0: none; (): no limits)")
         self.options.declare("buckling", types=bool, default=False,
                              desc="append the local buckling rows (inputs normal_stress, sigma_cr)")
+        self.options.declare("settle_tolerance_m", types=float, default=0.0,
+                             desc="settling tolerance of the end-effector deviation (m; 0: no settling row)")
+        self.options.declare("settle_start", types=int, default=0,
+                             desc="first sample of the settling window (t >= T + settle_time_s)")
 
     @property
     def peak_joints(self) -> tuple[int, ...]:
@@ -48,7 +54,12 @@ class ConstraintHistories(om.ExplicitComponent):
         """Row labels of the output ``g``."""
         buckling = (tuple(f"{p} buckling" for p in self.options["stress_labels"]) if self.options["buckling"]
                     else ())
-        return constraint_labels(self.options["stress_labels"]) + torque_labels(self.peak_joints) + buckling
+        settle = (SETTLE_LABEL,) if self.settling else ()
+        return constraint_labels(self.options["stress_labels"]) + torque_labels(self.peak_joints) + buckling + settle
+
+    @property
+    def settling(self) -> bool:
+        return self.options["settle_tolerance_m"] > 0.0
 
     def setup(self):
         n_t, n_s = self.options["n_time_points"], len(self.options["stress_labels"])
@@ -58,7 +69,11 @@ class ConstraintHistories(om.ExplicitComponent):
         peak, rms = self.peak_joints, self.rms_joints
         n_joints = max(len(self.options["peak_torque_Nm"]), len(self.options["rms_torque_Nm"]))
         n_b = n_s if self.options["buckling"] else 0
-        self.add_output("g", shape=(2 * n_s + 1 + 2 * len(peak) + n_b, n_t), units=None,
+        if self.settling and not 0 <= self.options["settle_start"] < n_t:
+            raise ValueError(f"ConstraintHistories: settle_start: expected a sample index from 0 to {n_t - 1}, got "
+                             f"{self.options['settle_start']}")
+        n_settle = 1 if self.settling else 0
+        self.add_output("g", shape=(2 * n_s + 1 + 2 * len(peak) + n_b + n_settle, n_t), units=None,
                         desc="normalised constraint histories (rows: upper stress, lower stress, deviation, "
                              "peak torques; feasible when >= 0)")
         time, point = np.meshgrid(np.arange(n_t), np.arange(n_s), indexing="ij")
@@ -68,8 +83,13 @@ class ConstraintHistories(om.ExplicitComponent):
         cols = np.concatenate([stress_col, stress_col])
         vals = np.concatenate([np.full(n_t * n_s, -1.0 / sa), np.full(n_t * n_s, 1.0 / sa)])
         self.declare_partials("g", "stress", rows=rows, cols=cols, val=vals)
-        self.declare_partials("g", "deviation", rows=2 * n_s * n_t + np.arange(n_t), cols=np.arange(n_t),
-                              val=-1.0 / dm)
+        dev_rows, dev_cols, dev_vals = 2 * n_s * n_t + np.arange(n_t), np.arange(n_t), np.full(n_t, -1.0 / dm)
+        if n_settle:
+            window = np.arange(self.options["settle_start"], n_t)
+            dev_rows = np.concatenate([dev_rows, (2 * n_s + 1 + 2 * len(peak) + n_b) * n_t + window])
+            dev_cols = np.concatenate([dev_cols, window])
+            dev_vals = np.concatenate([dev_vals, np.full(window.size, -1.0 / self.options["settle_tolerance_m"])])
+        self.declare_partials("g", "deviation", rows=dev_rows, cols=dev_cols, val=dev_vals)
         if peak or rms:
             self.add_input("torque", shape=(n_t, n_joints), units="N*m", desc="joint torque histories")
         if peak:
@@ -102,6 +122,9 @@ class ConstraintHistories(om.ExplicitComponent):
             g = np.vstack([g, torque_histories(inputs["torque"], self.peak_joints, self.options["peak_torque_Nm"])])
         if self.options["buckling"]:
             g = np.vstack([g, buckling_rows(inputs["normal_stress"], inputs["sigma_cr"])])
+        if self.settling:
+            g = np.vstack([g, settle_row(inputs["deviation"], self.options["settle_start"],
+                                         self.options["settle_tolerance_m"])])
         outputs["g"] = g
         if self.rms_joints:
             rms = rms_torque(inputs["torque"][:, list(self.rms_joints)])

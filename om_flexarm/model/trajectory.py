@@ -7,6 +7,11 @@ the joints hold their final pose.
 The paper's task (section 4): the end effector moves on a straight line with the cycloidal profile
 ``Delta(t) = Delta_total (t/T - sin(2 pi t / T) / (2 pi))``; the joint angles follow from the rigid
 inverse kinematics on the elbow branch of the initial pose.
+
+Input shaping (:func:`shaper`, :class:`ShapedTrajectory`): the joint reference convolved with a sequence of
+impulses that cancels the residual vibration of one mode (N. C. Singer and W. P. Seering, "Preshaping command
+inputs to reduce system vibration", J. Dyn. Sys. Meas. Control 112, 1990): the zero-vibration (ZV) and the
+zero-vibration-and-derivative (ZVD) shapers.
 """
 from __future__ import annotations
 
@@ -175,3 +180,77 @@ class CartesianPath(TwoLinkCartesianPath):
 
     def end_effector(self, t):
         return tuple(np.asarray(a, dtype=float) for a in self.path(np.asarray(t, dtype=float)))
+
+
+SHAPERS = ("zv", "zvd")
+
+
+@dataclass(frozen=True)
+class Shaper:
+    """An input shaper: impulses of ``amplitudes`` (summing to 1) at ``times_s`` (the first at 0), tuned to a mode
+    of natural circular frequency ``omega_rad_s`` and damping ratio ``zeta``."""
+
+    kind: str
+    omega_rad_s: float
+    zeta: float
+    amplitudes: tuple[float, ...]
+    times_s: tuple[float, ...]
+
+    @property
+    def duration_s(self) -> float:
+        """The shaper's length: what it adds to the motion (its cycle-time penalty), s."""
+        return float(self.times_s[-1])
+
+    def summary(self) -> dict:
+        return {"kind": self.kind, "frequency_hz": self.omega_rad_s / TWO_PI, "damping_ratio": self.zeta,
+                "impulse_amplitudes": list(self.amplitudes), "impulse_times_s": list(self.times_s),
+                "cycle_time_penalty_s": self.duration_s}
+
+
+def shaper(kind: str, omega_rad_s: float, zeta: float) -> Shaper:
+    """The ZV or ZVD shaper of a mode (Singer and Seering 1990): with ``K = exp(-zeta pi / sqrt(1 - zeta^2))`` and
+    the damped period ``T_d = 2 pi / (omega sqrt(1 - zeta^2))``,
+
+    * ZV: amplitudes ``[1, K] / (1 + K)`` at ``[0, T_d / 2]`` (zero residual vibration at the tuned mode);
+    * ZVD: ``[1, 2 K, K^2] / (1 + K)^2`` at ``[0, T_d / 2, T_d]`` (and zero derivative of it with respect to the
+      frequency: robust to a mistuned mode).
+    """
+    if kind not in SHAPERS:
+        raise ValueError(f"trajectory.shaping: expected one of {', '.join(SHAPERS)}, got {kind!r}")
+    if not (np.isfinite(omega_rad_s) and omega_rad_s > 0):
+        raise ValueError(f"trajectory.shaping: expected a mode of positive frequency, got {omega_rad_s!r} rad/s")
+    if not 0.0 <= zeta < 1.0:
+        raise ValueError(f"trajectory.shaping: expected an underdamped mode (0 <= zeta < 1), got zeta = {zeta!r}")
+    root = np.sqrt(1.0 - zeta ** 2)
+    K = float(np.exp(-zeta * np.pi / root))
+    half = float(np.pi / (omega_rad_s * root))
+    if kind == "zv":
+        amplitudes, times = (1.0 / (1.0 + K), K / (1.0 + K)), (0.0, half)
+    else:
+        amplitudes, times = (1.0 / (1.0 + K) ** 2, 2.0 * K / (1.0 + K) ** 2, K ** 2 / (1.0 + K) ** 2), (0.0, half, 2 * half)
+    return Shaper(kind, float(omega_rad_s), float(zeta), amplitudes, times)
+
+
+@dataclass(frozen=True)
+class ShapedTrajectory:
+    """``base``'s joint motion convolved with ``shaper``'s impulses: ``theta(t) = sum_i A_i theta_base(t - t_i)``
+    (and its rates), ``theta_base`` held at its initial pose before 0 and at its final pose after its end.  The
+    motion lasts the shaper's duration longer; start and final poses are the base's (the amplitudes sum to 1)."""
+
+    base: object
+    shaper: Shaper
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.base.duration_s) + self.shaper.duration_s
+
+    def joint_motion(self, t):
+        t = np.asarray(t, dtype=float)
+        out = None
+        for a, delay in zip(self.shaper.amplitudes, self.shaper.times_s):
+            tau = t - delay
+            theta, theta_dot, theta_ddot = (np.asarray(v, dtype=float) for v in self.base.joint_motion(np.maximum(tau, 0.0)))
+            moving = (tau >= 0.0)[..., None]
+            parts = (theta, np.where(moving, theta_dot, 0.0), np.where(moving, theta_ddot, 0.0))
+            out = [a * p for p in parts] if out is None else [o + a * p for o, p in zip(out, parts)]
+        return tuple(out)

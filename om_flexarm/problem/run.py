@@ -22,12 +22,14 @@ from ..components.arm_design_group import ArmDesignGroup, drive_output
 from ..components.drive_limits import drive_limit_labels, drive_limit_values
 from ..components.arm_simulation import MODEL_FAILURES
 from ..case.drives import drive_torque
-from ..constraints.histories import (buckling_rows, constraint_histories, constraint_labels, rms_torque,
-                                    torque_histories, torque_labels)
+from ..constraints.histories import (SETTLE_LABEL, buckling_rows, constraint_histories, constraint_labels, rms_torque,
+                                    settle_row, settle_start, settling, torque_histories,
+                                    torque_labels)
 from ..model.buckling import buckling_check, critical_stresses
 from ..model.fatigue import fatigue_check
 from ..model.recovery import ValidityError
 from ..model.threads import single_threaded_blas
+from ..model.trajectory import ShapedTrajectory
 from .adaptive import run_driver_adaptive
 from .move_limit import MoveLimitedSLSQP
 from .progress import BannerFilter
@@ -146,6 +148,11 @@ def response_constraints(case: Case, response, design_m=None) -> tuple[np.ndarra
                              "constraints.local_buckling")
         g = np.vstack([g, buckling_rows(response.stress_Pa, critical_stresses(case, np.asarray(design_m, float)))])
         labels += tuple(f"{p} buckling" for p in case.stress_labels)
+    c = case.constraints
+    if c.settling:                        # after the buckling rows, as in ConstraintHistories
+        start = settle_start(response.t_s, case.duration_s, c.settle_time_s)
+        g = np.vstack([g, settle_row(response.deviation_m, start, float(c.settle_tolerance_m))])
+        labels += (SETTLE_LABEL,)
     rms = act.limited("rms")
     if rms:
         margin = 1.0 - rms_torque(response.torques_Nm[:, list(rms)]) / np.asarray([act.rms_torque_Nm[j] for j in rms])
@@ -156,6 +163,18 @@ def response_constraints(case: Case, response, design_m=None) -> tuple[np.ndarra
         g = np.vstack([g, g_d, np.repeat(np.concatenate([g_rms, g_speed])[:, None], g.shape[1], axis=1)])
         labels += drive_limit_labels(case.drives.n_joints)
     return g, labels
+
+
+def settling_report(case: Case, response) -> dict:
+    """The post-motion window of a response of single-task ``case`` (:func:`om_flexarm.constraints.histories.settling`:
+    the peak during the motion, the residual amplitude after T + settle time, the settling time with a tolerance);
+    {} without a simulated window after the motion."""
+    c = case.constraints
+    out = settling(response.t_s, response.deviation_m, case.duration_s, c.settle_time_s, c.settle_tolerance_m)
+    trajectory = case.make_trajectory()
+    if isinstance(trajectory, ShapedTrajectory):        # [trajectory] shaping: the shaper and its cycle-time penalty
+        out["shaping"] = trajectory.shaper.summary()
+    return out
 
 
 def _drive_motion(case: Case, t_s):
