@@ -236,3 +236,19 @@ def test_bad_settling_keys_are_one_line(overrides, message):
     with pytest.raises(CaseError) as err:
         fa.load_case(PAPER, overrides)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_spatial_kind_gets_the_same_settling_row():
+    """The spatial chain's histories are the same component: the settling row and its window's first sample
+    (set up only; the spatial simulation is the same deviation history, docs/settling.md)."""
+    case = fa.load_case(PAPER.parent / "two_link_deploy_spatial.toml",
+                        ["simulation.n_time_points=21", "constraints.settle_time_s=0.02",
+                         "constraints.settle_tolerance_m=1e-3"])
+    assert case.simulation.settle_time_s == pytest.approx(0.04)
+    prob = fa.build_problem(case, "mcc")
+    prob.setup()
+    hist = prob.model.histories
+    t = case.time_grid_s
+    h = case.duration_s / 20
+    assert len(t) == 21 + 2 and hist.labels[-1].startswith("settle")
+    assert hist.options["settle_start"] == int(np.argmax(t >= case.duration_s + 0.02 - 1e-9 * h)) == 21

@@ -177,8 +177,10 @@ class Case(HasKind):
         """Duty cycles per hour: [duty] cycles_per_hour, or back to back (3600 s over one cycle of every task)."""
         if self.duty.cycles_per_hour > 0:
             return float(self.duty.cycles_per_hour)
-        cycle_s = sum(float(self.for_task(k).make_trajectory().duration_s) + self.simulation.settle_time_s
-                      for k in range(len(self.task_list)))
+        # with a settling constraint a move ends when it has settled (T + [constraints] settle_time_s), not when its
+        # simulated window does
+        rest = self.constraints.settle_time_s if self.constraints.settling else self.simulation.settle_time_s
+        cycle_s = sum(float(self.for_task(k).make_trajectory().duration_s) + rest for k in range(len(self.task_list)))
         return 3600.0 / cycle_s
 
     @property
