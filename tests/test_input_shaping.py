@@ -12,6 +12,7 @@ independent number:
 """
 import dataclasses
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -191,3 +192,12 @@ def test_shaping_is_refused_in_a_spatial_case():
         fa.load_case(ROOT / "cases" / "two_link_deploy_spatial.toml", ['trajectory.shaping="zv"'])
     assert "trajectory.shaping: expected 'none' in a spatial case" in str(err.value)
     assert "\n" not in str(err.value)
+
+
+def test_shaping_is_refused_with_sized_drives():
+    doc = tomllib.loads(PAPER.read_text())
+    doc["trajectory"]["shaping"] = "zv"
+    doc["drives"] = {"catalog": "cubemars_ak"}
+    with pytest.raises(CaseError) as err:
+        case_from_dict(doc, "<paper with drives>")
+    assert "trajectory.shaping: expected 'none' with [drives]" in str(err.value) and "\n" not in str(err.value)

@@ -126,6 +126,10 @@ def test_settling_time_against_the_closed_form_decay_and_its_envelope(one_mode):
     assert out["residual_amplitude_m"] == pytest.approx(np.max(r.deviation_m[r.t_s >= T_MOVE + 0.5 - 1e-9]))
     assert out["residual_amplitude_m"] > tolerance         # the requirement of 0.5 s is not met: it settles later
     assert exact > 0.5
+    # a tolerance below the last sample's error: not settled within the window; above every error after T: at once
+    assert settling(r.t_s, r.deviation_m, T_MOVE, 0.0, 0.5 * r.deviation_m[-1])["settling_time_s"] is None
+    after = r.t_s >= T_MOVE
+    assert settling(r.t_s, r.deviation_m, T_MOVE, 0.0, 1.01 * np.max(r.deviation_m[after]))["settling_time_s"] == 0.0
 
 
 # ------------------------------------------------------------ 2. the window's constraint history

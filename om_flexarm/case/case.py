@@ -579,6 +579,11 @@ def with_drives(case: Case, data: dict, source: str) -> Case:
             raise CaseError(f"{source}: design.objective: expected 'link-weight' without a [drives] table (the "
                             f"moving mass is the links plus the drives), got 'moving-mass'")
         return case
+    shaped = [k for k, t in enumerate(case.task_list) if t.trajectory.shaping != "none"]
+    if shaped:       # a drive's size moves the modes: its shaper, and the motion's time, would move with the design
+        where = f"tasks.{shaped[0] + 1}" if case.tasks else "trajectory"
+        raise CaseError(f"{source}: {where}.shaping: expected 'none' with [drives] (the sized drives move the modes "
+                        f"the shaper is tuned to), got {case.task_list[shaped[0]].trajectory.shaping!r}")
     if case.simulation.driving != "prescribed":
         raise CaseError(f"{source}: simulation.driving: expected 'prescribed' with [drives] (the drive limits are "
                         f"on the prescribed motion's torques and speeds), got {case.simulation.driving!r}")
