@@ -12,6 +12,7 @@ independent number:
    the aggregated constraint and in what ``simulate`` reports;
 4. the case keys: the simulated window follows from the settle time, bad input is one line.
 """
+import dataclasses
 import json
 from pathlib import Path
 
@@ -256,3 +257,13 @@ def test_the_spatial_kind_gets_the_same_settling_row():
     h = case.duration_s / 20
     assert len(t) == 21 + 2 and hist.labels[-1].startswith("settle")
     assert hist.options["settle_start"] == int(np.argmax(t >= case.duration_s + 0.02 - 1e-9 * h)) == 21
+
+
+def test_a_hand_built_case_without_a_window_is_refused_in_one_line():
+    case = fa.load_case(PAPER, CHEAP)
+    bare = dataclasses.replace(case, constraints=dataclasses.replace(case.constraints, settle_time_s=0.05,
+                                                                     settle_tolerance_m=1e-3))
+    with pytest.raises(ValueError) as err:
+        fa.build_problem(bare, "mcc").setup()
+    assert "simulation.settle_time_s: expected a window after the motion longer than" in str(err.value)
+    assert "\n" not in str(err.value)

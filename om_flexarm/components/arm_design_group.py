@@ -145,8 +145,11 @@ def settle_options(case: Case) -> dict:
     c = case.constraints
     if not c.settling:
         return {}
-    return {"settle_tolerance_m": float(c.settle_tolerance_m),
-            "settle_start": settle_start(case.time_grid_s, case.duration_s, c.settle_time_s)}
+    start = settle_start(case.time_grid_s, case.duration_s, c.settle_time_s)
+    if start >= case.n_output_points:       # a hand-built case (a case file's window is set by its loader)
+        raise ValueError(f"simulation.settle_time_s: expected a window after the motion longer than "
+                         f"constraints.settle_time_s ({c.settle_time_s:g} s), got {case.settle_window_s:g} s")
+    return {"settle_tolerance_m": float(c.settle_tolerance_m), "settle_start": start}
 
 
 def drive_output(agg) -> str:
