@@ -58,6 +58,8 @@ def spatial_basis_rows(case, diameters_m):
     dyn = SpatialDynamics(arm)
     rows = []
     for k, (link, inv) in enumerate(zip(arm.links, dyn.links)):
+        if link.rigid:                 # no basis to check
+            continue
         mesh = fem.LinkMesh(link.length_m, link.n_elements)
         K, _ = fem.link_matrices(mesh, link.youngs_modulus_Pa, link.shear_modulus_Pa, link.density_kg_m3,
                                  link.section_arrays)

@@ -270,7 +270,21 @@ SCHEMA["spatial links"] = tuple(k for k in SCHEMA["links"] if k.name in _SHARED_
         "semi-definite)", lo=-1e6, hi=1e6),
     Key("tip_offset_m", "floats", "m", [0.0, 0.0, 0.0], "centre of mass of the tip body from the tip node, "
         "tip-frame axes", **_VECTOR),
-) + tuple(k for k in SCHEMA["links"] if k.name == "material")
+) + tuple(k for k in SCHEMA["links"] if k.name == "material") + (
+    Key("rigid", "bool", "", False, "true: the link is a rigid body (the keys of the next table), not a beam"),
+)
+SCHEMA["spatial rigid links"] = (
+    Key("rigid", "bool", "", True, "true: a rigid link (no modes, no design variables, no stress points; a "
+        "yaw-and-shoulder base, a spherical wrist, an actuator housing); its mass is no part of the weight"),
+    Key("length_m", "float", "m", 0.0, "distance from its joint to the next joint along the link's x axis (0: "
+        "two joints at one point)", lo=0.0, hi=1e3),
+    Key("mass_kg", "float", "kg", 0.0, "mass of the rigid body", lo=0.0, hi=1e6),
+    Key("center_of_mass_m", "floats", "m", [0.0, 0.0, 0.0], "centre of mass of the body from the joint, in the "
+        "link's axes", **_VECTOR),
+    Key("inertia_kg_m2", "matrix", "kg m^2", [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+        "inertia tensor of the body about its centre of mass, in the link's axes (3x3, symmetric, positive "
+        "semi-definite)", lo=-1e6, hi=1e6),
+) + tuple(k for k in SCHEMA["spatial links"] if k.name.startswith("joint_"))
 SCHEMA["spatial model"] = tuple(k for k in SCHEMA["model"] if k.name == "kind") + (
     Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0, -9.81], "gravity, a global 3-vector", length=3, lo=-1e3,
         hi=1e3),
@@ -459,6 +473,8 @@ def case_reference_markdown() -> str:
                        "`[trajectory]` key)",
               "spatial links": '`[[links]]` of a spatial case (`[model] kind = "spatial"`, one table per link '
                                'from the base; docs/spatial.md)',
+              "spatial rigid links": '`[[links]]` of a spatial case with `rigid = true` (a rigid body between '
+                                     'two joints; docs/spatial.md)',
               "spatial model": '`[model]` of a spatial case (`kind = "spatial"`)',
               "spatial design": '`[design]` of a spatial case (`[model] kind = "spatial"`; docs/spatial.md)',
               "drives": "`[drives]` (optional: drives sized by their loads; docs/buildable.md)",

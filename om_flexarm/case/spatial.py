@@ -13,6 +13,10 @@ design vector is the outer dimension D of every designed segment (D11, D12, D21,
 wall = "free"`` ([design] keys ``SCHEMA["spatial design"]``) the wall thickness t of each in the same order
 (t11, t12, ...); a given link has no entry (:meth:`SpatialCase.split_design`).
 
+Rigid links (``rigid = true``, keys ``SCHEMA["spatial rigid links"]``): a rigid body (mass, centre of mass and
+inertia tensor in the link's axes) of any length, zero included, between two joints; no modes, no design
+variables, no stress points, no nodes but its joint's (6 zero nodal displacements in the nodal recovery).
+
 Trajectories: the joint-space kinds (``joint_cycloidal``, ``joint_waypoints``) for any number of joints; the
 Cartesian kinds only for a planar chain (two links, joint axes along the base z, no joint offsets or offset
 rotations, no end-effector offset), whose plane is the base frame's x-y plane.
@@ -32,7 +36,7 @@ from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube
 from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, SimulationOptions
 from ..model.trajectory import UnreachablePathError
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, TrajectoryCase, _check_trajectory,
-                   _tasks, check_fatigue_materials, checked_top_and_links, material_allowable, with_drives)
+                   _tasks, check_fatigue_materials, material_allowable, with_drives, with_materials)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
 from .schema import SCHEMA, CaseError, check_table, short_repr
 
@@ -75,6 +79,10 @@ class SpatialLinkCase:
     stress_point_labels: tuple = ()
     material: str = ""
     basis: str = "static-corrected"    # the schema default; or "clamped-free" (om_flexarm.model.modes)
+    rigid: bool = False                # a rigid body (SCHEMA["spatial rigid links"]): the three fields below
+    mass_kg: float = 0.0
+    center_of_mass_m: tuple = (0.0, 0.0, 0.0)
+    inertia_kg_m2: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
     @property
     def shear_modulus_Pa(self) -> float:
@@ -82,8 +90,20 @@ class SpatialLinkCase:
 
     @property
     def is_designed(self) -> bool:
-        """A tube or rectangular link, sized by the design; a 'given' section is fixed."""
-        return self.section != "given"
+        """A tube or rectangular link, sized by the design; a 'given' section and a rigid link are fixed."""
+        return self.section in ("tube", "rectangular") and not self.rigid
+
+    def rigid_link(self, tip_mass_kg: float = 0.0) -> sa.RigidLink:
+        """The model's rigid link of a ``rigid = true`` link; ``tip_mass_kg``: a point mass at its far end (the
+        next joint's drive with [drives]) added to its body."""
+        m0, c0, J0 = self.mass_kg, np.array(self.center_of_mass_m, dtype=float), np.array(self.inertia_kg_m2)
+        m = m0 + tip_mass_kg
+        if tip_mass_kg > 0.0:
+            tip = np.array([self.length_m, 0.0, 0.0])
+            c = (m0 * c0 + tip_mass_kg * tip) / m
+            J0 = J0 + sum(mi * (r @ r * np.eye(3) - np.outer(r, r)) for mi, r in ((m0, c0 - c), (tip_mass_kg, tip - c)))
+            c0 = c
+        return sa.RigidLink(self.length_m, sa.TipBody(m, J0, c0))
 
     def section_of(self, D: float = 1.0, t: float | None = None):
         """The section of outer dimension ``D`` (m: tube diameter or rectangle height) and wall thickness ``t``
@@ -101,7 +121,7 @@ class SpatialLinkCase:
 
     @property
     def point_labels(self) -> tuple[str, ...]:
-        return self.section_of().section().point_labels
+        return () if self.rigid else self.section_of().section().point_labels
 
     @property
     def area_factor(self) -> float:
@@ -263,12 +283,15 @@ class SpatialCase(Case):
             raise CaseError(f"{self.source}: design.wall: exact derivatives need the fixed wall ratio ('ratio'), "
                             "got 'free'")
         d = self.initial_diameters_m if diameters_m is None else np.asarray(diameters_m, dtype=float)
-        arrays = [link.section_arrays for link in self.arm(d).links]
+        arrays = [None if link.rigid else link.section_arrays for link in self.arm(d).links]
         degree = {"A": 2, "Iy": 4, "Iz": 4, "J": 4, "Ip": 4, "r_t": 1, "py": 1, "pz": 1}
         tangents = []
         for j in range(d.size):
             direction = []
             for sec, seg in zip(arrays, self.segments):
+                if sec is None:                     # a rigid link: nothing to differentiate
+                    direction.append(None)
+                    continue
                 own = (seg == j).astype(float) if seg.size else np.zeros(sec.A.size)
                 values = {name: (p * getattr(sec, name) / d[j]) * (own[:, None] if name in ("py", "pz") else own)
                           for name, p in degree.items()}
@@ -280,6 +303,10 @@ class SpatialCase(Case):
         design = self.split_design(self.initial_diameters_m if diameters_m is None else diameters_m)
         links, joints = [], []
         for link, (d, t), tip_mass in zip(self.links, design, self.tip_masses_kg):
+            joints.append(sa.Joint(np.array(link.joint_axis), np.array(link.joint_offset_m), link.joint_rotation))
+            if link.rigid:
+                links.append(link.rigid_link(tip_mass))
+                continue
             if link.is_designed:
                 per = link.n_elements // len(d)
                 walls = [None] * len(d) if t is None else [float(ti) for ti in t]
@@ -292,7 +319,6 @@ class SpatialCase(Case):
                                  n_bending_y=link.bending_y_modes, n_axial=link.axial_modes,
                                  n_torsion=link.torsion_modes, modes_include_attached=link.modes_include_attached,
                                  basis=link.basis))
-            joints.append(sa.Joint(np.array(link.joint_axis), np.array(link.joint_offset_m), link.joint_rotation))
         m = self.model
         return sa.Arm(tuple(links), tuple(joints), base_position_m=np.array(m.base_position_m),
                       base_rotation=m.base_rotation, gravity_m_s2=np.array(m.gravity_m_s2),
@@ -313,6 +339,8 @@ class SpatialCase(Case):
 
     @staticmethod
     def _link_mass(link, d, seg, wall):
+        if link.rigid:                      # a body, as a tip body: no part of the structural weight
+            return 0.0
         if not link.is_designed:
             return link.density_kg_m3 * link.area_m2 * link.length_m
         if wall is None:
@@ -325,6 +353,11 @@ class SpatialCase(Case):
         t); a given section's are fixed."""
         links = []
         for link, seg, wall in zip(self.links, self.segments, self.wall_segments):
+            if link.rigid:                  # one node (its joint's), no element, no stress point
+                links.append(NodalLink(link.length_m, 0, 1.0, 1.0, np.zeros(0), np.zeros(0), 0.0, (),
+                                       np.zeros(0, dtype=int), _unit(link.joint_axis), np.array(link.joint_offset_m),
+                                       link.joint_rotation))
+                continue
             unit = link.section_of(1.0).section()      # D = 1 m (a given section: itself)
             bredt = wall is not None and link.section == "rectangular"
             links.append(NodalLink(link.length_m, link.n_elements, link.youngs_modulus_Pa, link.shear_modulus_Pa,
@@ -387,11 +420,49 @@ def _check_link(link: SpatialLinkCase, where: str, source: str) -> None:
     if link.section == "rectangular" and not 2.0 * link.wall_ratio < min(link.aspect_ratio, 1.0):
         fail("wall_ratio", f"less than half the smaller side over D ({0.5 * min(link.aspect_ratio, 1.0):g})",
              f"{link.wall_ratio:g}")
-    J = np.array(link.tip_inertia_kg_m2)
+    _check_inertia(link.tip_inertia_kg_m2, "tip_inertia_kg_m2", fail)
+
+
+def _check_inertia(value, key, fail) -> None:
+    J = np.array(value, dtype=float)
     scale = max(1.0, float(np.abs(J).max())) if J.size else 1.0
     if J.shape != (3, 3) or not np.allclose(J, J.T, rtol=0, atol=1e-14 * scale) \
             or np.linalg.eigvalsh(0.5 * (J + J.T)).min() < -1e-14 * scale:
-        fail("tip_inertia_kg_m2", "a symmetric positive semi-definite 3x3 tensor", [list(r) for r in link.tip_inertia_kg_m2])
+        fail(key, "a symmetric positive semi-definite 3x3 tensor", [list(r) for r in value])
+
+
+def _rigid_link(raw: dict, where: str, source: str) -> SpatialLinkCase:
+    """A ``rigid = true`` [[links]] table: its keys (``SCHEMA["spatial rigid links"]``) checked, a key of a
+    flexible link refused by name, the inertia tensor symmetric positive semi-definite."""
+    rigid_keys = {k.name for k in SCHEMA["spatial rigid links"]}
+    for key in raw:
+        if key not in rigid_keys and any(k.name == key for k in SCHEMA["spatial links"]):
+            raise CaseError(f"{source}: {where}.{key}: expected no value with rigid = true (a rigid link has no "
+                            f"beam: no sections, diameters, material, modes or basis; give mass_kg, "
+                            f"center_of_mass_m, inertia_kg_m2), got {short_repr(raw[key])}")
+    values = check_table(raw, SCHEMA["spatial rigid links"], where, source)
+
+    def fail(key, expected, got):
+        raise CaseError(f"{source}: {where}.{key}: expected {expected}, got {got}")
+
+    _check_inertia(values["inertia_kg_m2"], "inertia_kg_m2", fail)
+    for key in ("joint_axis", "joint_offset_axis"):
+        if not np.linalg.norm(values[key]) > 0:
+            fail(key, "a non-zero vector", list(values[key]))
+    zero3 = ((0.0, 0.0, 0.0),) * 3
+    return SpatialLinkCase(
+        length_m=values["length_m"], n_elements=0, youngs_modulus_Pa=0.0, density_kg_m3=0.0, poisson_ratio=0.3,
+        section="rigid", outer_diameters_m=(), wall_ratio=0.1, aspect_ratio=1.0, n_ring=8,
+        joint_axis=values["joint_axis"], joint_offset_m=values["joint_offset_m"],
+        joint_offset_axis=values["joint_offset_axis"], joint_offset_angle_deg=values["joint_offset_angle_deg"],
+        bending_z_modes=0, bending_y_modes=0, axial_modes=0, torsion_modes=0, modes_include_attached=False,
+        tip_mass_kg=0.0, tip_inertia_kg_m2=zero3, tip_offset_m=(0.0, 0.0, 0.0), rigid=True,
+        mass_kg=values["mass_kg"], center_of_mass_m=values["center_of_mass_m"],
+        inertia_kg_m2=tuple(tuple(float(v) for v in row) for row in values["inertia_kg_m2"]))
+
+
+def _is_rigid(raw) -> bool:
+    return isinstance(raw, dict) and raw.get("rigid") is True
 
 
 GIVEN_KEYS = ("area_m2", "Iy_m4", "Iz_m4", "J_m4", "torsion_shear_radius_m", "stress_points_m", "stress_point_labels")
@@ -449,10 +520,18 @@ def _check_free_walls(case: "SpatialCase", source: str) -> None:
 
 def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
     """Validate a parsed spatial case document (``[model] kind = "spatial"``) and build the :class:`SpatialCase`."""
-    top, tables = checked_top_and_links(data, "spatial links", source)
-    data = material_allowable(data, data["links"], source)
+    top = check_table(data, SCHEMA[""], "", source)
+    raw_links = data.get("links")
+    if not isinstance(raw_links, list) or not raw_links:
+        raise CaseError(f"{source}: links: expected one or more [[links]] tables, got {short_repr(raw_links)}")
+    data = material_allowable(data, [raw for raw in raw_links if not _is_rigid(raw)], source)
     links = []
-    for where, values in tables:
+    for k, raw in enumerate(raw_links):
+        where = f"links.{k + 1}"
+        if _is_rigid(raw):
+            links.append(_rigid_link(raw, where, source))
+            continue
+        values = check_table(with_materials(raw, True, where, source), SCHEMA["spatial links"], where, source)
         values["tip_inertia_kg_m2"] = tuple(tuple(row) for row in values["tip_inertia_kg_m2"])
         link = SpatialLinkCase(**values)
         _check_link(link, where, source)

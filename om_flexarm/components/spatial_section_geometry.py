@@ -36,7 +36,7 @@ class SpatialSectionGeometry(om.ExplicitComponent):
         d_col, t_col, area_f, mass_f, fixed_area, links = [], [], [], [], [], []
         for k, (link, seg, wall) in enumerate(zip(case.links, case.segments, case.wall_segments)):
             n = link.n_elements
-            element_length = link.length_m / n
+            element_length = link.length_m / max(n, 1)         # a rigid link has no element
             if link.is_designed:
                 d_col.append(seg)
                 t_col.append(np.full(n, -1) if wall is None else wall)
@@ -53,7 +53,7 @@ class SpatialSectionGeometry(om.ExplicitComponent):
         self._area_f, self._mass_f = np.concatenate(area_f), np.concatenate(mass_f)   # the fixed-ratio factors
         self._fixed_area = np.concatenate(fixed_area)
         self._density_length = np.concatenate([np.full(link.n_elements, link.density_kg_m3 * link.length_m
-                                                       / link.n_elements) for link in case.links])
+                                                       / max(link.n_elements, 1)) for link in case.links])
         self._ratio = np.flatnonzero((self._d >= 0) & (self._t < 0))      # elements at the fixed wall ratio
         self._free = np.flatnonzero(self._t >= 0)                         # elements with a free wall
         self._given = np.flatnonzero(self._d < 0)

@@ -72,6 +72,8 @@ def ring_angles_of_case(case) -> dict:
     """{link (1-based): {point label: angle (deg) of the point (y, z) from +y towards +z}} of a spatial case."""
     out = {}
     for k, link in enumerate(case.links):
+        if link.rigid:                       # no ring points
+            continue
         sec = link.section_of(1.0).section()
         ang = np.degrees(np.arctan2(sec.points_z_m, sec.points_y_m)) % 360.0
         out[k + 1] = dict(zip(sec.point_labels, (float(a) for a in ang)))

@@ -104,7 +104,7 @@ def spatial_sizes(arm, options):
     n_modes = sum(link.n_coordinates for link in arm.links)
     n_state = 2 * n_modes if options.driving == "prescribed" else 2 * (n_links + n_modes)
     n_u = sum(6 * (link.n_elements + 1) for link in arm.links)
-    n_s = sum(2 * link.n_elements * link.sections[0].n_points for link in arm.links)
+    n_s = sum(2 * link.n_elements * link.sections[0].n_points for link in arm.links if link.n_elements)  # rigid: 0
     n_free = max(6 * link.n_elements + 6 for link in arm.links)
     return n_links, n_modes, n_state, n_u, n_s, n_free
 

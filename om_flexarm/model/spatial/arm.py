@@ -13,6 +13,10 @@ Frames (all right-handed, components of a child frame map to its parent by ``x_p
 * a tip body (mass, inertia tensor about its centre of mass in tip-frame axes, offset of the centre of
   mass from the tip node) is carried rigidly by the tip frame: the next joint's actuator, or the end
   effector and payload.  The end effector is the point ``end_effector_offset_m`` of the last tip frame.
+
+A link may be rigid (:class:`RigidLink`): a rigid body of any length (zero included) with no modes, whose
+tip frame is its floating frame moved by ``(length_m, 0, 0)``; a yaw-and-shoulder base, a spherical wrist or
+an actuator housing between two joints.
 """
 from __future__ import annotations
 
@@ -112,6 +116,8 @@ class Link:
             if int(v) != v or v < 0:
                 raise ValueError(f"link {name}: expected an integer >= 0, got {v!r}")
 
+    rigid = False
+
     @property
     def n_elements(self) -> int:
         return len(self.sections)
@@ -133,6 +139,41 @@ class Link:
     @property
     def structural_mass_kg(self) -> float:
         return float(self.density_kg_m3 * self.section_arrays.A.sum() * self.length_m / self.n_elements)
+
+
+@dataclass(frozen=True, eq=False)
+class RigidLink:
+    """A rigid link: a body (mass, centre of mass ``center_of_mass_m`` from the joint and inertia tensor
+    about it, both in the link's floating-frame axes) and the length to the next joint along its x axis (any
+    value >= 0; 0: two joints at one point).  No modes, no sections, no stress points; its mass is not
+    structure (it is no part of the weight, as a tip body is not)."""
+
+    length_m: float = 0.0
+    body: TipBody = field(default_factory=TipBody)
+
+    rigid = True
+    sections = ()
+    n_elements = 0
+    n_coordinates = 0
+    structural_mass_kg = 0.0
+
+    def __post_init__(self):
+        if not (np.isfinite(self.length_m) and self.length_m >= 0.0):
+            raise ValueError(f"rigid link length_m: expected a finite value >= 0, got {self.length_m!r}")
+        if not isinstance(self.body, TipBody):
+            raise ValueError("rigid link body: expected a TipBody (mass, inertia about the centre of mass, "
+                             "centre of mass from the joint)")
+
+    @property
+    def mode_counts(self) -> dict:
+        return {"bending_z": 0, "bending_y": 0, "axial": 0, "torsion": 0}
+
+    @property
+    def tip(self) -> TipBody:
+        """The body seen from the link's tip frame (the centre of mass from the tip): what the equations of
+        motion carry, as a flexible link's tip body."""
+        b = self.body
+        return TipBody(b.mass_kg, b.inertia_kg_m2, b.offset_m - np.array([self.length_m, 0.0, 0.0]))
 
 
 @dataclass(frozen=True, eq=False)

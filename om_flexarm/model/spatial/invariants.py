@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import fem
-from .arm import Link
+from .arm import Link, RigidLink
 from .modes import Modes, link_basis, rigid_body_mass
 
 
@@ -129,9 +129,27 @@ def stress_points_of(link_number: int, link: Link) -> tuple:
                  for e in range(link.n_elements) for end in range(2) for p in labels)
 
 
+def rigid_invariants(link: RigidLink) -> LinkInvariants:
+    """The invariants of a rigid link: no modes and no beam (every beam moment zero), its body as the tip body
+    of its tip frame (the floating frame moved by ``(L, 0, 0)``), no stress points.  The equations of motion
+    need nothing else: a link with zero modes and a tip body is a rigid body."""
+    tip = link.tip
+    z3, z = np.zeros((3, 0)), np.zeros((0, 0))
+    modes = Modes(np.zeros((0, 0)), np.zeros(0), ())
+    return LinkInvariants(
+        length_m=float(link.length_m), modes=modes, m=0.0, sx=0.0, I0=0.0, SN=z3, XN=z3,
+        NN=np.zeros((3, 0, 3, 0)), MNN=z, Ipt=0.0, tI=np.zeros(0), TT=z, N_tip=z3, C_tip=z3,
+        tip_mass=float(tip.mass_kg), tip_offset=np.array(tip.offset_m),
+        Mb=rigid_body_mass(tip.mass_kg, tip.inertia_kg_m2, tip.offset_m), K=z, KG=z, D=z,
+        sigma=z, tau=z, n_ring=0, stress_points=())
+
+
 def link_invariants(link: Link, link_number: int = 1, geometric_stiffening: bool = False,
                     rayleigh_alpha_1_s: float = 0.0, rayleigh_beta_s: float = 0.0) -> LinkInvariants:
-    """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points."""
+    """All per-design invariants of one link; ``link_number`` (1-based) labels its stress points.  A
+    :class:`~om_flexarm.model.spatial.arm.RigidLink`: :func:`rigid_invariants`."""
+    if link.rigid:
+        return rigid_invariants(link)
     mesh = fem.LinkMesh(link.length_m, link.n_elements)
     sec = link.section_arrays
     K, M = fem.link_matrices(mesh, link.youngs_modulus_Pa, link.shear_modulus_Pa, link.density_kg_m3, sec)

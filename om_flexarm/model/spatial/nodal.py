@@ -86,6 +86,8 @@ class NodalRecovery:
                                      for k, link in enumerate(self.links)])          # (n_links, 6)
         ax, bv, bw, bt, dofs, seg, wall, aspect, labels = [], [], [], [], [], [], [], [], []
         for k, link in enumerate(self.links):
+            if link.n_elements == 0:                 # a rigid link: its joint's node only, no stress point
+                continue
             l = link.length_m / link.n_elements
             _, _, dS, ddS, dT = fem.shape_functions(np.array([0.0, 1.0]), np.full(link.n_elements, l))
             E, G = link.youngs_modulus_Pa, link.shear_modulus_Pa

@@ -46,6 +46,10 @@ def _stepped_dynamics(dyn: SpatialDynamics, arm: Arm, tangent: Sequence[SectionA
     """A copy of ``dyn`` with complex invariants along one design direction, and the frequency derivatives."""
     links, domegas = [], []
     for k, (link, inv, tan) in enumerate(zip(arm.links, dyn.links, tangent)):
+        if link.rigid:                 # no design variable, no modes: its invariants do not move
+            links.append(inv)
+            domegas.append(np.zeros(0))
+            continue
         mesh = fem.LinkMesh(link.length_m, link.n_elements)
         sec = link.section_arrays
         sec_c = stepped_sections(sec, tan, h)

@@ -25,6 +25,8 @@ from .dynamics import SpatialDynamics
 def link_shape(dyn: SpatialDynamics, k: int, eta_k, points_per_element: int = 8) -> np.ndarray:
     """Link-frame positions (n_points, 3) along link ``k`` (0-based) for its modal coordinates ``eta_k``."""
     inv, link = dyn.links[k], dyn.arm.links[k]
+    if link.rigid:                     # a straight segment from the joint to the next (a point if L = 0)
+        return np.array([[0.0, 0.0, 0.0], [link.length_m, 0.0, 0.0]])
     n_el = link.n_elements
     l = link.length_m / n_el
     d = np.concatenate([np.zeros(6), inv.modes.phi @ np.asarray(eta_k, dtype=float)])      # (6 (n_el + 1),)
