@@ -678,7 +678,8 @@ def _print_response(summary, c) -> None:
                                          for k, tau in enumerate(summary["max_abs_torque_Nm"])))
     print("  frequencies   " + "; ".join(
         f"link {k + 1}: " + ", ".join(f"{f:.1f}" for f in fr) + " Hz"
-        for k, fr in enumerate(summary["frequencies_hz"])) + "  (clamped-free modes, then static shapes' Ritz values)")
+        for k, fr in enumerate(summary["frequencies_hz"]) if len(fr))      # a rigid link has none
+          + "  (clamped-free modes, then static shapes' Ritz values)")
     print("  coordinates   " + ", ".join(f"link {k + 1}: {n}" for k, n in enumerate(summary["coordinates_per_link"]))
           + "  (normal modes plus static shapes, links.*.basis)")
     print(f"  simulated in {summary['wall_s']:.2f} s: the equations of motion were evaluated "

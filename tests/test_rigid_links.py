@@ -11,6 +11,7 @@ import pytest
 
 from om_flexarm.case import CaseError
 from om_flexarm.case.document import case_from_dict
+from om_flexarm.model.arm import STANDARD_GRAVITY
 from om_flexarm.model.spatial import arm as sa
 from om_flexarm.model.spatial.simulate import SimulationOptions, simulate
 from om_flexarm.model.trajectory import JointCycloidal
@@ -179,3 +180,31 @@ def test_bad_rigid_link_input_is_one_line(table, message):
         case_from_dict(data, "case.toml")
     text = str(err.value)
     assert message in text and "\n" not in text
+
+
+# ---------------------------------------------------------------- the six-axis example
+SIX_AXIS = ROOT / "cases" / "six_axis_pick.toml"
+SHORT = ["trajectory.duration_s=0.05", "simulation.n_time_points=11",      # 50 ms, every joint 1 deg
+         "trajectory.final_joint_angles_deg=[1.0,-29.0,76.0,1.0,46.0,1.0]"]
+
+
+def test_six_axis_case_loads_and_simulates_a_short_motion():
+    """cases/six_axis_pick.toml: four rigid links (no design variable, stress point or weight) and two tubes;
+    a 50 ms move of 1 deg per joint simulates, and its weight is that of the two tubes (pi D^2 (w - w^2) rho L_e)."""
+    from om_flexarm import load_case
+    case = load_case(SIX_AXIS, SHORT)
+    assert [link.rigid for link in case.links] == [True, False, False, True, True, True]
+    assert case.design_labels == ("D21", "D22", "D31", "D32")
+    assert {label.split("E")[0] for label in case.stress_labels} == {"L2", "L3"}
+    w = 0.1
+    tubes = sum(np.pi * D**2 * (w - w**2) * 2710.0 * L / 2 for L, ds in ((0.4318, (0.08, 0.07)), (0.4331, (0.06, 0.05)))
+                for D in ds)
+    assert case.weight_N() == pytest.approx(STANDARD_GRAVITY * tubes, rel=1e-12)
+    r = case.kind.simulate(case)
+    assert r.torques_Nm.shape == (11, 6) and r.eta.shape[1] == 24
+    assert [d.shape[1] for d in r.nodal_displacements] == [1, 3, 3, 1, 1, 1]   # a rigid link: its joint's node
+    assert 0.0 < r.max_deviation_m < 0.01
+    assert np.all(np.isfinite(r.equivalent_stress_Pa)) and r.max_abs_stress_Pa > 0.0
+    # the wrist's gravity torque at the start: pitch joint 5 holds the flange and payload (1.59 kg at 0.0962 m)
+    # and its own centre on the axis; the flange roll joint 6 holds nothing about its own axis (the roll axis)
+    assert abs(r.torques_Nm[0, 5]) < 1e-6 * abs(r.torques_Nm[0, 4])

@@ -93,6 +93,8 @@ class SpatialCaseResponse(SpatialResponse):
         displacement (3-D) over its link's length, and of the nodal rotations (rad)."""
         worst = 0.0
         for d, length in zip(self.nodal_displacements, self.link_lengths_m):
+            if d.shape[1] < 2:            # a rigid link: its joint's node only, nothing deforms
+                continue
             worst = max(worst, float(np.max(np.linalg.norm(d[..., :3], axis=-1))) / length,
                         float(np.max(np.abs(d[..., 3:]))))
         return worst

@@ -118,7 +118,7 @@ def fatigue_check(case, task_stresses) -> dict:
     p = int(np.argmin(np.where(evaluated, lives, np.inf)))
     out = {"fatigue_life_h": float(lives[p]) if np.isfinite(lives[p]) else None,
            "fatigue_critical_point": labels[p], "fatigue_cycles_per_hour": float(per_hour)}
-    skipped = sorted({k + 1 for k, l in enumerate(case.links) if not l.material})
+    skipped = sorted({k + 1 for k, l in enumerate(case.links) if not l.material and not getattr(l, 'rigid', False)})
     if skipped:
         out["fatigue_note"] = "links without a material not evaluated: " + ", ".join(map(str, skipped))
     required = float(case.constraints.fatigue_life_h)
