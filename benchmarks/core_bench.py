@@ -35,6 +35,7 @@ ROWS = [  # (name, case, overrides)
     ("articulated rk4", "cases/articulated_3dof.toml", ["simulation.integrator=rk4"]),
     ("articulated esdirk4", "cases/articulated_3dof.toml", ["simulation.integrator=esdirk4",
                                                             "simulation.max_step_s=5e-4"]),
+    ("six-axis esdirk4", "cases/six_axis_pick.toml", []),          # as shipped: esdirk4 at 1 ms
 ]
 
 

@@ -19,10 +19,13 @@ from om_flexarm.model.trajectory import JointCycloidal
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _articulated(duration_s=0.1, n_time_points=21) -> dict:
+def _articulated(duration_s=0.05, n_time_points=11) -> dict:
+    """The articulated example, a short move, the clamped-free basis (no stiff static shapes: fewer rk4 steps)."""
     data = tomllib.loads((ROOT / "cases" / "articulated_3dof.toml").read_text())
     data["trajectory"]["duration_s"] = duration_s
     data["simulation"]["n_time_points"] = n_time_points
+    for link in data["links"]:
+        link["basis"] = "clamped-free"
     return data
 
 
@@ -208,3 +211,19 @@ def test_six_axis_case_loads_and_simulates_a_short_motion():
     # the wrist's gravity torque at the start: pitch joint 5 holds the flange and payload (1.59 kg at 0.0962 m)
     # and its own centre on the axis; the flange roll joint 6 holds nothing about its own axis (the roll axis)
     assert abs(r.torques_Nm[0, 5]) < 1e-6 * abs(r.torques_Nm[0, 4])
+
+
+@pytest.mark.slow
+def test_six_axis_optimisation():
+    """The six-axis example optimises from its shipped start (minutes): success, the deviation active on the
+    fine grid, and the weight that of the two tubes at the optimum's diameters (the rigid links weigh
+    nothing); docs/spatial.md quotes the run."""
+    import om_flexarm as fa
+    case = fa.load_case(SIX_AXIS)
+    result = fa.run_problem(fa.build_problem(case))
+    assert result.success and result.fine_constraint_min > -1e-3
+    assert result.max_deviation_m == pytest.approx(case.constraints.max_deviation_m, rel=2e-3)
+    D = np.asarray(result.diameters_mm) / 1e3
+    tubes = sum(np.pi * d**2 * 0.09 * 2710.0 * L / 2 for L, d in zip((0.4318, 0.4318, 0.4331, 0.4331), D))
+    assert result.weight_N == pytest.approx(STANDARD_GRAVITY * tubes, rel=1e-9)
+    assert result.weight_N < 0.6 * case.weight_N()            # well below the shipped start (28.3 N)
