@@ -227,3 +227,23 @@ def test_six_axis_optimisation():
     tubes = sum(np.pi * d**2 * 0.09 * 2710.0 * L / 2 for L, d in zip((0.4318, 0.4318, 0.4331, 0.4331), D))
     assert result.weight_N == pytest.approx(STANDARD_GRAVITY * tubes, rel=1e-9)
     assert result.weight_N < 0.6 * case.weight_N()            # well below the shipped start (28.3 N)
+
+
+def test_exact_derivatives_with_a_rigid_link_match_central_differences():
+    """A rigid link with a body and a length between links 1 and 2 (its joint moving): the complex-step
+    derivatives of the modal histories agree with central finite differences of the design (1e-6)."""
+    data = _insert_rigid(_articulated(), 1, {"length_m": 0.1, "mass_kg": 1.0, "center_of_mass_m": [0.05, 0.01, 0.0],
+                                             "inertia_kg_m2": [[1e-3, 0, 0], [0, 2e-3, 0], [0, 0, 2e-3]],
+                                             "joint_axis": [0.0, 1.0, 0.0]})
+    data["trajectory"]["initial_joint_angles_deg"][1] = 5.0
+    data["trajectory"]["final_joint_angles_deg"][1] = 20.0
+    case = case_from_dict(data, "rigid")
+    d = case.initial_diameters_m
+    response = case.kind.simulate(case, d)
+    exact = case.kind.sensitivities(case, d, response)
+    assert exact.nodal_displacements.shape[1] == case.n_nodal_dofs == 3 * 18 + 6
+    h = 1e-6
+    for j in (0, 3):
+        step = np.eye(len(d))[j] * h
+        fd = (case.kind.simulate(case, d + step).eta - case.kind.simulate(case, d - step).eta) / (2 * h)
+        assert np.max(np.abs(exact.eta[:, :, j] - fd)) <= 1e-6 * np.max(np.abs(fd))
