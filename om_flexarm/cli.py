@@ -446,6 +446,11 @@ def cmd_optimize(args) -> int:
     print("  diameters     " + ", ".join(f"{l} = {d:.3f} mm" for l, d in
                                          zip(case.design_labels, result.diameters_mm)))
     print(f"  weight        {result.weight_N:.4f} N")
+    if result.gains:          # [design] gains = "free" (docs/co-design.md)
+        print("  gains         " + ", ".join(f"{k} = {v:.4g}" for k, v in result.gains.items())
+              + "  (kp N m/rad, kd N m s/rad, ki N m/(rad s))")
+    if case.design.duration_free:
+        print(f"  motion time   T = {result.duration_s:.4f} s" + (f" (objective {case.design.objective})"))
     fine = f"the fine-grid check ({result.fine_n_time_points} samples)"
     if args.method == "dynamic":
         print(f"  max deviation {_mm(result.max_deviation_m)} on the model's samples, {_mm(result.fine_max_deviation_m)} "

@@ -126,7 +126,25 @@ class DutyCase:
 class DesignCase:
     lower_m: float
     upper_m: float
-    objective: str = "link-weight"          # or 'moving-mass': links plus drives ([drives])
+    objective: str = "link-weight"          # or 'moving-mass' (links plus drives), 'cycle-time', 'weight-and-time'
+    gains: str = "fixed"                    # or 'free': the [control] gains are design variables (co-design)
+    gain_range: float = 10.0                # free gains within g0 / gain_range ... g0 * gain_range
+    max_weight_N: float = 0.0               # the links' weight limit of the time objectives (0: none)
+    time_weight_N_s: float = 0.0            # 'weight-and-time': objective W + time_weight_N_s T
+    min_duration_s: float = 0.05            # bounds of the motion time T when it is a design variable
+    max_duration_s: float = 10.0
+
+    @property
+    def gains_free(self) -> bool:
+        return self.gains == "free"
+
+    @property
+    def duration_free(self) -> bool:
+        """The motion time T is a design variable (the 'cycle-time' and 'weight-and-time' objectives)."""
+        return self.objective in TIME_OBJECTIVES
+
+
+TIME_OBJECTIVES = ("cycle-time", "weight-and-time")
 
 
 @dataclass(frozen=True)
@@ -353,9 +371,63 @@ class Case(HasKind):
                 tangents.append(direction)
         return tangents
 
+    # ------------------------------------------------------------------ co-design (docs/co-design.md)
+    @property
+    def gain_labels(self) -> tuple[str, ...]:
+        """Labels of the free controller gains ([design] gains = "free"), in the order of :meth:`gain_vector`:
+        kp of every joint, kd of every joint, then ki of the joints whose ki is > 0; () with fixed gains."""
+        if not self.design.gains_free:
+            return ()
+        n, ctrl = len(self.links), self.simulation.control
+        return (tuple(f"kp{j + 1}" for j in range(n)) + tuple(f"kd{j + 1}" for j in range(n))
+                + tuple(f"ki{j + 1}" for j, v in enumerate(ctrl.ki_Nm_rad_s) if v > 0))
+
+    @property
+    def integral_joints(self) -> tuple[int, ...]:
+        """Joints (from 0) whose controller has integral action (ki > 0)."""
+        ctrl = self.simulation.control
+        return () if ctrl is None else tuple(j for j, v in enumerate(ctrl.ki_Nm_rad_s) if v > 0)
+
+    def with_gains(self, kp_Nm_rad, kd_Nms_rad, ki_Nm_rad_s=None) -> "Case":
+        """This case with the controller's gains replaced (SI units, one per joint; ``ki`` one per joint too,
+        None: unchanged)."""
+        ctrl = self.simulation.control
+        if ctrl is None:
+            raise CaseError(f"{self.source}: control: the gains need simulation.driving = 'closed-loop' and a "
+                            f"[control] table")
+        values = {"kp_Nm_rad": tuple(float(v) for v in np.ravel(kp_Nm_rad)),
+                  "kd_Nms_rad": tuple(float(v) for v in np.ravel(kd_Nms_rad))}
+        if ki_Nm_rad_s is not None:
+            values["ki_Nm_rad_s"] = tuple(float(v) for v in np.ravel(ki_Nm_rad_s))
+        return replace(self, simulation=replace(self.simulation, control=replace(ctrl, **values)))
+
+    def with_duration(self, duration_s: float) -> "Case":
+        """This case with its (single) task's motion time scaled to ``duration_s``: the same path and profile in
+        the scaled time ``t T0 / T`` (every segment and dwell of a waypoint task scaled alike), so that the
+        reference on the normalised grid ``t / T`` is unchanged and its rates scale with ``T0 / T``.  The
+        integrators' ``max_step_s`` scales with it, so that the fixed steps per sample stay as many as at T0 and
+        the response is smooth in T (a step count that jumped with T would make its finite differences jump)."""
+        factor = float(duration_s) / self.duration_s
+        if not (math.isfinite(factor) and factor > 0):
+            raise CaseError(f"{self.source}: trajectory.duration_s: expected a positive motion time, got "
+                            f"{duration_s!r}")
+        tr = scaled_trajectory(self.trajectory, factor)
+        tasks = tuple(replace(t, trajectory=scaled_trajectory(t.trajectory, factor)) for t in self.tasks)
+        sim = replace(self.simulation, max_step_s=self.simulation.max_step_s * factor)
+        return replace(self, trajectory=tr, tasks=tasks, simulation=sim)
+
     def make_trajectory(self):
         """The trajectory of the case's (first) task; built once per trajectory and arm geometry."""
         return trajectory_of(self.trajectory, tuple(link.length_m for link in self.links))
+
+
+def scaled_trajectory(tr: TrajectoryCase, factor: float) -> TrajectoryCase:
+    """``tr`` with its time scaled by ``factor`` (T -> factor T): the duration of a cycloidal or Cartesian-line
+    motion, every segment duration and dwell of a waypoint motion."""
+    if tr.kind in ("cartesian_line", "joint_cycloidal"):
+        return replace(tr, duration_s=tr.duration_s * factor)
+    return replace(tr, segment_durations_s=tuple(v * factor for v in tr.segment_durations_s),
+                   dwell_s=tuple(v * factor for v in tr.dwell_s))
 
 
 def settle_samples(duration_s: float, settle_time_s: float, n_time_points: int) -> tuple[int, float]:
@@ -524,8 +596,56 @@ def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
     return with_drives(case, data, source)
 
 
+def check_codesign(case: Case, data: dict, source: str) -> None:
+    """The co-design keys of [design] (gains, the time objectives) against the rest of the case: a setting that
+    contradicts another, or one that another would make ignored, is a one-line CaseError."""
+    d, sim = case.design, case.simulation
+
+    def fail(key, expected, got):
+        raise CaseError(f"{source}: {key}: expected {expected}, got {got}")
+
+    if d.gains_free:
+        if sim.driving != "closed-loop":
+            fail("design.gains", "'fixed' without simulation.driving = 'closed-loop' (no controller gains to "
+                 "design)", "'free'")
+        ctrl = sim.control
+        for key in ("kp_Nm_rad", "kd_Nms_rad"):
+            if not all(v > 0 for v in getattr(ctrl, key)):
+                fail(f"control.{key}", "gains > 0 with design.gains = 'free' (each is scaled by its initial value)",
+                     list(getattr(ctrl, key)))
+    time_free = d.duration_free
+    if d.objective == "cycle-time" and not d.max_weight_N > 0:
+        fail("design.max_weight_N", "a weight limit > 0 N with design.objective = 'cycle-time' (else the "
+             "shortest motion is that of the heaviest arm)", "none")
+    if d.max_weight_N > 0 and not time_free:
+        fail("design.max_weight_N", f"0 (none) with design.objective {d.objective!r} (the weight limit belongs to "
+             f"'cycle-time' and 'weight-and-time')", f"{d.max_weight_N:g}")
+    if d.objective == "weight-and-time" and not d.time_weight_N_s > 0:
+        fail("design.time_weight_N_s", "a weight per second > 0 with design.objective = 'weight-and-time'", "none")
+    if d.time_weight_N_s > 0 and d.objective != "weight-and-time":
+        fail("design.time_weight_N_s", f"0 (none) with design.objective {d.objective!r} (it weighs T in "
+             f"'weight-and-time')", f"{d.time_weight_N_s:g}")
+    if not time_free:
+        return
+    if d.min_duration_s > d.max_duration_s:
+        fail("design.min_duration_s", f"<= design.max_duration_s ({d.max_duration_s:g})", f"{d.min_duration_s:g}")
+    if case.tasks:
+        fail("design.objective", f"'link-weight' with [[tasks]] (the motion time as a design variable is that of "
+             f"one [trajectory])", repr(d.objective))
+    if sim.settle_time_s > 0:
+        fail("simulation.settle_time_s", f"0 with design.objective {d.objective!r} (the settle window's samples "
+             f"would change with T)", f"{sim.settle_time_s:g}")
+    if "drives" in data:
+        fail("design.objective", f"'link-weight' or 'moving-mass' with [drives] (their speed limits are on the "
+             f"given motion)", repr(d.objective))
+    if not d.min_duration_s <= case.duration_s <= d.max_duration_s:
+        fail("trajectory.duration_s", f"a motion time within [design.min_duration_s, design.max_duration_s] = "
+             f"[{d.min_duration_s:g}, {d.max_duration_s:g}] s (the initial T)", f"{case.duration_s:g}")
+
+
 def with_drives(case: Case, data: dict, source: str) -> Case:
     """``case`` with its validated ``[drives]`` (none: unchanged), and ``[design] objective`` checked."""
+    check_codesign(case, data, source)
     if "drives" not in data:
         if case.design.objective == "moving-mass":
             raise CaseError(f"{source}: design.objective: expected 'link-weight' without a [drives] table (the "

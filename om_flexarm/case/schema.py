@@ -203,8 +203,26 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
         Key("lower_m", "float", "m", 0.005, "lower bound of every outer diameter", lo=1e-4, hi=10.0),
         Key("upper_m", "float", "m", 0.2, "upper bound of every outer diameter", lo=1e-4, hi=10.0),
         Key("objective", "str", "", "link-weight", "what is minimised: 'link-weight' (the links' structural "
-            "weight, the paper) or 'moving-mass' (the weight of the links plus every drive of [drives]; needs "
-            "[drives])", choices=("link-weight", "moving-mass")),
+            "weight, the paper), 'moving-mass' (the weight of the links plus every drive of [drives]; needs "
+            "[drives]), 'cycle-time' (the motion time T, a design variable within min_duration_s and "
+            "max_duration_s, the links' weight held below max_weight_N; docs/co-design.md) or 'weight-and-time' "
+            "(the weighted sum W + time_weight_N_s T, T a design variable)",
+            choices=("link-weight", "moving-mass", "cycle-time", "weight-and-time")),
+        Key("gains", "str", "", "fixed", "'fixed': the [control] gains as given; 'free': every joint's kp and "
+            "kd (and ki where it is > 0) are design variables beside the diameters, scaled by their initial values "
+            "and bounded a factor gain_range either way (needs simulation.driving = 'closed-loop'; "
+            "docs/co-design.md)", choices=("fixed", "free")),
+        Key("gain_range", "float", "", 10.0, "free gains: each gain stays within its initial value divided and "
+            "multiplied by this factor", lo=1.0, lo_open=True, hi=1e6),
+        Key("max_weight_N", "float", "N", 0.0, "the links' weight limit, a constraint W <= max_weight_N (needed "
+            "by, and only with, the 'cycle-time' and 'weight-and-time' objectives; 0: none)", lo=0, hi=1e9),
+        Key("time_weight_N_s", "float", "N/s", 0.0, "'weight-and-time': what one second of motion time is worth "
+            "in weight, the objective W + time_weight_N_s T (needed by, and only with, that objective)",
+            lo=0, hi=1e9),
+        Key("min_duration_s", "float", "s", 0.05, "'cycle-time', 'weight-and-time': lower bound of the motion "
+            "time T", lo=1e-4, lo_open=False, hi=1e4),
+        Key("max_duration_s", "float", "s", 10.0, "'cycle-time', 'weight-and-time': upper bound of the motion "
+            "time T", lo=1e-4, hi=1e4),
     ),
     "actuators": (
         Key("peak_torque_Nm", "floats", "N m", [], "peak |torque| limit of each joint, from the base (0: no "

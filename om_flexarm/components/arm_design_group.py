@@ -230,7 +230,24 @@ class ArmDesignGroup(om.Group):
     def objective_output(self) -> str:
         """The objective's output: the links' weight, or with ``[design] objective = "moving-mass"`` the
         weight of the links and the drives (N)."""
-        return "objective.moving_weight" if self.options["case"].design.objective == "moving-mass" else "geometry.weight"
+        return {"moving-mass": "objective.moving_weight", "cycle-time": "design.T",
+                "weight-and-time": "objective.weight_and_time"}.get(self.options["case"].design.objective,
+                                                                    "geometry.weight")
+
+    @property
+    def objective_units(self) -> str:
+        """The objective's units: s for 'cycle-time', N otherwise."""
+        return "s" if self.options["case"].design.objective == "cycle-time" else "N"
+
+    def codesigned_case(self, case: Case, get) -> Case:
+        """``case`` at the current co-design variables of this group (the controller's gains, the motion time),
+        ``get(name, units)`` reading this group's outputs; ``case`` itself where there are none."""
+        if case.design.gains_free:
+            ki = get("design.ki", "N*m/(rad*s)") if case.integral_joints else None
+            case = case.with_gains(get("design.kp", "N*m/rad"), get("design.kd", "N*m*s/rad"), ki)
+        if case.design.duration_free:
+            case = case.with_duration(float(get("design.T", "s")[0]))
+        return case
 
     @property
     def task_prefixes(self) -> tuple[str, ...]:
@@ -279,6 +296,7 @@ class ArmDesignGroup(om.Group):
         design.add_output("D", val=case.initial_diameters_m * 1e3, units="mm",
                           desc=f"{what} (" + ", ".join(case.design_labels) + ")")
         self.add_subsystem("geometry", kind_parts(case).geometry(case=case))
+        codesign = self._add_codesign_outputs(case, design)
         drives = case.drives
         if drives is not None:
             design.add_output("T_drive", val=np.asarray(drives.rated_torque_Nm), units="N*m",
@@ -302,6 +320,9 @@ class ArmDesignGroup(om.Group):
             self.connect("design.D", "simulation.D")
             self.connect(recovery_design_input[0], "recovery." + recovery_design_input[1])
         self.connect("design.D", "geometry.D")
+        for name in codesign:
+            for prefix in self.task_prefixes:
+                self.connect(f"design.{name}", f"{prefix}simulation.{name}")
         if drives is not None:
             for prefix in self.task_prefixes:
                 self.connect("design.T_drive", f"{prefix}simulation.drive_rated_torque")
@@ -313,12 +334,24 @@ class ArmDesignGroup(om.Group):
                                                         drive_weight={"units": "N"}))
             self.connect("geometry.weight", "objective.link_weight")
             self.connect("drive_sizing.weight", "objective.drive_weight")
+        if case.design.objective == "weight-and-time":
+            w = float(case.design.time_weight_N_s)
+            self.add_subsystem("objective", om.ExecComp(f"weight_and_time = weight + {w!r} * T",
+                                                        weight_and_time={"units": "N"}, weight={"units": "N"},
+                                                        T={"units": "s"}))
+            self.connect("geometry.weight", "objective.weight")
+            self.connect("design.T", "objective.T")
         self._add_design_checks(case, opts)
         if opts["declare_problem"]:
+            self._declare_codesign(case, codesign)
             d0_mm = case.initial_diameters_m * 1e3
             lower_m, upper_m = case.design_bounds_m
             self.add_design_var("design.D", lower=lower_m * 1e3, upper=upper_m * 1e3, ref=d0_mm, units="mm")
-            self.add_objective(self.objective_output, ref=objective_ref(case, opts["first_step_mm"]), units="N")
+            if case.design.objective == "cycle-time":
+                # scaled so that SLSQP's first step shortens T by a tenth of T0 (x_T = T / T0 = 1 at the start)
+                self.add_objective("design.T", ref=10.0 * case.duration_s, units="s")
+            else:
+                self.add_objective(self.objective_output, ref=objective_ref(case, opts["first_step_mm"]), units="N")
             if drives is not None and drives.sized_joints:
                 sized = list(drives.sized_joints)
                 lo, hi = drives.catalog.rated_range_Nm
@@ -332,6 +365,43 @@ class ArmDesignGroup(om.Group):
         if opts["derivatives"] == "fd-totals":
             self.approx_totals(method="fd", step=opts["fd_step"], form=opts["fd_form"],
                                step_calc=opts["fd_step_calc"])
+
+    def _add_codesign_outputs(self, case: Case, design) -> dict:
+        """The co-design variables' outputs of ``design`` ([design] gains = "free": kp, kd (and ki) per joint in
+        SI units; a time objective: the motion time T), as {name: initial value}."""
+        out = {}
+        if case.design.gains_free:
+            ctrl = case.simulation.control
+            out["kp"] = np.asarray(ctrl.kp_Nm_rad, dtype=float)
+            out["kd"] = np.asarray(ctrl.kd_Nms_rad, dtype=float)
+            design.add_output("kp", val=out["kp"], units="N*m/rad", desc="proportional gain of each joint")
+            design.add_output("kd", val=out["kd"], units="N*m*s/rad", desc="derivative gain of each joint")
+            if case.integral_joints:
+                out["ki"] = np.asarray(ctrl.ki_Nm_rad_s, dtype=float)
+                design.add_output("ki", val=out["ki"], units="N*m/(rad*s)", desc="integral gain of each joint")
+        if case.design.duration_free:
+            out["T"] = np.array([case.duration_s])
+            design.add_output("T", val=case.duration_s, units="s", desc="motion time T of the task")
+        return out
+
+    def _declare_codesign(self, case: Case, codesign: dict) -> None:
+        """The co-design variables as design variables, each scaled by its initial value (x = 1 at the start, so
+        that the move limit moves a gain by at most that fraction of itself per step: log-like steps), the
+        gains within a factor ``gain_range`` of their initial values, T within [min_duration_s, max_duration_s];
+        and the weight limit of the time objectives."""
+        d = case.design
+        units = {"kp": "N*m/rad", "kd": "N*m*s/rad", "ki": "N*m/(rad*s)", "T": "s"}
+        for name, g0 in codesign.items():
+            if name == "T":
+                self.add_design_var("design.T", lower=d.min_duration_s, upper=d.max_duration_s, ref=g0[0],
+                                    units="s")
+                continue
+            idx = list(case.integral_joints) if name == "ki" else list(range(g0.size))
+            g = g0[idx]
+            self.add_design_var(f"design.{name}", lower=g / d.gain_range, upper=g * d.gain_range, ref=g,
+                                indices=idx, units=units[name])
+        if d.max_weight_N > 0:
+            self.add_constraint("geometry.weight", upper=d.max_weight_N, ref=d.max_weight_N, units="N")
 
     def _add_design_checks(self, case: Case, opts) -> None:
         """The connections of the buckling stress of every stress point (``buckling``, to every task's histories)

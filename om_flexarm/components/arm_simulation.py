@@ -53,6 +53,10 @@ def exact_derivatives_refusal(case: Case, method: str = "dynamic") -> str:
     naming the setting and what it needs; '' when they can (docs/sensitivities.md)."""
     if method != "dynamic":
         return f"derivatives 'exact' need method 'dynamic' (they are those of the simulation), got {method!r}"
+    if case.design.duration_free:
+        return (f"{case.source}: design.objective: derivatives 'exact' are those with respect to the diameters; "
+                f"with the motion time a design variable ({case.design.objective!r}) expected 'fd-partials' or "
+                f"'fd-totals'")
     return case.kind.exact_derivatives_refusal(case)
 
 
@@ -94,6 +98,24 @@ class ArmSimulation(om.ExplicitComponent):
             self._drive_T = np.asarray(case.drives.rated_torque_Nm, dtype=float)
             self.add_input("drive_rated_torque", val=self._drive_T, units="N*m",
                            desc="rated torque of each joint's drive (its mass sits at the previous link's tip)")
+        # co-design (docs/co-design.md): the controller's gains and the motion time as inputs
+        self._codesign = {}
+        if case.design.gains_free:
+            ctrl = case.simulation.control
+            self._codesign["kp"] = np.asarray(ctrl.kp_Nm_rad, dtype=float)
+            self._codesign["kd"] = np.asarray(ctrl.kd_Nms_rad, dtype=float)
+            self.add_input("kp", val=self._codesign["kp"], units="N*m/rad",
+                           desc="proportional gain of each joint's controller, from the base")
+            self.add_input("kd", val=self._codesign["kd"], units="N*m*s/rad",
+                           desc="derivative gain of each joint's controller, from the base")
+            if case.integral_joints:
+                self._codesign["ki"] = np.asarray(ctrl.ki_Nm_rad_s, dtype=float)
+                self.add_input("ki", val=self._codesign["ki"], units="N*m/(rad*s)",
+                               desc="integral gain of each joint's controller, from the base")
+        if case.design.duration_free:
+            self._codesign["T"] = np.array([case.duration_s])
+            self.add_input("T", val=case.duration_s, units="s", desc="motion time T of the task (the reference "
+                           "scaled in time, Case.with_duration)")
         self.add_output("t", val=case.time_grid_s, units="s", desc="output time grid")
         self.add_output("theta", shape=(n_t, n_l), units="rad", desc="relative joint angle histories")
         self.add_output("nodal_displacements", shape=(n_t, n_u), units=None,
@@ -123,15 +145,33 @@ class ArmSimulation(om.ExplicitComponent):
                 self.declare_partials(["theta", "nodal_displacements", "torque"], "drive_rated_torque",
                                       method="fd", step=opts["fd_step"], form=opts["fd_form"],
                                       step_calc=opts["fd_step_calc"])
+        for name in self._codesign:       # the gains and T: finite differences (relative steps: rel_element)
+            self.declare_partials(["theta", "nodal_displacements", "torque"], name, method="fd",
+                                  step=opts["fd_step"], form=opts["fd_form"], step_calc=opts["fd_step_calc"])
 
     def _sized_case(self):
-        """The case with its drives at the current sizes (the case itself without [drives])."""
+        """The case with its drives at the current sizes (the case itself without [drives]), and with the current
+        gains and motion time where they are design variables."""
         case = self.options["case"]
-        return case if self._drive_T is None else case.with_drive_sizes(self._drive_T)
+        case = case if self._drive_T is None else case.with_drive_sizes(self._drive_T)
+        c = self._codesign
+        if "kp" in c:
+            case = case.with_gains(c["kp"], c["kd"], c.get("ki"))
+        if "T" in c:
+            case = case.with_duration(float(c["T"][0]))
+        return case
 
     def _set_drives(self, inputs):
         if self._drive_T is not None:
             self._drive_T = np.array(inputs["drive_rated_torque"], dtype=float)
+        for name in self._codesign:
+            self._codesign[name] = np.array(inputs[name], dtype=float)
+
+    def _key(self, diameters_m) -> bytes:
+        """The cache key of a design: the diameters, the drives' sizes, the gains and T."""
+        return (np.asarray(diameters_m, dtype=float).tobytes()
+                + (b"" if self._drive_T is None else self._drive_T.tobytes())
+                + b"".join(v.tobytes() for v in self._codesign.values()))
 
     def _response(self, diameters_m):
         return self._simulated(diameters_m)[0]
@@ -140,8 +180,7 @@ class ArmSimulation(om.ExplicitComponent):
         """(response or None, the dynamics it was simulated with or None), cached by design: with exact
         derivatives the dynamics (modes, invariants; the case kind's :meth:`~om_flexarm.case.kind.ModelKind.dynamics`)
         are kept for :meth:`sensitivities`."""
-        key = np.asarray(diameters_m, dtype=float).tobytes() + (b"" if self._drive_T is None else
-                                                                 self._drive_T.tobytes())
+        key = self._key(diameters_m)
         if key in self._cache:
             self._cache.move_to_end(key)
             return self._cache[key]
@@ -183,6 +222,8 @@ class ArmSimulation(om.ExplicitComponent):
                 [d.reshape(len(response.t_s), -1) for d in response.nodal_displacements], axis=1)
             outputs["torque"] = response.torques_Nm
             outputs["failed"] = 0.0
+            if "T" in self._codesign:
+                outputs["t"] = response.t_s
             if not self.under_approx:
                 self.last_response = response
 
@@ -200,8 +241,7 @@ class ArmSimulation(om.ExplicitComponent):
     def sensitivities(self, diameters_m):
         """The exact :class:`~om_flexarm.model.sensitivity.Sensitivities` at ``diameters_m`` (m), or None if
         the simulation failed there (its penalty values do not depend on the design)."""
-        key = np.asarray(diameters_m, dtype=float).tobytes() + (b"" if self._drive_T is None else
-                                                                 self._drive_T.tobytes())
+        key = self._key(diameters_m)
         if self._sensitivities[0] == key:
             return self._sensitivities[1]
         response, dyn = self._simulated(diameters_m)

@@ -82,8 +82,11 @@ class OptimizationResult:
     posture_max_deviation_m: float | None = None
     posture_max_abs_stress_Pa: float | None = None
     posture_critical_stress_point: str = ""
-    objective: str = "link-weight"  # what was minimised ([design] objective): 'link-weight' or 'moving-mass'
-    objective_N: float | None = None                  # its value at the final design (N)
+    objective: str = "link-weight"  # what was minimised ([design] objective): 'link-weight', 'moving-mass', ...
+    objective_N: float | None = None                  # its value at the final design (N; None for 'cycle-time')
+    # co-design (docs/co-design.md): the free controller gains (label -> SI value) and the motion time T
+    gains: dict = field(default_factory=dict)
+    duration_s: float | None = None
     drives: list = field(default_factory=list)        # [drives]: one entry per joint (drive_entries)
     drive_mass_kg: float | None = None                # [drives]: the mass of every drive
     continuous_design: dict = field(default_factory=dict)   # --drives catalog: the continuous optimum snapped from
@@ -103,6 +106,15 @@ class OptimizationResult:
                 return [clean(x) for x in v]
             return v
         return {k: clean(v) for k, v in asdict(self).items()}
+
+
+def _gains(case: Case) -> dict:
+    """The free controller gains of ``case`` (at the final design), label -> SI value ({} with fixed gains)."""
+    if not case.design.gains_free:
+        return {}
+    ctrl = case.simulation.control
+    values = list(ctrl.kp_Nm_rad) + list(ctrl.kd_Nms_rad) + [ctrl.ki_Nm_rad_s[j] for j in case.integral_joints]
+    return {label: float(v) for label, v in zip(case.gain_labels, values)}
 
 
 def optimizer_label(driver) -> str:
@@ -323,6 +335,7 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
     names = group.task_names
     if case.drives is not None:           # the drives at the final sizes
         case = case.with_drive_sizes(prob.get_val(f"{p}design.T_drive", units="N*m"))
+    case = group.codesigned_case(case, lambda name, units: prob.get_val(f"{p}{name}", units=units))
     margins, sampled = {}, {}        # the aggregated constraint g_bar, and the minimum over the samples
     for k, (name, task) in enumerate(zip(names, group.task_prefixes)):
         n_t = case.for_task(k).n_output_points
@@ -433,7 +446,10 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
         task_sampled_constraint_min=sampled if case.is_multi_task else {},
         task_fine_constraint_min=task_fine if case.is_multi_task else {},
         feasible=feasible, method=method, **posture,
-        objective=case.design.objective, objective_N=float(prob.get_val(f"{p}{group.objective_output}", units="N")[0]),
+        objective=case.design.objective,
+        objective_N=(None if group.objective_units != "N" else
+                     float(prob.get_val(f"{p}{group.objective_output}", units="N")[0])),
+        gains=_gains(case), duration_s=float(case.duration_s),
         **drives)
     prob.cleanup()
     return out
