@@ -139,9 +139,17 @@ def front(name: str) -> list[dict]:
     rows = []
     for path in sorted((ROOT / "results" / "studies" / name / "points").glob("*.json")):
         p = json.loads(path.read_text())
-        rows.append({"max_weight_N": p["inputs"]["design.max_weight_N"], "status": p.get("status"),
-                     "duration_s": p.get("duration_s"), "weight_N": p.get("weight_N"), "gains": p.get("gains", {}),
-                     "fine_max_deviation_m": p.get("fine_max_deviation_m"), "error": p.get("error", "")})
+        row = {"max_weight_N": p["inputs"]["design.max_weight_N"], "status": p.get("status"),
+               "duration_s": p.get("duration_s"), "weight_N": p.get("weight_N"), "gains": p.get("gains", {}),
+               "fine_max_deviation_m": p.get("fine_max_deviation_m"), "error": p.get("error", "")}
+        if p.get("diameters_mm") and row["duration_s"]:       # the drives at this optimum, on the fine grid
+            case = fa.load_case(CASE, ["design.gains='fixed'"]).with_duration(row["duration_s"])
+            if row["gains"]:
+                n = len(case.links)
+                case = case.with_gains([row["gains"][f"kp{j + 1}"] for j in range(n)],
+                                       [row["gains"][f"kd{j + 1}"] for j in range(n)])
+            row.update(fine_numbers(case, np.array(p["diameters_mm"]) * 1e-3))
+        rows.append(row)
     return sorted(rows, key=lambda r: r["max_weight_N"])
 
 
@@ -241,8 +249,9 @@ def table_compare(results: dict) -> str:
 
 
 def table_pareto(results: dict) -> str:
-    lines = ["| weight limit [N] | T, gains free [s] | weight [N] | gains | T, gains fixed [s] | weight [N] |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| weight limit [N] | T, gains free [s] | weight [N] | gains | peak drive torque [N m] (time clipped) | "
+             "T, gains fixed [s] | weight [N] | peak drive torque [N m] (time clipped) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     free, fixed = results["pareto"]["free"], results["pareto"]["fixed"]
     by_limit = {r["max_weight_N"]: r for r in fixed}
 
@@ -252,8 +261,15 @@ def table_pareto(results: dict) -> str:
         mark = "" if r["status"] == "ok" else f" ({r['status']})"
         return f"{r['duration_s']:.4f}{mark} | {r['weight_N']:.3f}"
 
+    def drive(r):
+        if r is None or "peak_torque_Nm" not in r:
+            return "-"
+        return ", ".join(f"{v:.1f} ({100 * f:.0f} %)" for v, f in zip(r["peak_torque_Nm"], r["saturated_fraction"]))
+
     for r in free:
-        lines.append(f"| {r['max_weight_N']:g} | {cell(r)} | {_g(r['gains'])} | {cell(by_limit.get(r['max_weight_N']))} |")
+        other = by_limit.get(r["max_weight_N"])
+        lines.append(f"| {r['max_weight_N']:g} | {cell(r)} | {_g(r['gains'])} | {drive(r)} | {cell(other)} | "
+                     f"{drive(other)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,7 +8,7 @@ independent number:
    simulated here through the case, against the totals OpenMDAO chains from the simulation's FD partials;
    ``assert_check_totals`` with the gains and T as design variables;
 3. co-design against design in sequence (structure first with the case's gains, then the gains tuned): the
-   simultaneous optimum is no heavier (slow);
+   simultaneous optimum is no heavier (slow); the shortest time at the minimum weight of T0 is T0 (slow);
 4. the keys: a contradictory setting is one line naming the key.
 """
 import dataclasses
@@ -180,6 +180,19 @@ def test_the_codesigned_optimum_is_no_heavier_than_the_sequential_one():
     assert co.weight_N <= seq.weight_N * (1 + 1e-4)
     assert co.sampled_constraint_min >= -1e-4
     assert set(co.gains) == {"kp1", "kp2", "kd1", "kd2"}
+
+
+@pytest.mark.slow      # two optimisations, about a minute
+def test_the_shortest_time_at_the_minimum_weight_is_the_given_time():
+    """The two directions of one Pareto front: the minimum weight W* at the case's T0 (links and gains), then the
+    shortest motion time with the weight held to W*: T0 again (to 1 %, the two optimisers' tolerances)."""
+    weight = fa.run_problem(fa.build_problem(fa.load_case(CLOSED, FREE)))
+    assert weight.success
+    case = fa.load_case(CLOSED, FREE + ["design.objective='cycle-time'", f"design.max_weight_N={weight.weight_N!r}"])
+    fastest = fa.run_problem(fa.build_problem(case))
+    assert fastest.success and fastest.objective_N is None
+    assert fastest.weight_N <= weight.weight_N * (1 + 1e-5)
+    assert fastest.duration_s == pytest.approx(case.duration_s, rel=1e-2)
 
 
 # ---------------------------------------------------------------- 4. the keys
