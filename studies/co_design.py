@@ -124,6 +124,14 @@ def compare(feedback: str) -> dict:
     return rows
 
 
+def duality(weight_N: float) -> dict:
+    """The shortest motion time with the links' weight held to the simultaneous optimum's (motor feedback): at
+    most T0, as that optimum is a point of this problem; shorter where it is a local optimum."""
+    out = optimize(fa.load_case(CASE, ["design.objective='cycle-time'", f"design.max_weight_N={weight_N!r}"]))
+    return {"max_weight_N": weight_N, "duration_s": out["duration_s"], "weight_N": out["weight_N"],
+            "gains": out["gains"], "success": out["success"], "feasible": out["feasible"]}
+
+
 # ------------------------------------------------------------------------------------------ 2. Pareto front
 def run_sweeps(workers: int) -> None:
     from om_flexarm.sweep.runner import run_sweep
@@ -245,6 +253,11 @@ def table_compare(results: dict) -> str:
                      f"{100 * (w_co / w_seq - 1):+.1f} %; CPU {rows['then_gains_tuned']['cpu_s']:.0f} s "
                      f"(sequential, {rows['then_gains_tuned']['tuning_simulations']} simulations of the gain tuning "
                      f"included) against {rows['simultaneous']['cpu_s']:.0f} s.")
+    dual = results.get("duality")
+    if dual:
+        lines.append(f"- the other direction (motor feedback): with the weight held to the simultaneous optimum's "
+                     f"{dual['max_weight_N']:.3f} N, the shortest motion is T = {dual['duration_s']:.4f} s (gains "
+                     f"{_g(dual['gains'])}), shorter than the task's {results['T0_s']:.2g} s.")
     return "\n".join(lines) + "\n"
 
 
@@ -305,7 +318,9 @@ def main(argv=None) -> int:
         results = json.loads(RESULTS_JSON.read_text())
     else:
         results = {"command": "python studies/co_design.py", "case": str(CASE.relative_to(ROOT)),
+                   "T0_s": fa.load_case(CASE).duration_s,
                    "compare": {fb: compare(fb) for fb in FEEDBACK}}
+        results["duality"] = duality(results["compare"]["motor"]["simultaneous"]["weight_N"])
         run_sweeps(args.workers)
         co = results["compare"]["motor"]["simultaneous"]
         split = error_split(co["diameters_mm"], co["gains"])

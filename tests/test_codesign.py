@@ -8,7 +8,8 @@ independent number:
    simulated here through the case, against the totals OpenMDAO chains from the simulation's FD partials;
    ``assert_check_totals`` with the gains and T as design variables;
 3. co-design against design in sequence (structure first with the case's gains, then the gains tuned): the
-   simultaneous optimum is no heavier (slow); the shortest time at the minimum weight of T0 is T0 (slow);
+   simultaneous optimum is no heavier (slow); the shortest time at the minimum weight of T0 is at most T0
+   (slow);
 4. the keys: a contradictory setting is one line naming the key.
 """
 import dataclasses
@@ -183,16 +184,18 @@ def test_the_codesigned_optimum_is_no_heavier_than_the_sequential_one():
 
 
 @pytest.mark.slow      # two optimisations, about a minute
-def test_the_shortest_time_at_the_minimum_weight_is_the_given_time():
+def test_the_shortest_time_at_the_minimum_weight_is_no_longer_than_the_given_time():
     """The two directions of one Pareto front: the minimum weight W* at the case's T0 (links and gains), then the
-    shortest motion time with the weight held to W*: T0 again (to 1 %, the two optimisers' tolerances)."""
+    shortest motion time with the weight held to W*: at most T0, since the first optimum is a point of the second
+    problem.  (It is shorter, 0.48 s against 0.5 s: the minimum weight at T0 is a local optimum of SLSQP, and a
+    lighter design at T0 exists within the same gain bounds; docs/co-design.md.)"""
     weight = fa.run_problem(fa.build_problem(fa.load_case(CLOSED, FREE)))
     assert weight.success
     case = fa.load_case(CLOSED, FREE + ["design.objective='cycle-time'", f"design.max_weight_N={weight.weight_N!r}"])
     fastest = fa.run_problem(fa.build_problem(case))
     assert fastest.success and fastest.objective_N is None
     assert fastest.weight_N <= weight.weight_N * (1 + 1e-5)
-    assert fastest.duration_s == pytest.approx(case.duration_s, rel=1e-2)
+    assert fastest.duration_s <= case.duration_s * (1 + 1e-3)
 
 
 # ---------------------------------------------------------------- 4. the keys
