@@ -155,6 +155,21 @@ def test_the_example_case_designs_its_gains():
     np.testing.assert_allclose(dv["design.kp"]["upper"], kp0 * case.design.gain_range)
 
 
+def test_the_figures_of_a_recording_simulate_the_recorded_gains_and_T(cycle_case):
+    """The figures re-simulate a recorded optimum: at its gains and T, not the case file's."""
+    from om_flexarm.figures.recordings import _codesigned
+
+    class Recorded:
+        values = {"design.kp": np.array([3e4, 6e3]), "design.kd": np.array([500.0, 90.0]), "design.T": np.array([0.4])}
+
+        def get_val(self, name, units=None):
+            return self.values[name]
+
+    case = _codesigned(cycle_case, Recorded())
+    assert case.simulation.control.kp_Nm_rad == (3e4, 6e3) and case.simulation.control.kd_Nms_rad == (500.0, 90.0)
+    assert case.duration_s == pytest.approx(0.4, rel=1e-12)
+
+
 # ---------------------------------------------------------------- 3. co-design against sequence
 @pytest.mark.slow      # three optimisations, about a minute
 def test_the_codesigned_optimum_is_no_heavier_than_the_sequential_one():

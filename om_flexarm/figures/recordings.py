@@ -140,11 +140,24 @@ def recorded_design(path):
     if problem:
         final = reader.get_case(problem[-1])
         what = "optimum" if final_converged(final) else "final design, not converged"
-        return case, final.get_val("design.D", units="m"), what
+        return _codesigned(case, final), final.get_val("design.D", units="m"), what
     driver = reader.list_cases("driver", recurse=False, out_stream=None)
     if not driver:
         raise RecordingError(f"{path}: no design recorded yet (the run stopped before its first evaluation)")
-    return case, reader.get_case(driver[-1]).get_val("design.D", units="m"), "last recorded design (interrupted run)"
+    last = reader.get_case(driver[-1])
+    return _codesigned(case, last), last.get_val("design.D", units="m"), "last recorded design (interrupted run)"
+
+
+def _codesigned(case, recorded):
+    """``case`` at the recorded case's controller gains and motion time where they were designed
+    (docs/co-design.md): the figures of a co-designed optimum simulate what was optimised."""
+    if case.design.gains_free:
+        ki = recorded.get_val("design.ki", units="N*m/(rad*s)") if case.integral_joints else None
+        case = case.with_gains(recorded.get_val("design.kp", units="N*m/rad"),
+                               recorded.get_val("design.kd", units="N*m*s/rad"), ki)
+    if case.design.duration_free:
+        case = case.with_duration(float(recorded.get_val("design.T", units="s")[0]))
+    return case
 
 
 def final_converged(final) -> bool:
