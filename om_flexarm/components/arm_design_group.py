@@ -229,7 +229,8 @@ class ArmDesignGroup(om.Group):
     @property
     def objective_output(self) -> str:
         """The objective's output: the links' weight, or with ``[design] objective = "moving-mass"`` the
-        weight of the links and the drives (N)."""
+        weight of the links and the drives (N), with ``"cycle-time"`` the motion time T (s), with
+        ``"weight-and-time"`` the weighted sum W + time_weight_N_s T (N)."""
         return {"moving-mass": "objective.moving_weight", "cycle-time": "design.T",
                 "weight-and-time": "objective.weight_and_time"}.get(self.options["case"].design.objective,
                                                                     "geometry.weight")
@@ -343,10 +344,10 @@ class ArmDesignGroup(om.Group):
             self.connect("design.T", "objective.T")
         self._add_design_checks(case, opts)
         if opts["declare_problem"]:
-            self._declare_codesign(case, codesign)
             d0_mm = case.initial_diameters_m * 1e3
             lower_m, upper_m = case.design_bounds_m
             self.add_design_var("design.D", lower=lower_m * 1e3, upper=upper_m * 1e3, ref=d0_mm, units="mm")
+            self._declare_codesign(case, codesign)      # after the diameters: the design vector starts with D
             if case.design.objective == "cycle-time":
                 # scaled so that SLSQP's first step shortens T by a tenth of T0 (x_T = T / T0 = 1 at the start)
                 self.add_objective("design.T", ref=10.0 * case.duration_s, units="s")
