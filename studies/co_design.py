@@ -44,6 +44,10 @@ import om_flexarm as fa  # noqa: E402
 from om_flexarm.problem.run import fine_case  # noqa: E402
 
 CASE = ROOT / "cases" / "two_link_deploy_closed_loop.toml"
+# the study's constraints are the example's without its settling window (docs/settling.md): the cycle-time
+# objective cannot carry a window yet (its samples would move with T), and both designs of a comparison, every
+# point of the front, have to be held to the same constraints
+STUDY = ["constraints.settle_time_s=0", "constraints.settle_tolerance_m=0"]
 RESULTS_JSON = ROOT / "studies" / "co_design_results.json"
 FIGURES = ROOT / "docs" / "figures" / "co_design"
 DOC = ROOT / "docs" / "co-design.md"
@@ -95,7 +99,7 @@ def gains_dict(kp, kd) -> dict:
 
 
 def compare(feedback: str) -> dict:
-    fixed = fa.load_case(CASE, FEEDBACK[feedback] + ["design.gains='fixed'"])
+    fixed = fa.load_case(CASE, STUDY + FEEDBACK[feedback] + ["design.gains='fixed'"])
     ctrl = fixed.simulation.control
     t0 = time.process_time()
     structure = optimize(fixed)
@@ -103,7 +107,7 @@ def compare(feedback: str) -> dict:
     kp, kd, evaluations = tune_gains(fixed, d)
     seq_cpu = time.process_time() - t0
     t0 = time.process_time()
-    together = optimize(fa.load_case(CASE, FEEDBACK[feedback]))
+    together = optimize(fa.load_case(CASE, STUDY + FEEDBACK[feedback]))
     co_cpu = time.process_time() - t0
     co_gains = together["gains"]
     n = len(ctrl.kp_Nm_rad)
@@ -127,7 +131,8 @@ def compare(feedback: str) -> dict:
 def duality(weight_N: float) -> dict:
     """The shortest motion time with the links' weight held to the simultaneous optimum's (motor feedback): at
     most T0, as that optimum is a point of this problem; shorter where it is a local optimum."""
-    out = optimize(fa.load_case(CASE, ["design.objective='cycle-time'", f"design.max_weight_N={weight_N!r}"]))
+    out = optimize(fa.load_case(CASE, STUDY + ["design.objective='cycle-time'",
+                                                f"design.max_weight_N={weight_N!r}"]))
     return {"max_weight_N": weight_N, "duration_s": out["duration_s"], "weight_N": out["weight_N"],
             "gains": out["gains"], "success": out["success"], "feasible": out["feasible"]}
 
@@ -151,7 +156,7 @@ def front(name: str) -> list[dict]:
                "duration_s": p.get("duration_s"), "weight_N": p.get("weight_N"), "gains": p.get("gains", {}),
                "fine_max_deviation_m": p.get("fine_max_deviation_m"), "error": p.get("error", "")}
         if p.get("diameters_mm") and row["duration_s"]:       # the drives at this optimum, on the fine grid
-            case = fa.load_case(CASE, ["design.gains='fixed'"]).with_duration(row["duration_s"])
+            case = fa.load_case(CASE, STUDY + ["design.gains='fixed'"]).with_duration(row["duration_s"])
             if row["gains"]:
                 n = len(case.links)
                 case = case.with_gains([row["gains"][f"kp{j + 1}"] for j in range(n)],
@@ -164,7 +169,7 @@ def front(name: str) -> list[dict]:
 # ------------------------------------------------------------------------------------------ 3. error split
 def error_split(diameters_mm, gains: dict) -> dict:
     """The end-effector error vectors (n_t, 2) of the full model and of the two models with fewer effects."""
-    case = fa.load_case(CASE, ["design.gains='fixed'"])
+    case = fa.load_case(CASE, STUDY + ["design.gains='fixed'"])
     n = len(case.links)
     full = case.with_gains([gains[f"kp{j + 1}"] for j in range(n)], [gains[f"kd{j + 1}"] for j in range(n)])
     servo = dataclasses.replace(full, simulation=dataclasses.replace(full.simulation, driving="prescribed",
@@ -318,7 +323,7 @@ def main(argv=None) -> int:
         results = json.loads(RESULTS_JSON.read_text())
     else:
         results = {"command": "python studies/co_design.py", "case": str(CASE.relative_to(ROOT)),
-                   "T0_s": fa.load_case(CASE).duration_s,
+                   "T0_s": fa.load_case(CASE, STUDY).duration_s,
                    "compare": {fb: compare(fb) for fb in FEEDBACK}}
         results["duality"] = duality(results["compare"]["motor"]["simultaneous"]["weight_N"])
         run_sweeps(args.workers)

@@ -24,7 +24,9 @@ from om_flexarm.case import CaseError
 CASES = Path(__file__).resolve().parents[1] / "cases"
 PAPER = CASES / "two_link_deploy.toml"
 CLOSED = CASES / "two_link_deploy_closed_loop.toml"
-FAST = ["simulation.n_time_points=51"]
+# the closed-loop example without its settling window: a cycle-time objective cannot carry one (the study's
+# constraints, studies/co_design.py); the window's own tests are in test_settling.py
+FAST = ["simulation.n_time_points=51", "constraints.settle_time_s=0", "constraints.settle_tolerance_m=0"]
 FREE = FAST + ["design.gains='free'"]
 CYCLE = FREE + ["design.objective='cycle-time'", "design.max_weight_N=20"]
 
