@@ -33,20 +33,21 @@ def spatial_arm(stiffening=False):
 @pytest.mark.parametrize("stiffening", [False, True])
 def test_mass_and_forces_match_the_reference(stiffening):
     dyn = SpatialDynamics(spatial_arm(stiffening))
-    packed = kernel.pack(dyn).arrays()
-    ws = np.full(kernel.workspace_size(dyn.n, packed[5].shape[2]), np.nan)   # scratch: must be written first
+    model = kernel.pack(dyn)
+    work = kernel.workspace(model, dyn.n)
+    work.scratch[:] = np.nan                                                    # scratch: must be written first
     rng = np.random.default_rng(7)
     for _ in range(3):
         th, thd = rng.normal(size=3), 2 * rng.normal(size=3)
         q, qd = 1e-2 * rng.normal(size=dyn.n_modes), rng.normal(size=dyn.n_modes)
         M0, f0 = dyn.mass_and_forces(th, q, thd, qd)
-        M1, f1 = np.zeros_like(M0), np.zeros_like(f0)
-        kernel.eom(th, q, thd, qd, *packed, M1, f1, ws)
+        kernel.eom(model, work, th, q, thd, qd)
+        M1, f1 = work.M, work.f
         assert np.max(np.abs(M1 - M0)) <= 1e-13 * np.max(np.abs(M0))
         assert np.max(np.abs(f1 - f0)) <= 1e-13 * np.max(np.abs(f0))
         thdd = rng.normal(size=3)
         out = np.empty(2 * dyn.n_modes)
-        tau = kernel.prescribed_rates(np.concatenate([q, qd]), th, thd, thdd, *packed, M1, f1, ws, out)
+        tau = kernel.prescribed_rates(model, work, np.concatenate([q, qd]), th, thd, thdd, out)
         qdd, tau0 = dyn.accelerations_prescribed(th, thd, thdd, q, qd)
         assert np.allclose(out[dyn.n_modes:], qdd, rtol=1e-10, atol=1e-10 * np.abs(qdd).max())
         assert np.allclose(tau, tau0, rtol=1e-10, atol=1e-10 * np.abs(tau0).max())

@@ -122,6 +122,14 @@ class _Frame:
         self.Fv, self.Fo = Fv, Fo
 
 
+def cross_contraction(NN) -> np.ndarray:
+    """``eps_cab NN[a, i, b, j]`` (3, m, m) of a link's ``NN`` (3, m, 3, m), eps the permutation symbol."""
+    eps = np.zeros((3, 3, 3))
+    eps[0, 1, 2] = eps[1, 2, 0] = eps[2, 0, 1] = 1.0
+    eps[0, 2, 1] = eps[2, 1, 0] = eps[1, 0, 2] = -1.0
+    return np.ascontiguousarray(np.einsum("cab,aibj->cij", eps, NN))
+
+
 class SpatialDynamics(KaneSolutions):
     """Invariants of one design and the equations of motion built from them."""
 
@@ -145,10 +153,7 @@ class SpatialDynamics(KaneSolutions):
             self.K[e, e] = inv.K
             self.D[e, e] = inv.D
         # per-link contractions of R (NN) used by the right-hand side, and constant blocks of Mz
-        eps = np.zeros((3, 3, 3))
-        eps[0, 1, 2] = eps[1, 2, 0] = eps[2, 0, 1] = 1.0
-        eps[0, 2, 1] = eps[2, 1, 0] = eps[1, 0, 2] = -1.0
-        self._NNe = [np.ascontiguousarray(np.einsum("cab,aibj->cij", eps, inv.NN)) for inv in self.links]
+        self._NNe = [cross_contraction(inv.NN) for inv in self.links]
         self._NNr = [np.ascontiguousarray(inv.NN.transpose(1, 3, 0, 2).reshape(inv.n_modes, inv.n_modes, 9))
                      for inv in self.links]
         self._tip_rotations = [tuple((i, u) for i, u in _TIP_AXES if inv.C_tip[i].any()) for inv in self.links]
@@ -162,6 +167,17 @@ class SpatialDynamics(KaneSolutions):
             Mz[6:, :3] = inv.SN.T
             Mz[6:, 6:] = inv.MNN + inv.TT
             self._Mz0.append(Mz)
+
+    @property
+    def NNe(self) -> list:
+        """Per link, ``eps_cab NN[a, i, b, j]`` (3, m, m): the contraction of R with the permutation symbol that
+        couples the modal rates to the angular velocity (the compiled kernel's ``NNe``)."""
+        return self._NNe
+
+    @property
+    def has_tip_body(self) -> tuple:
+        """Per link, whether its tip body has mass or rotary inertia (its terms are then assembled)."""
+        return tuple(self._has_tip_body)
 
     def modal_slice(self, sl):
         """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""

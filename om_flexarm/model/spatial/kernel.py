@@ -1,8 +1,14 @@
 """Compiled (numba) right-hand side of the spatial equations of motion: the same eqs. 3-9 as
 :mod:`om_flexarm.spatial.dynamics` (the numpy reference, which documents every term), on the per-design
-invariants (the paper's P and R contracted with the modes) packed into padded arrays, one slab per link
-(:class:`SpatialInvariants`, a NamedTuple of plain float/int arrays, so the kernel needs nothing but numba;
+invariants (the paper's P and R contracted with the modes) in padded arrays, one slab per link, one named field
+per quantity (:class:`SpatialInvariants`, a NamedTuple of plain arrays, so the kernel needs nothing but numba;
 without numba the functions run as (slow) Python and :func:`available` is False).
+
+The compiled functions take the invariants and a :class:`Workspace` (the mass matrix, the forces and scratch,
+made by :func:`workspace`) first, as the planar kernel's: ``eom(model, work, theta, eta, theta_dot, eta_dot)``,
+``prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out)``, ``torque_rates(model, work, x, tau,
+out)``, ``rigid_torque_series(model, work, TH, THD, THDD)`` and ``prescribed_torque_series(model, work, states,
+TH, THD, THDD)``.
 
 The integrators (rk4, trapezoidal, esdirk4) are the planar arm's, :mod:`om_flexarm.model.integrators`,
 written once for both kinds: they reach these equations through :func:`_stage`, :func:`_stage_forces` and
@@ -35,34 +41,47 @@ def available() -> bool:
 
 
 class SpatialInvariants(NamedTuple):
-    """The invariants of all N links of one design for the compiled kernel, link index first, padded to the
-    largest modal count mm of a link (built by :func:`pack`; numba passes it in nopython mode)."""
+    """The invariants of all N links of one design for the compiled kernel, link index first, modal axes
+    zero-padded to the largest modal count ``mm`` of a link (built by :func:`pack`; numba passes it in nopython
+    mode).  The names are those of :class:`~om_flexarm.model.spatial.invariants.LinkInvariants` (its module
+    defines them), of :class:`~om_flexarm.model.spatial.arm.Joint` and of :class:`~om_flexarm.model.spatial.arm.Arm`;
+    the float arrays are complex for a complex step (:mod:`om_flexarm.model.spatial.sensitivity`)."""
 
-    ints: np.ndarray      # (N, 4): n_modes, first column of eta_k in y, tip body present, joint flags
-    #                       (1: non-zero offset, 2: offset rotation other than the identity)
-    scal: np.ndarray      # (N, 8): L, m, sx, I0, Ipt, tip mass, unused, unused
-    vec3: np.ndarray      # (N, 6, 3): tip offset, joint axis, joint offset, (unused)
-    rots: np.ndarray      # (N, 3, 3): joint offset rotation
-    tiprot: np.ndarray    # (N, 3): 1.0 where the tip rotation about x, y, z is excited by some mode
-    SN: np.ndarray        # (N, 3, mm)
-    XN: np.ndarray        # (N, 3, mm)
-    NN: np.ndarray        # (N, 3, mm, 3, mm)
-    NNe: np.ndarray       # (N, 3, mm, mm)
-    Mee: np.ndarray       # (N, mm, mm): MNN + TT
-    tI: np.ndarray        # (N, mm)
-    Ntip: np.ndarray      # (N, 3, mm)
-    Ctip: np.ndarray      # (N, 3, mm)
-    Mb: np.ndarray        # (N, 6, 6)
-    K: np.ndarray         # (N, mm, mm)
-    D: np.ndarray         # (N, mm, mm)
-    KG: np.ndarray        # (N, mm, mm)
-    base: np.ndarray      # (3, 3) base rotation
-    gravity: np.ndarray   # (3,)
-    stiffening: int
-
-    def arrays(self):
-        """The fields in order: the positional arguments of :func:`eom` and the functions built on it."""
-        return tuple(self)
+    # the layout of the generalised speeds y = [theta_dot, eta_dot]
+    n_modes: np.ndarray          # (N,) int64     modal coordinates of each link
+    eta_start: np.ndarray        # (N,) int64     index of link k's first modal speed in y
+    has_tip_body: np.ndarray     # (N,) bool      a tip body with mass or rotary inertia
+    has_offset: np.ndarray       # (N,) bool      joint k has a non-zero offset_m
+    has_offset_rotation: np.ndarray  # (N,) bool  joint k has an offset_rotation other than the identity
+    tip_rotates: np.ndarray      # (N, 3) bool    some mode rotates the tip node about x, y, z
+    # the links
+    length_m: np.ndarray         # (N,)           undeformed link length
+    m: np.ndarray                # (N,)           beam mass int dm
+    sx: np.ndarray               # (N,)           int x dm
+    I0: np.ndarray               # (N,)           int x^2 dm
+    Ipt: np.ndarray              # (N,)           polar mass inertia of the sections about the link axis
+    tip_mass: np.ndarray         # (N,)           tip body mass
+    tip_offset: np.ndarray       # (N, 3)         tip body centre of mass in the tip frame
+    SN: np.ndarray               # (N, 3, mm)     int N dm
+    XN: np.ndarray               # (N, 3, mm)     int x N dm
+    NN: np.ndarray               # (N, 3, mm, 3, mm)  int N_ai N_bj dm
+    NNe: np.ndarray              # (N, 3, mm, mm) eps_cab NN[a, i, b, j] (SpatialDynamics.NNe)
+    Mee: np.ndarray              # (N, mm, mm)    modal mass MNN + TT
+    tI: np.ndarray               # (N, mm)        int rho I_p t dx
+    N_tip: np.ndarray            # (N, 3, mm)     modal translation of the tip node
+    C_tip: np.ndarray            # (N, 3, mm)     modal rotations of the tip node
+    Mb: np.ndarray               # (N, 6, 6)      tip body mass matrix in tip-frame axes
+    K: np.ndarray                # (N, mm, mm)    modal stiffness
+    D: np.ndarray                # (N, mm, mm)    modal Rayleigh damping
+    KG: np.ndarray               # (N, mm, mm)    geometric stiffness per squared normal rate
+    # the joints
+    axis: np.ndarray             # (N, 3)         unit joint axis
+    offset_m: np.ndarray         # (N, 3)         joint offset in the previous tip frame
+    offset_rotation: np.ndarray  # (N, 3, 3)      fixed rotation of the joint frame
+    # the arm
+    base_rotation: np.ndarray    # (3, 3)         base frame orientation
+    gravity: np.ndarray          # (3,)           gravity in the global frame (m/s^2)
+    geometric_stiffening: bool   #                KG scaled by the link's squared normal rate
 
 
 Packed = SpatialInvariants     # its name until 0.2
@@ -76,38 +95,61 @@ class Workspace(NamedTuple):
     scratch: np.ndarray      # (workspace_size(n, mm),)
 
 
+# the fields pack() copies from each LinkInvariants (padded), the others from the joints, the arm and the dynamics
+_LINK_SCALARS = ("length_m", "m", "sx", "I0", "Ipt", "tip_mass")
+_LINK_ARRAYS = ("SN", "XN", "NN", "tI", "N_tip", "C_tip", "Mb", "K", "D", "KG")
+
+
 def pack(dyn) -> SpatialInvariants:
-    N = dyn.n_links
-    mm = max([1] + [inv.n_modes for inv in dyn.links])
+    """Stack the invariants of a :class:`~om_flexarm.model.spatial.dynamics.SpatialDynamics` for the kernel
+    (its public attributes only: ``links``, ``joints``, ``eta_slices``, ``NNe``, ``has_tip_body``, ``arm``,
+    ``gravity``)."""
+    links = dyn.links
+    N = len(links)
+    mm = max([1] + [inv.n_modes for inv in links])
     # complex invariants carry a complex step (om_flexarm.model.spatial.sensitivity): the arrays are then complex
-    dt = np.result_type(*(np.asarray(getattr(inv, name)) for inv in dyn.links
+    dt = np.result_type(*(np.asarray(getattr(inv, name)) for inv in links
                           for name in ("m", "SN", "NN", "K", "D", "KG", "Mb", "N_tip", "C_tip")), np.float64)
 
-    def z(*shape):
-        return np.zeros((N,) + shape, dtype=dt)
+    def padded(arrays, shape):
+        out = np.zeros((N,) + shape, dtype=dt)
+        for k, a in enumerate(arrays):
+            a = np.asarray(a, dtype=dt)
+            out[(k,) + tuple(slice(0, s) for s in a.shape)] = a
+        return out
 
-    P = dict(ints=np.zeros((N, 4), dtype=np.int64), scal=z(8), vec3=z(6, 3), rots=z(3, 3), tiprot=z(3),
-             SN=z(3, mm), XN=z(3, mm), NN=z(3, mm, 3, mm), NNe=z(3, mm, mm), Mee=z(mm, mm), tI=z(mm),
-             Ntip=z(3, mm), Ctip=z(3, mm), Mb=z(6, 6), K=z(mm, mm), D=z(mm, mm), KG=z(mm, mm))
-    for k, (inv, sl, jt) in enumerate(zip(dyn.links, dyn.eta_slices, dyn.joints)):
-        m = inv.n_modes
-        flags = int(np.any(jt.offset_m != 0.0)) + 2 * int(np.any(jt.offset_rotation != np.eye(3)))
-        P["ints"][k] = (m, sl.start, int(dyn._has_tip_body[k]), flags)
-        P["scal"][k, :6] = (inv.length_m, inv.m, inv.sx, inv.I0, inv.Ipt, inv.tip_mass)
-        P["vec3"][k, 0], P["vec3"][k, 1], P["vec3"][k, 2] = inv.tip_offset, jt.axis, jt.offset_m
-        P["rots"][k] = jt.offset_rotation
-        P["tiprot"][k] = [float(np.asarray(inv.C_tip[i]).real.any()) for i in range(3)]
-        P["SN"][k, :, :m], P["XN"][k, :, :m] = inv.SN, inv.XN
-        P["NN"][k, :, :m, :, :m] = inv.NN
-        P["NNe"][k, :, :m, :m] = dyn._NNe[k]
-        P["Mee"][k, :m, :m] = inv.MNN + inv.TT
-        P["tI"][k, :m] = inv.tI
-        P["Ntip"][k, :, :m], P["Ctip"][k, :, :m] = inv.N_tip, inv.C_tip
-        P["Mb"][k] = inv.Mb
-        P["K"][k, :m, :m], P["D"][k, :m, :m], P["KG"][k, :m, :m] = inv.K, inv.D, inv.KG
-    P = {key: np.ascontiguousarray(v) for key, v in P.items()}
-    return SpatialInvariants(**P, base=np.ascontiguousarray(dyn.arm.base_rotation, dtype=dt),
-                  gravity=np.ascontiguousarray(dyn.gravity, dtype=dt), stiffening=int(dyn.arm.geometric_stiffening))
+    def of_links(name):
+        return [getattr(inv, name) for inv in links]
+
+    shapes = {"SN": (3, mm), "XN": (3, mm), "NN": (3, mm, 3, mm), "tI": (mm,), "N_tip": (3, mm),
+              "C_tip": (3, mm), "Mb": (6, 6), "K": (mm, mm), "D": (mm, mm), "KG": (mm, mm)}
+    joints = dyn.joints
+    return SpatialInvariants(
+        n_modes=np.array([inv.n_modes for inv in links], dtype=np.int64),
+        eta_start=np.array([sl.start for sl in dyn.eta_slices], dtype=np.int64),
+        has_tip_body=np.array([bool(b) for b in dyn.has_tip_body], dtype=np.bool_),
+        has_offset=np.array([bool(np.any(jt.offset_m != 0.0)) for jt in joints], dtype=np.bool_),
+        has_offset_rotation=np.array([bool(np.any(jt.offset_rotation != np.eye(3))) for jt in joints],
+                                     dtype=np.bool_),
+        tip_rotates=np.array([[bool(np.asarray(inv.C_tip[i]).real.any()) for i in range(3)] for inv in links],
+                             dtype=np.bool_).reshape(N, 3),
+        **{name: np.array(of_links(name), dtype=dt).reshape(N) for name in _LINK_SCALARS},
+        tip_offset=padded(of_links("tip_offset"), (3,)),
+        **{name: padded(of_links(name), shapes[name]) for name in _LINK_ARRAYS},
+        NNe=padded(dyn.NNe, (3, mm, mm)),
+        Mee=padded([inv.MNN + inv.TT for inv in links], (mm, mm)),
+        axis=padded([jt.axis for jt in joints], (3,)),
+        offset_m=padded([jt.offset_m for jt in joints], (3,)),
+        offset_rotation=padded([jt.offset_rotation for jt in joints], (3, 3)),
+        base_rotation=np.ascontiguousarray(dyn.arm.base_rotation, dtype=dt),
+        gravity=np.ascontiguousarray(dyn.gravity, dtype=dt),
+        geometric_stiffening=bool(dyn.arm.geometric_stiffening))
+
+
+def as_complex(model: SpatialInvariants) -> SpatialInvariants:
+    """``model`` with its float arrays complex (a complex step of zero: the complex kernel's real model)."""
+    return model._replace(**{name: value.astype(complex) for name, value in model._asdict().items()
+                             if isinstance(value, np.ndarray) and value.dtype.kind == "f"})
 
 
 @njit(cache=True)
@@ -212,11 +254,21 @@ def workspace_size(n, mm):
 
 
 @njit(cache=True)
-def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D, KG,
-        base, gravity, stiffening, M, f, ws):
-    """Mass matrix M (n, n) and forces f (n,) of ``M y_dot = f + [tau; 0]`` (in place); ``ws`` is scratch of
-    length :func:`workspace_size` (no allocation here)."""
-    N = ints.shape[0]
+def eom(model, work, theta, eta, theta_dot, eta_dot):
+    """Mass matrix ``work.M`` (n, n) and forces ``work.f`` (n,) of ``M y_dot = f + [tau; 0]`` of ``model`` (a
+    :class:`SpatialInvariants`) at the joint angles ``theta``, modal coordinates ``eta`` and their rates
+    (in place; ``work.scratch`` of length :func:`workspace_size`; no allocation here)."""
+    M, f, ws = work.M, work.f, work.scratch
+    thd, etad = theta_dot, eta_dot
+    n_modes, eta_start, has_tip_body = model.n_modes, model.eta_start, model.has_tip_body
+    has_offset, has_offset_rotation, tip_rotates = model.has_offset, model.has_offset_rotation, model.tip_rotates
+    length_m, mass, sx_, I0_, Ipt_, tip_mass = model.length_m, model.m, model.sx, model.I0, model.Ipt, model.tip_mass
+    tip_offset, SN, XN, NN, NNe = model.tip_offset, model.SN, model.XN, model.NN, model.NNe
+    Mee, tI = model.Mee, model.tI
+    N_tip, C_tip, Mb, K, D, KG = model.N_tip, model.C_tip, model.Mb, model.K, model.D, model.KG
+    axis, offset_m, offset_rotation = model.axis, model.offset_m, model.offset_rotation
+    base, gravity, stiffening = model.base_rotation, model.gravity, model.geometric_stiffening
+    N = n_modes.shape[0]
     n = M.shape[0]
     mm = SN.shape[2]
     nzm = 6 + mm
@@ -284,14 +336,14 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             Rg[i, j] = base[i, j]
             axes[i, j] = 1.0 if i == j else 0.0
     for k in range(N):
-        mk, off = ints[k, 0], ints[k, 1]
+        mk, off = n_modes[k], eta_start[k]
         eo = off - N
         # joint: offset, fixed rotation, revolute rotation
-        if ints[k, 3] & 1:
-            _translate(Fv, Fo, vec3[k, 2])
-        if ints[k, 3] & 2:
-            _rotate(Fv, Fo, Rg, rots[k], axes[0], 0.0, tmp, tmp3)
-        u = vec3[k, 1]
+        if has_offset[k]:
+            _translate(Fv, Fo, offset_m[k])
+        if has_offset_rotation[k]:
+            _rotate(Fv, Fo, Rg, offset_rotation[k], axes[0], 0.0, tmp, tmp3)
+        u = axis[k]
         _rotation(u[0], u[1], u[2], theta[k], R)
         _rotate(Fv, Fo, Rg, R, u, thd[k], tmp, tmp3)
         for i in range(3):
@@ -301,7 +353,7 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
         for i in range(3):
             g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
         # ---------------- link body
-        m, sx, I0, Ipt = scal[k, 1], scal[k, 2], scal[k, 3], scal[k, 4]
+        m, sx, I0, Ipt = mass[k], sx_[k], I0_[k], Ipt_[k]
         for a in range(3):
             v[a], om[a], av[a], ao[a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
         for a in range(3):
@@ -439,33 +491,33 @@ def eom(theta, eta, thd, etad, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, 
             s_ = 0.0
             sd_ = 0.0
             for i in range(mk):
-                s_ += Ntip[k, a, i] * q[i]
-                sd_ += Ntip[k, a, i] * qd[i]
+                s_ += N_tip[k, a, i] * q[i]
+                sd_ += N_tip[k, a, i] * qd[i]
             p[a], pd[a] = s_, sd_
-        p[0] += scal[k, 0]
+        p[0] += length_m[k]
         _translate(Fv, Fo, p)
         _cross(Fo[:, n], pd, c3)
         for a in range(3):
             Fv[a, n] += pd[a]
             Fv[a, n + 1] += c3[a]
             for i in range(mk):
-                Fv[a, off + i] += Ntip[k, a, i]
+                Fv[a, off + i] += N_tip[k, a, i]
         for ax in (2, 1, 0):
-            if tiprot[k, ax] != 0.0:
+            if tip_rotates[k, ax]:
                 ang = 0.0
                 rate = 0.0
                 for i in range(mk):
-                    ang += Ctip[k, ax, i] * q[i]
-                    rate += Ctip[k, ax, i] * qd[i]
+                    ang += C_tip[k, ax, i] * q[i]
+                    rate += C_tip[k, ax, i] * qd[i]
                 u = axes[ax]
                 _rotation(u[0], u[1], u[2], ang, R)
                 _rotate(Fv, Fo, Rg, R, u, rate, tmp, tmp3)
                 for i in range(mk):
-                    Fo[ax, off + i] += Ctip[k, ax, i]
+                    Fo[ax, off + i] += C_tip[k, ax, i]
         # ---------------- tip body
-        if ints[k, 2]:
-            mt = scal[k, 5]
-            c = vec3[k, 0]
+        if has_tip_body[k]:
+            mt = tip_mass[k]
+            c = tip_offset[k]
             for i in range(3):
                 g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
             for a in range(3):
@@ -534,14 +586,14 @@ def _solver_scratch(ws, n, mm, m):
 
 
 @njit(cache=True)
-def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb,
-                     K, D, KG, base, gravity, stiffening, M, f, ws, out):
-    """d/dt [eta, eta_dot] for prescribed joint motion (into ``out``); returns the joint torques."""
-    N = ints.shape[0]
+def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
+    """d/dt [eta, eta_dot] of ``model`` for prescribed joint motion (into ``out``); returns the joint torques."""
+    N = model.n_modes.shape[0]
+    M, f = work.M, work.f
     nm = x.size // 2
-    eom(th, x[:nm], thd, x[nm:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D,
-        KG, base, gravity, stiffening, M, f, ws)
-    L, y, qdd, rhs = _solver_scratch(ws, M.shape[0], SN.shape[2], nm)
+    thdd = theta_ddot
+    eom(model, work, theta, x[:nm], theta_dot, x[nm:])
+    L, y, qdd, rhs = _solver_scratch(work.scratch, M.shape[0], model.SN.shape[2], nm)
     for i in range(nm):
         s = f[N + i]
         for j in range(N):
@@ -563,14 +615,13 @@ def prescribed_rates(x, th, thd, thdd, ints, scal, vec3, rots, tiprot, SN, XN, N
 
 
 @njit(cache=True)
-def torque_rates(x, tau, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K, D, KG, base,
-                 gravity, stiffening, M, f, ws, out):
-    """d/dt [theta, eta, theta_dot, eta_dot] for applied joint torques ``tau`` (into ``out``)."""
-    N = ints.shape[0]
+def torque_rates(model, work, x, tau, out):
+    """d/dt [theta, eta, theta_dot, eta_dot] of ``model`` for applied joint torques ``tau`` (into ``out``)."""
+    N = model.n_modes.shape[0]
+    M, f = work.M, work.f
     n = M.shape[0]
-    eom(x[:N], x[N:n], x[n:n + N], x[n + N:], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip,
-        Mb, K, D, KG, base, gravity, stiffening, M, f, ws)
-    L, y, ydot, rhs = _solver_scratch(ws, n, SN.shape[2], n)
+    eom(model, work, x[:N], x[N:n], x[n:n + N], x[n + N:])
+    L, y, ydot, rhs = _solver_scratch(work.scratch, n, model.SN.shape[2], n)
     for i in range(n):
         rhs[i] = f[i] + (tau[i] if i < N else 0.0)
     _solve_spd(M, 0, rhs, L, y, ydot)
@@ -587,41 +638,15 @@ def workspace(model, n):
                      np.zeros(workspace_size(n, model.SN.shape[2]), dtype=dt))
 
 
-# ---------------------------------------------------------------- the equations on the typed invariants
-@njit(cache=True)
-def eom_of(model, work, theta, eta, thd, etad):
-    """:func:`eom` of ``model`` (a :class:`SpatialInvariants`) into ``work`` (a :class:`Workspace`)."""
-    eom(theta, eta, thd, etad, model.ints, model.scal, model.vec3, model.rots, model.tiprot, model.SN, model.XN,
-        model.NN, model.NNe, model.Mee, model.tI, model.Ntip, model.Ctip, model.Mb, model.K, model.D, model.KG,
-        model.base, model.gravity, model.stiffening, work.M, work.f, work.scratch)
-
-
-@njit(cache=True)
-def prescribed_rates_of(model, work, x, th, thd, thdd, out):
-    """:func:`prescribed_rates` of ``model`` into ``work``: the state rates into ``out``, the torques returned."""
-    return prescribed_rates(x, th, thd, thdd, model.ints, model.scal, model.vec3, model.rots, model.tiprot,
-                            model.SN, model.XN, model.NN, model.NNe, model.Mee, model.tI, model.Ntip, model.Ctip,
-                            model.Mb, model.K, model.D, model.KG, model.base, model.gravity, model.stiffening,
-                            work.M, work.f, work.scratch, out)
-
-
-@njit(cache=True)
-def torque_rates_of(model, work, x, tau, out):
-    """:func:`torque_rates` of ``model`` into ``work``."""
-    torque_rates(x, tau, model.ints, model.scal, model.vec3, model.rots, model.tiprot, model.SN, model.XN,
-                 model.NN, model.NNe, model.Mee, model.tI, model.Ntip, model.Ctip, model.Mb, model.K, model.D,
-                 model.KG, model.base, model.gravity, model.stiffening, work.M, work.f, work.scratch, out)
-
-
 # ---------------------------------------------------------------- the equations for the shared integrators
 @njit(cache=True)
 def _stage(model, work, drive, prescribed, x, a, out):
     """State rates at drive sample ``a`` (:mod:`om_flexarm.model.integrators`): prescribed joint motion, or
     given joint torques."""
     if prescribed:
-        prescribed_rates_of(model, work, x, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a], out)
+        prescribed_rates(model, work, x, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a], out)
     else:
-        torque_rates_of(model, work, x, drive.tau[a], out)
+        torque_rates(model, work, x, drive.tau[a], out)
 
 
 @njit(cache=True)
@@ -629,12 +654,12 @@ def _stage_forces(model, work, drive, prescribed, x, a, out):
     """The generalised forces on the integrated coordinates at drive sample ``a``, into ``out[:m]``, and their
     mass matrix in ``work.M``: ``M y_dot = out`` is what :func:`_stage` solves (prescribed joints:
     ``f_modal - M_modal,joint theta_ddot``; free joints: ``f + [tau, 0]``)."""
-    N = model.ints.shape[0]
+    N = model.n_modes.shape[0]
     M = work.M
     f = work.f
     if prescribed:
         nm = x.shape[0] // 2
-        eom_of(model, work, drive.theta[a], x[:nm], drive.theta_dot[a], x[nm:])
+        eom(model, work, drive.theta[a], x[:nm], drive.theta_dot[a], x[nm:])
         thdd = drive.theta_ddot[a]
         for i in range(nm):
             acc = f[N + i]
@@ -643,7 +668,7 @@ def _stage_forces(model, work, drive, prescribed, x, a, out):
             out[i] = acc
     else:
         n = M.shape[0]
-        eom_of(model, work, x[:N], x[N:n], x[n:n + N], x[n + N:])
+        eom(model, work, x[:N], x[N:n], x[n:n + N], x[n + N:])
         tau = drive.tau[a]
         for i in range(n):
             out[i] = f[i] + (tau[i] if i < N else 0.0)
@@ -652,26 +677,23 @@ def _stage_forces(model, work, drive, prescribed, x, a, out):
 @njit(cache=True)
 def _drive_torques(model, work, drive, x, a, out):
     """The joint torques enforcing the prescribed motion at drive sample ``a`` (the state rates into ``out``)."""
-    return prescribed_rates_of(model, work, x, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a], out)
+    return prescribed_rates(model, work, x, drive.theta[a], drive.theta_dot[a], drive.theta_ddot[a], out)
 
 
 integrators.register(SpatialInvariants, _stage, _stage_forces, _drive_torques)
 
 
 @njit(cache=True)
-def rigid_torque_series(TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K,
-                        D, KG, base, gravity, stiffening, n, nm):
-    """Inverse dynamics of the rigid arm (eta = 0) at every sample: M_rr theta_ddot - f_r."""
-    N = ints.shape[0]
-    dt = SN.dtype
+def rigid_torque_series(model, work, TH, THD, THDD):
+    """Inverse dynamics of the rigid arm (eta = 0) at every sample: ``M_rr theta_ddot - f_r`` (``work`` for
+    all n generalised speeds)."""
+    N = model.n_modes.shape[0]
+    M, f = work.M, work.f
+    dt = f.dtype
     out = np.zeros((TH.shape[0], N), dtype=dt)
-    M = np.zeros((n, n), dtype=dt)
-    f = np.zeros(n, dtype=dt)
-    zero = np.zeros(nm, dtype=dt)
-    ws = np.zeros(workspace_size(n, SN.shape[2]), dtype=dt)
+    zero = np.zeros(M.shape[0] - N, dtype=dt)
     for s in range(TH.shape[0]):
-        eom(TH[s], zero, THD[s], zero, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip, Ctip, Mb, K,
-            D, KG, base, gravity, stiffening, M, f, ws)
+        eom(model, work, TH[s], zero, THD[s], zero)
         for i in range(N):
             acc = -f[i]
             for j in range(N):
@@ -681,16 +703,11 @@ def rigid_torque_series(TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, N
 
 
 @njit(cache=True)
-def prescribed_torque_series(states, TH, THD, THDD, ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe, Mee, tI, Ntip,
-                             Ctip, Mb, K, D, KG, base, gravity, stiffening, n):
-    N = ints.shape[0]
-    dt = SN.dtype
-    out = np.zeros((states.shape[0], N), dtype=dt)
-    M = np.zeros((n, n), dtype=dt)
-    f = np.zeros(n, dtype=dt)
-    rate = np.zeros(states.shape[1], dtype=dt)
-    ws = np.zeros(workspace_size(n, SN.shape[2]), dtype=dt)
+def prescribed_torque_series(model, work, states, TH, THD, THDD):
+    """The joint torques along a prescribed-motion solution ``states`` (one drive row per state)."""
+    N = model.n_modes.shape[0]
+    out = np.zeros((states.shape[0], N), dtype=work.f.dtype)
+    rate = np.zeros(states.shape[1], dtype=work.f.dtype)
     for s in range(states.shape[0]):
-        out[s] = prescribed_rates(states[s], TH[s], THD[s], THDD[s], ints, scal, vec3, rots, tiprot, SN, XN, NN, NNe,
-                                  Mee, tI, Ntip, Ctip, Mb, K, D, KG, base, gravity, stiffening, M, f, ws, rate)
+        out[s] = prescribed_rates(model, work, states[s], TH[s], THD[s], THDD[s], rate)
     return out

@@ -28,7 +28,7 @@ from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
 from . import kernel as _kernel
 from .arm import Arm
-from .dynamics import SpatialDynamics
+from .dynamics import SpatialDynamics, cross_contraction
 from .invariants import contracted_invariants
 from .modes import eigenproblem_mass, spatial_families
 from .recovery import SpatialResponse
@@ -63,10 +63,7 @@ def _stepped_dynamics(dyn: SpatialDynamics, arm: Arm, tangent: Sequence[SectionA
         domegas.append(domega)
     stepped = copy.copy(dyn)
     stepped.links = links
-    eps = np.zeros((3, 3, 3))
-    eps[0, 1, 2] = eps[1, 2, 0] = eps[2, 0, 1] = 1.0
-    eps[0, 2, 1] = eps[2, 1, 0] = eps[1, 0, 2] = -1.0
-    stepped._NNe = [np.ascontiguousarray(np.einsum("cab,aibj->cij", eps, inv.NN)) for inv in links]
+    stepped._NNe = [cross_contraction(inv.NN) for inv in links]      # SpatialDynamics.NNe of the stepped links
     stepped.K = np.zeros(dyn.K.shape, dtype=complex)
     stepped.D = np.zeros(dyn.D.shape, dtype=complex)
     for inv, sl in zip(links, dyn.eta_slices):
@@ -76,23 +73,20 @@ def _stepped_dynamics(dyn: SpatialDynamics, arm: Arm, tangent: Sequence[SectionA
     return stepped, domegas
 
 
-def _forces(packed, theta, eta, n):
-    """Generalised forces f at rest (joint rates and modal rates zero) at ``eta`` (complex arithmetic)."""
-    M = np.zeros((n, n), dtype=complex)
-    f = np.zeros(n, dtype=complex)
-    ws = np.zeros(_kernel.workspace_size(n, packed[5].shape[2]), dtype=complex)
+def _forces(model, theta, eta, n):
+    """Generalised forces f of the complex ``model`` at rest (joint rates and modal rates zero) at ``eta``."""
+    work = _kernel.workspace(model, n)
     nr = len(theta)
-    _kernel.eom(np.asarray(theta, dtype=float), eta.astype(complex), np.zeros(nr), np.zeros(eta.size, complex),
-                *packed, M, f, ws)
-    return f
+    _kernel.eom(model, work, np.asarray(theta, dtype=float), eta.astype(complex), np.zeros(nr),
+                np.zeros(eta.size, complex))
+    return work.f
 
 
 def _static_deflection_tangent(dyn: SpatialDynamics, stepped: SpatialDynamics, theta0, eta0, h: float):
     """d eta0: the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0."""
     nr, nm = dyn.n_links, dyn.n_modes
-    load = _forces(_kernel.pack(stepped).arrays(), theta0, eta0, dyn.n)[nr:].imag / h
-    real = tuple(a.astype(complex) if isinstance(a, np.ndarray) and a.dtype.kind == "f" else a
-                 for a in _kernel.pack(dyn).arrays())
+    load = _forces(_kernel.pack(stepped), theta0, eta0, dyn.n)[nr:].imag / h
+    real = _kernel.as_complex(_kernel.pack(dyn))
     jac = np.empty((nm, nm))
     for j in range(nm):
         e = eta0.astype(complex)

@@ -140,26 +140,25 @@ def _rate_functions(dyn: SpatialDynamics, compiled: bool):
     ``prescribed_torques(states, TH, THD, THDD)`` and ``rigid_torques(theta, theta_dot, theta_ddot)``."""
     nr, nm = dyn.n_links, dyn.n_modes
     if compiled:
-        packed = _kernel.pack(dyn).arrays()
-        M, f = np.zeros((dyn.n, dyn.n)), np.zeros(dyn.n)
-        ws = np.zeros(_kernel.workspace_size(dyn.n, packed[5].shape[2]))
+        model = _kernel.pack(dyn)
+        work = _kernel.workspace(model, dyn.n)
 
         def prescribed(th, thd, thdd, x):
             out = np.empty_like(x)
-            _kernel.prescribed_rates(x, th, thd, thdd, *packed, M, f, ws, out)
+            _kernel.prescribed_rates(model, work, x, th, thd, thdd, out)
             return out
 
         def torque(x, tau):
             out = np.empty_like(x)
-            _kernel.torque_rates(x, tau, *packed, M, f, ws, out)
+            _kernel.torque_rates(model, work, x, tau, out)
             return out
 
         def prescribed_torques(states, TH, THD, THDD):
-            return _kernel.prescribed_torque_series(states, TH, THD, THDD, *packed, dyn.n)
+            return _kernel.prescribed_torque_series(model, work, states, TH, THD, THDD)
 
         def rigid_torques(th, thd, thdd):
             th, thd, thdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (th, thd, thdd))
-            return _kernel.rigid_torque_series(th, thd, thdd, *packed, dyn.n, nm)[0]
+            return _kernel.rigid_torque_series(model, work, th, thd, thdd)[0]
     else:
         prescribed, torque = reference_rates(dyn)
 
@@ -199,7 +198,6 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
     TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_drive), dyn.n_links)), dtype=float)
                      for a in motion.joint_motion(t_drive))
     model = _kernel.pack(dyn)
-    packed = model.arrays()
     nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
     work = _kernel.workspace(model, n)
     grid = slice(None, None, per)
@@ -210,7 +208,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
             TAU = np.zeros((1, nr))
         else:
             if torques is None:
-                TAU = _kernel.rigid_torque_series(TH, THD, THDD, *packed, n, nm)
+                TAU = _kernel.rigid_torque_series(model, work, TH, THD, THDD)
             else:
                 TAU = np.ascontiguousarray(np.broadcast_to(np.asarray(torques(t_drive), dtype=float),
                                                            (len(t_drive), nr)))
@@ -236,7 +234,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
             if method in DIRK_METHODS:
                 tau = tau_out
             else:
-                tau = _kernel.prescribed_torque_series(states, TH[grid], THD[grid], THDD[grid], *packed, n)
+                tau = _kernel.prescribed_torque_series(model, work, states, TH[grid], THD[grid], THDD[grid])
             eta, eta_dot = states[:, :nm], states[:, nm:]
         else:
             tau = TAU[grid]
