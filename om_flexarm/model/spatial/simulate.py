@@ -170,6 +170,11 @@ def _rate_functions(dyn: SpatialDynamics, compiled: bool):
     return prescribed, torque, prescribed_torques, rigid_torques
 
 
+def _owned(a) -> np.ndarray:
+    """A writable C-contiguous float copy of ``a``."""
+    return np.array(a, dtype=float, order="C")
+
+
 def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques,
                        stepped=None):
     """The fixed-step integrator of ``options`` (rk4, trapezoidal, esdirk4: :mod:`om_flexarm.model.integrators`,
@@ -195,8 +200,9 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
         stride = 2 if method == "trapezoidal" else 1
         t_drive = np.linspace(t0, t1, 2 * total + 1)[::stride]
         per = 2 * sub // stride
-    TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_drive), dyn.n_links)), dtype=float)
-                     for a in motion.joint_motion(t_drive))
+    # writable C-contiguous copies: the compiled kernels then see one array type everywhere (a read-only view or
+    # a strided slice would be another type, and numba would compile the equations once more for it)
+    TH, THD, THDD = (_owned(np.broadcast_to(a, (len(t_drive), dyn.n_links))) for a in motion.joint_motion(t_drive))
     model = _kernel.pack(dyn)
     nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
     work = _kernel.workspace(model, n)
@@ -210,8 +216,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
             if torques is None:
                 TAU = _kernel.rigid_torque_series(model, work, TH, THD, THDD)
             else:
-                TAU = np.ascontiguousarray(np.broadcast_to(np.asarray(torques(t_drive), dtype=float),
-                                                           (len(t_drive), nr)))
+                TAU = _owned(np.broadcast_to(np.asarray(torques(t_drive), dtype=float), (len(t_drive), nr)))
             x0 = np.concatenate([theta0, eta0, theta_dot0, etad0]).astype(model.SN.dtype)
         drive = integrators.Drive(TH, THD, THDD, TAU)
         if method == "rk4":
@@ -234,7 +239,8 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
             if method in DIRK_METHODS:
                 tau = tau_out
             else:
-                tau = _kernel.prescribed_torque_series(model, work, states, TH[grid], THD[grid], THDD[grid])
+                tau = _kernel.prescribed_torque_series(model, work, states, _owned(TH[grid]), _owned(THD[grid]),
+                                                       _owned(THDD[grid]))
             eta, eta_dot = states[:, :nm], states[:, nm:]
         else:
             tau = TAU[grid]
