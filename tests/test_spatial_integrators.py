@@ -79,12 +79,26 @@ def test_one_integrator_serves_both_kinds():
     assert set(integrators._EQUATIONS) == {planar.ArmInvariants, kernel.SpatialInvariants, DrivenArm}
 
 
-def test_an_implicit_integrator_named_without_a_step_keeps_the_schemas_step(tmp_path):
+def test_a_spatial_case_without_an_integrator_gets_esdirk4_at_its_validated_step(tmp_path):
+    """No [simulation] integrator: esdirk4 at 0.5 ms (the step of test_esdirk4_matches_rk4_at_a_small_step);
+    named without a step: esdirk4 the same, the trapezoidal rule the schema's 2.5 ms, rk4 and SciPy's 0.1 ms; a
+    named step is kept; the shipped cases keep what they name."""
     text = (ROOT / "cases/scara_pick.toml").read_text()
-    text = text.replace('integrator = "rk4"\nmax_step_s = 1.0e-4\n', 'integrator = "esdirk4"\n')
-    (tmp_path / "scara.toml").write_text(text)
-    assert load_case(tmp_path / "scara.toml").simulation.max_step_s == 2.5e-3
-    assert load_case(ROOT / "cases/scara_pick.toml").simulation.max_step_s == 1e-4
+    assert 'integrator = "rk4"\nmax_step_s = 1.0e-4\n' in text
+
+    def loaded(lines):
+        (tmp_path / "scara.toml").write_text(text.replace('integrator = "rk4"\nmax_step_s = 1.0e-4\n', lines))
+        sim = load_case(tmp_path / "scara.toml").simulation
+        return sim.integrator, sim.max_step_s
+
+    assert loaded("") == ("esdirk4", 5e-4)
+    assert loaded("max_step_s = 2.0e-4\n") == ("esdirk4", 2e-4)
+    assert loaded('integrator = "esdirk4"\n') == ("esdirk4", 5e-4)
+    assert loaded('integrator = "trapezoidal"\n') == ("trapezoidal", 2.5e-3)
+    assert loaded('integrator = "rk4"\n') == ("rk4", 1e-4)
+    assert loaded('integrator = "LSODA"\n') == ("LSODA", 1e-4)
+    assert (load_case(ROOT / "cases/scara_pick.toml").simulation.integrator,
+            load_case(ROOT / "cases/scara_pick.toml").simulation.max_step_s) == ("rk4", 1e-4)
 
 
 def test_an_implicit_integrator_needs_the_compiled_kernel():

@@ -146,13 +146,16 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
             "'closed-loop' need a compiled fixed-step integrator", choices=("prescribed", "torque", "closed-loop")),
         Key("integrator", "str", "", "esdirk4", "time integrator: fixed-step 'esdirk4' (implicit, 4th order, "
             "L-stable), 'rk4' (explicit, the reference) or 'trapezoidal' (implicit, A-stable), all three smooth in "
-            "the design, or a SciPy solve_ivp method; a spatial case takes 'rk4' or SciPy's, default 'rk4'",
+            "the design, or a SciPy solve_ivp method; a spatial case takes the same, default 'esdirk4' at 5e-4 s "
+            "(max_step_s)",
             choices=INTEGRATORS),
         Key("rtol", "float", "", 1e-10, "relative tolerance (SciPy integrators)", lo=1e-13, hi=0.1),
         Key("atol", "float", "", 1e-12, "absolute tolerance (SciPy integrators)", lo=1e-15, hi=1.0),
         Key("max_step_s", "float", "s", 2.5e-3, "esdirk4, rk4, trapezoidal: upper bound of the fixed step (the "
             "step divides the output interval; rk4 refines it where it would be unstable); a spatial case's "
-            "default is 1e-4", lo=1e-7, hi=1.0),
+            "default is 5e-4 with esdirk4 (both spatial examples within 3e-4 of rk4 at 2.5e-5; "
+            "tests/test_spatial_integrators.py), 1e-4 with rk4 or SciPy's, 2.5e-3 with 'trapezoidal'",
+            lo=1e-7, hi=1.0),
         Key("kernel", "str", "", "compiled", "rk4: 'compiled' (numba) or the 'numpy' reference",
             choices=("compiled", "numpy")),
         Key("initial_state", "str", "", "static", "'static': start in gravity equilibrium; "

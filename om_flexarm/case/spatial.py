@@ -37,9 +37,13 @@ from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (Spatia
 from .schema import SCHEMA, CaseError, check_table, short_repr
 
 SPATIAL_INTEGRATORS = FIXED_STEP + SCIPY_METHODS
-# the spatial core's defaults where they differ from the schema's (planar) ones: rk4 (its exact derivatives are
-# rk4's) at 0.1 ms; an implicit integrator named in the case keeps the schema's step
-SPATIAL_SIMULATION_DEFAULTS = {"integrator": "rk4", "max_step_s": 1e-4}
+# the spatial core's defaults where they differ from the schema's (planar) ones: esdirk4 at 0.5 ms, the step at
+# which both spatial examples stay within 3e-4 of rk4 at 25 us (tests/test_spatial_integrators.py; at the
+# schema's 2.5 ms the SCARA's torques are off by 1.1e-2: its first bending modes, 84 and 116 Hz, get five steps
+# a period); an integrator named without a step: esdirk4 the same 0.5 ms, the trapezoidal rule the schema's step,
+# rk4 and SciPy's (as before issue 21) 0.1 ms
+SPATIAL_SIMULATION_DEFAULTS = {"integrator": "esdirk4", "max_step_s": 5e-4}
+SPATIAL_DEFAULT_STEP_S = {"esdirk4": 5e-4, "trapezoidal": None}     # any other integrator: 1e-4
 
 
 @dataclass(frozen=True)
@@ -491,8 +495,11 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
     sim = sections["simulation"]
     given = data.get("simulation", {})
     defaults = dict(SPATIAL_SIMULATION_DEFAULTS)
-    if given.get("integrator", defaults["integrator"]) in FIXED_STEP[1:]:
+    step = SPATIAL_DEFAULT_STEP_S.get(given.get("integrator", defaults["integrator"]), 1e-4)
+    if step is None:
         defaults.pop("max_step_s")
+    else:
+        defaults["max_step_s"] = step
     sim.update({key: value for key, value in defaults.items() if key not in given})
     if sim["driving"] == "closed-loop" or "control" in data:      # the planar core only, for now (issue 24)
         raise CaseError(f"{source}: simulation.driving: expected 'prescribed' or 'torque' without [control] in a "
