@@ -136,3 +136,23 @@ def test_an_entry_point_is_the_kernels_compiled_code_without_its_dispatch(paper_
     def plain(a):
         return a
     assert compiling.entry(plain, 1.0) is plain
+
+
+def test_a_compilation_under_the_compiler_lock_is_timed_until_the_lock_is_released(monkeypatch):
+    """numba writes its cache after the compile event, still holding its compiler lock: that time is the
+    compilation's, not the simulation's."""
+    monkeypatch.setattr(compiling, "_announced", {"planar", "spatial"})
+    monkeypatch.setattr(compiling, "_depth", [0])
+    before = compiling.seconds()
+    t0 = time.perf_counter()
+    compiling.lock_acquired()
+    compiling.compile_started("om_flexarm.model.spatial.kernel", (), io.StringIO())
+    compiling.compile_ended()
+    time.sleep(0.05)                    # numba saving the machine code to its cache
+    assert compiling.seconds() == before
+    compiling.lock_released()
+    spent = compiling.seconds() - before
+    assert 0.05 <= spent <= time.perf_counter() - t0
+    compiling.lock_acquired()           # a cache load (no compilation under the lock): no time
+    compiling.lock_released()
+    assert compiling.seconds() == before + spent

@@ -10,7 +10,10 @@ and under its global compiler lock; :func:`watch` listens to it, and for the ker
   starts (``compiling the spatial kernels once for this installation (about 90 s)``): a cold start is
   then not a silent one;
 * the time of the outermost compilations is summed per thread (:func:`seconds`), so that a simulation can
-  report its own time without the compilation's (:class:`Stopwatch`).
+  report its own time without the compilation's (:class:`Stopwatch`).  numba writes the compiled code to its
+  cache after the event ends, still under its compiler lock (``numba:compiler_lock``, also an event): an
+  outermost compilation's time runs on until that lock is released, so that the writing (seconds for a large
+  kernel) is left out of the simulation's time too.
 
 A kernel's kind is that of its module (``om_flexarm.model.spatial.*``: spatial, other ``om_flexarm.model``
 modules: planar); a kernel shared by both kinds (:mod:`om_flexarm.model.integrators`) takes the kind of the
@@ -25,8 +28,9 @@ import time
 PACKAGE = "om_flexarm."
 SPATIAL = "om_flexarm.model.spatial"
 # the cold compilation of each kind's kernels, CPU seconds rounded up, for the README's main command (planar:
-# 40 s) and the first SCARA simulation (spatial: 87 s), measured on a loaded 2-core machine (benchmarks/core_notes.md)
-ESTIMATE_S = {"planar": 40, "spatial": 90}
+# 53 s) and the first SCARA simulation (spatial: 58 s), measured on the 2-core machine at a load of 6-8
+# (benchmarks/core_notes.md; an idle machine takes about half)
+ESTIMATE_S = {"planar": 55, "spatial": 60}
 
 _state = threading.local()       # per thread: compile seconds so far
 _announced: set = set()          # kinds already announced in this process
@@ -74,7 +78,8 @@ def compile_started(module: str, arg_classes=(), stream=None) -> None:
     _depth[0] += 1
     if _depth[0] != 1:
         return
-    _started[0] = time.perf_counter()
+    if getattr(_state, "pending", None) is None:
+        _started[0] = time.perf_counter()
     kind = kind_of(module, arg_classes)
     if kind is None:
         return
@@ -86,10 +91,30 @@ def compile_started(module: str, arg_classes=(), stream=None) -> None:
 
 
 def compile_ended() -> None:
-    """A compilation ends: the outermost one adds its time to this thread's :func:`seconds`."""
+    """A compilation ends: the outermost one adds its time to this thread's :func:`seconds`, at once, or when
+    numba's compiler lock is released if this thread holds it (numba then writes its cache)."""
     _depth[0] = max(0, _depth[0] - 1)
-    if _depth[0] == 0:
+    if _depth[0] != 0:
+        return
+    if getattr(_state, "lock_depth", 0) > 0:
+        if getattr(_state, "pending", None) is None:
+            _state.pending = _started[0]
+    else:
         _state.total = seconds() + (time.perf_counter() - _started[0])
+
+
+def lock_acquired() -> None:
+    """numba's compiler lock is taken (or waited for) in this thread."""
+    _state.lock_depth = getattr(_state, "lock_depth", 0) + 1
+
+
+def lock_released() -> None:
+    """numba's compiler lock is released in this thread: a compilation that ended under it adds its time."""
+    _state.lock_depth = max(0, getattr(_state, "lock_depth", 0) - 1)
+    start = getattr(_state, "pending", None)
+    if _state.lock_depth == 0 and start is not None:
+        _state.pending = None
+        _state.total = seconds() + (time.perf_counter() - start)
 
 
 def _arg_classes(args) -> tuple:
@@ -116,7 +141,15 @@ def watch() -> None:
         def on_end(self, ev):
             compile_ended()
 
+    class _Lock(event.Listener):
+        def on_start(self, ev):
+            lock_acquired()
+
+        def on_end(self, ev):
+            lock_released()
+
     event.register("numba:compile", _Listener())
+    event.register("numba:compiler_lock", _Lock())
 
 
 def entry(kernel, *args):
