@@ -106,3 +106,28 @@ def test_an_implicit_integrator_needs_the_compiled_kernel():
         SimulationOptions(integrator="esdirk4", kernel="numpy")
     with pytest.raises(CaseError, match="simulation.integrator"):
         load_case(ROOT / "cases/scara_pick.toml", ["simulation.integrator=euler"])
+
+
+def test_the_kernels_see_one_array_type_for_the_drive(monkeypatch):
+    """The drive and the output rows the compiled kernels get are writable C-contiguous arrays, the type of the
+    integrators' own state arrays: a read-only broadcast view or a strided slice would be another numba type,
+    and the equations of motion would compile once more for it (three times per cold run before)."""
+    seen = []
+
+    def recording(name):
+        original = getattr(kernel, name) if hasattr(kernel, name) else getattr(integrators, name)
+
+        def wrapper(*args):
+            seen.extend((name, a) for a in args if isinstance(a, np.ndarray))
+            seen.extend((name, a) for a in args if isinstance(a, integrators.Drive) for a in a)
+            return original(*args)
+        return wrapper
+
+    from om_flexarm.model.spatial import simulate as spatial_simulate
+    monkeypatch.setattr(spatial_simulate.integrators, "rk4", recording("rk4"))
+    monkeypatch.setattr(spatial_simulate._kernel, "prescribed_torque_series", recording("prescribed_torque_series"))
+    simulate(load_case(ROOT / "cases/two_link_deploy_spatial.toml", ["simulation.n_time_points=11",
+                                                                       "trajectory.duration_s=0.05"]))
+    assert {name for name, _ in seen} == {"rk4", "prescribed_torque_series"}
+    for name, a in seen:
+        assert a.flags.c_contiguous and a.flags.writeable, name
