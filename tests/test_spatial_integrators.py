@@ -79,12 +79,26 @@ def test_one_integrator_serves_both_kinds():
     assert set(integrators._EQUATIONS) == {planar.ArmInvariants, kernel.SpatialInvariants, DrivenArm}
 
 
-def test_an_implicit_integrator_named_without_a_step_keeps_the_schemas_step(tmp_path):
+def test_a_spatial_case_without_an_integrator_gets_esdirk4_at_its_validated_step(tmp_path):
+    """No [simulation] integrator: esdirk4 at 0.5 ms (the step of test_esdirk4_matches_rk4_at_a_small_step);
+    named without a step: esdirk4 the same, the trapezoidal rule the schema's 2.5 ms, rk4 and SciPy's 0.1 ms; a
+    named step is kept; the shipped cases keep what they name."""
     text = (ROOT / "cases/scara_pick.toml").read_text()
-    text = text.replace('integrator = "rk4"\nmax_step_s = 1.0e-4\n', 'integrator = "esdirk4"\n')
-    (tmp_path / "scara.toml").write_text(text)
-    assert load_case(tmp_path / "scara.toml").simulation.max_step_s == 2.5e-3
-    assert load_case(ROOT / "cases/scara_pick.toml").simulation.max_step_s == 1e-4
+    assert 'integrator = "rk4"\nmax_step_s = 1.0e-4\n' in text
+
+    def loaded(lines):
+        (tmp_path / "scara.toml").write_text(text.replace('integrator = "rk4"\nmax_step_s = 1.0e-4\n', lines))
+        sim = load_case(tmp_path / "scara.toml").simulation
+        return sim.integrator, sim.max_step_s
+
+    assert loaded("") == ("esdirk4", 5e-4)
+    assert loaded("max_step_s = 2.0e-4\n") == ("esdirk4", 2e-4)
+    assert loaded('integrator = "esdirk4"\n') == ("esdirk4", 5e-4)
+    assert loaded('integrator = "trapezoidal"\n') == ("trapezoidal", 2.5e-3)
+    assert loaded('integrator = "rk4"\n') == ("rk4", 1e-4)
+    assert loaded('integrator = "LSODA"\n') == ("LSODA", 1e-4)
+    assert (load_case(ROOT / "cases/scara_pick.toml").simulation.integrator,
+            load_case(ROOT / "cases/scara_pick.toml").simulation.max_step_s) == ("rk4", 1e-4)
 
 
 def test_an_implicit_integrator_needs_the_compiled_kernel():
@@ -92,3 +106,28 @@ def test_an_implicit_integrator_needs_the_compiled_kernel():
         SimulationOptions(integrator="esdirk4", kernel="numpy")
     with pytest.raises(CaseError, match="simulation.integrator"):
         load_case(ROOT / "cases/scara_pick.toml", ["simulation.integrator=euler"])
+
+
+def test_the_kernels_see_one_array_type_for_the_drive(monkeypatch):
+    """The drive and the output rows the compiled kernels get are writable C-contiguous arrays, the type of the
+    integrators' own state arrays: a read-only broadcast view or a strided slice would be another numba type,
+    and the equations of motion would compile once more for it (three times per cold run before)."""
+    seen = []
+
+    def recording(name):
+        original = getattr(kernel, name) if hasattr(kernel, name) else getattr(integrators, name)
+
+        def wrapper(*args):
+            seen.extend((name, a) for a in args if isinstance(a, np.ndarray))
+            seen.extend((name, a) for a in args if isinstance(a, integrators.Drive) for a in a)
+            return original(*args)
+        return wrapper
+
+    from om_flexarm.model.spatial import simulate as spatial_simulate
+    monkeypatch.setattr(spatial_simulate.integrators, "rk4", recording("rk4"))
+    monkeypatch.setattr(spatial_simulate._kernel, "prescribed_torque_series", recording("prescribed_torque_series"))
+    simulate(load_case(ROOT / "cases/two_link_deploy_spatial.toml", ["simulation.n_time_points=11",
+                                                                       "trajectory.duration_s=0.05"]))
+    assert {name for name, _ in seen} == {"rk4", "prescribed_torque_series"}
+    for name, a in seen:
+        assert a.flags.c_contiguous and a.flags.writeable, name
