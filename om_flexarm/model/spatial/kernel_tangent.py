@@ -1,0 +1,956 @@
+"""The tangent of the compiled spatial kernel: its equations of motion and the rk4 integrator differentiated along
+P design directions at once (forward mode, numba), as :mod:`om_flexarm.model.kernel_tangent` does for the planar
+kernel.
+
+:func:`eom_tangent` is :func:`om_flexarm.model.spatial.kernel.eom` (eqs. 3-9 in 3-D: the frame recursion of
+rotations and translations from the base to each link, the link body's ``Mz`` and forces, the deformed tip frame
+and the tip body) with every quantity ``v`` accompanied by its derivatives ``dv[..., p]`` along the design
+directions ``p = 0..P-1`` (the lane axis last, so that the lane loops are contiguous).  The directions enter
+through the derivatives of the invariants (``dmodel``: a :class:`~om_flexarm.model.spatial.kernel.SpatialInvariants`
+whose float fields carry a trailing lane axis, :func:`lanes`) and of the modal state.  The joint motion is
+prescribed, so the joint angles and rates, the joint axes and offsets, the tip bodies and gravity have no
+derivative; everything that the modes carry has.  :func:`rk4_tangent` differentiates the rk4 integrator of
+:mod:`om_flexarm.model.integrators` stage by stage, so its output is the exact derivative of the discrete scheme,
+and the joint torques with it.  Every lane shares one evaluation of the real quantities: cheaper than one
+complex-step run per direction (:mod:`om_flexarm.model.spatial.sensitivity`, ``method='complex'``, which the
+tests hold these to).
+
+Only the columns of the frame Jacobians that can be non-zero are visited (the joints up to the current link and
+the modal coordinates of the links up to it), and the mass matrix is accumulated in its upper triangle and
+mirrored.  Prescribed joint motion only; torque driving takes the complex-step path.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..integrators import chol_solve
+from ..kernel_tangent import ldl_solve_lanes
+from .kernel import SpatialInvariants, _rotation, njit, workspace
+
+# rows of TangentWork.vec / dvec (3-vectors) and of TangentWork.ds (scalar lanes)
+_G, _C3, _D3, _E3, _V, _OM, _AV, _AO, _S, _SNQD, _XNQ, _XNQD, _WXW, _JOM, _P, _PD = range(16)
+_NV = 16
+_M, _SX, _I0, _IPT, _TR, _HX, _TRA, _SR, _ANG, _RATE, _OO = range(11)
+_NS = 11
+
+
+class TangentWork(NamedTuple):
+    """Scratch of :func:`eom_tangent`: the real intermediates and their lanes (trailing axis P)."""
+
+    dM: np.ndarray       # (n, n, P)
+    df: np.ndarray       # (n, P)
+    Fv: np.ndarray       # (3, n + 2): velocity Jacobian columns, velocity, acceleration bias
+    Fo: np.ndarray       # (3, n + 2): the same for the angular velocity
+    dFv: np.ndarray      # (3, n + 2, P)
+    dFo: np.ndarray      # (3, n + 2, P)
+    tmp: np.ndarray      # (3, n + 2)
+    dtmp: np.ndarray     # (3, n + 2, P)
+    Rg: np.ndarray       # (3, 3) the frame's rotation from the base (gravity)
+    dRg: np.ndarray      # (3, 3, P)
+    R: np.ndarray        # (3, 3)
+    Rp: np.ndarray       # (3, 3): d R / d angle
+    dR: np.ndarray       # (3, 3, P)
+    tmp3: np.ndarray     # (3, 3)
+    dtmp3: np.ndarray    # (3, 3, P)
+    axes: np.ndarray     # (3, 3): the identity
+    U: np.ndarray        # (3, mm, 3)
+    dU: np.ndarray       # (3, mm, 3, P)
+    Vd: np.ndarray       # (3, mm, 3)
+    dVd: np.ndarray      # (3, mm, 3, P)
+    P2: np.ndarray       # (3, 3)
+    dP2: np.ndarray      # (3, 3, P)
+    A: np.ndarray        # (3, 3)
+    dA: np.ndarray       # (3, 3, P)
+    O2: np.ndarray       # (3, 3)
+    dO2: np.ndarray      # (3, 3, P)
+    Mz: np.ndarray       # (nz, nz), nz = 6 + mm
+    dMz: np.ndarray      # (nz, nz, P)
+    G: np.ndarray        # (nz, n)
+    dG: np.ndarray       # (nz, n, P)
+    h: np.ndarray        # (nz,)
+    dh: np.ndarray       # (nz, P)
+    force: np.ndarray    # (nz,)
+    dforce: np.ndarray   # (nz, P)
+    vec: np.ndarray      # (_NV, 3)
+    dvec: np.ndarray     # (_NV, 3, P)
+    ds: np.ndarray       # (_NS, P)
+    act: np.ndarray      # (n + 2,) int: the columns visited
+    zero3: np.ndarray    # (3, P) zeros
+    zeroP: np.ndarray    # (P,) zeros
+    wsL: np.ndarray      # (n * n,) the LDL^T factor of the modal mass matrix
+    rhs: np.ndarray      # (n,)
+    col: np.ndarray      # (n, P)
+    sol: np.ndarray      # (n, P)
+
+
+@njit(cache=True)
+def tangent_work(model, n, P):
+    """A :class:`TangentWork` for ``n`` generalised speeds and P lanes of ``model``."""
+    mm = model.SN.shape[2]
+    nz = 6 + mm
+    axes = np.zeros((3, 3))
+    for i in range(3):
+        axes[i, i] = 1.0
+    return TangentWork(np.zeros((n, n, P)), np.zeros((n, P)), np.zeros((3, n + 2)), np.zeros((3, n + 2)),
+                       np.zeros((3, n + 2, P)), np.zeros((3, n + 2, P)), np.zeros((3, n + 2)),
+                       np.zeros((3, n + 2, P)), np.zeros((3, 3)), np.zeros((3, 3, P)), np.zeros((3, 3)),
+                       np.zeros((3, 3)), np.zeros((3, 3, P)), np.zeros((3, 3)), np.zeros((3, 3, P)), axes,
+                       np.zeros((3, mm, 3)), np.zeros((3, mm, 3, P)), np.zeros((3, mm, 3)), np.zeros((3, mm, 3, P)),
+                       np.zeros((3, 3)), np.zeros((3, 3, P)), np.zeros((3, 3)), np.zeros((3, 3, P)),
+                       np.zeros((3, 3)), np.zeros((3, 3, P)), np.zeros((nz, nz)), np.zeros((nz, nz, P)),
+                       np.zeros((nz, n)), np.zeros((nz, n, P)), np.zeros(nz), np.zeros((nz, P)), np.zeros(nz),
+                       np.zeros((nz, P)), np.zeros((_NV, 3)), np.zeros((_NV, 3, P)), np.zeros((_NS, P)),
+                       np.zeros(n + 2, dtype=np.int64), np.zeros((3, P)), np.zeros(P), np.zeros(n * n),
+                       np.zeros(n), np.zeros((n, P)), np.zeros((n, P)))
+
+
+# ---------------------------------------------------------------- frame operations and their lanes
+@njit(cache=True)
+def _rotation_rate(u0, u1, u2, angle, R):
+    """d R / d angle of :func:`~om_flexarm.model.spatial.kernel._rotation` (R = c I + s [u]x + (1 - c) u u^T)."""
+    c, s = np.cos(angle), np.sin(angle)
+    R[0, 0] = -s + s * u0 * u0
+    R[0, 1] = -c * u2 + s * u0 * u1
+    R[0, 2] = c * u1 + s * u0 * u2
+    R[1, 0] = c * u2 + s * u1 * u0
+    R[1, 1] = -s + s * u1 * u1
+    R[1, 2] = -c * u0 + s * u1 * u2
+    R[2, 0] = -c * u1 + s * u2 * u0
+    R[2, 1] = c * u0 + s * u2 * u1
+    R[2, 2] = -s + s * u2 * u2
+
+
+@njit(cache=True)
+def _active(act, n_joints, N, modal_end, n):
+    """The columns to visit into ``act``: joints ``0..n_joints-1``, modal columns ``N..modal_end-1``, then
+    the velocity and bias columns n, n + 1; returns the count before those two."""
+    c = 0
+    for j in range(n_joints):
+        act[c] = j
+        c += 1
+    for j in range(N, modal_end):
+        act[c] = j
+        c += 1
+    act[c] = n
+    act[c + 1] = n + 1
+    return c
+
+
+@njit(cache=True)
+def _rotate_cols(F, dF, R, dR, has_d, tmp, dtmp, act, na):
+    """F <- R^T F over the columns ``act[:na]``, and its lanes (``dR`` read if ``has_d``)."""
+    P = dF.shape[2]
+    for jj in range(na):
+        j = act[jj]
+        a0, a1, a2 = F[0, j], F[1, j], F[2, j]
+        for i in range(3):
+            r0, r1, r2 = R[0, i], R[1, i], R[2, i]
+            tmp[i, j] = r0 * a0 + r1 * a1 + r2 * a2
+            for p in range(P):
+                dtmp[i, j, p] = r0 * dF[0, j, p] + r1 * dF[1, j, p] + r2 * dF[2, j, p]
+            if has_d:
+                for p in range(P):
+                    dtmp[i, j, p] += dR[0, i, p] * a0 + dR[1, i, p] * a1 + dR[2, i, p] * a2
+    for jj in range(na):
+        j = act[jj]
+        for i in range(3):
+            F[i, j] = tmp[i, j]
+            for p in range(P):
+                dF[i, j, p] = dtmp[i, j, p]
+
+
+@njit(cache=True)
+def _rate_cols(F, dF, u, rate, drate, has_d, n):
+    """F[:, n + 1] -= rate u x F[:, n], and its lanes."""
+    P = dF.shape[2]
+    x0, x1, x2 = F[0, n], F[1, n], F[2, n]
+    c0 = u[1] * x2 - u[2] * x1
+    c1 = u[2] * x0 - u[0] * x2
+    c2 = u[0] * x1 - u[1] * x0
+    F[0, n + 1] -= rate * c0
+    F[1, n + 1] -= rate * c1
+    F[2, n + 1] -= rate * c2
+    for p in range(P):
+        dF[0, n + 1, p] -= rate * (u[1] * dF[2, n, p] - u[2] * dF[1, n, p])
+        dF[1, n + 1, p] -= rate * (u[2] * dF[0, n, p] - u[0] * dF[2, n, p])
+        dF[2, n + 1, p] -= rate * (u[0] * dF[1, n, p] - u[1] * dF[0, n, p])
+    if has_d:
+        for p in range(P):
+            dF[0, n + 1, p] -= drate[p] * c0
+            dF[1, n + 1, p] -= drate[p] * c1
+            dF[2, n + 1, p] -= drate[p] * c2
+
+
+@njit(cache=True)
+def _rotate_t(tw, R, dR, u, rate, drate, has_d, act, na):
+    """:func:`~om_flexarm.model.spatial.kernel._rotate` on the frame of ``tw`` and its lanes: ``dR`` (3, 3, P)
+    and ``drate`` (P,) are the lanes of the rotation and of its rate when ``has_d`` (a rotation by a modal
+    angle), else both are constant (a joint)."""
+    Fv, Fo, dFv, dFo = tw.Fv, tw.Fo, tw.dFv, tw.dFo
+    Rg, dRg, tmp3, dtmp3 = tw.Rg, tw.dRg, tw.tmp3, tw.dtmp3
+    P = dRg.shape[2]
+    n = Fv.shape[1] - 2
+    _rotate_cols(Fv, dFv, R, dR, has_d, tw.tmp, tw.dtmp, act, na + 2)
+    _rotate_cols(Fo, dFo, R, dR, has_d, tw.tmp, tw.dtmp, act, na + 2)
+    for i in range(3):
+        for j in range(3):
+            tmp3[i, j] = Rg[i, 0] * R[0, j] + Rg[i, 1] * R[1, j] + Rg[i, 2] * R[2, j]
+            r0, r1, r2 = R[0, j], R[1, j], R[2, j]
+            for p in range(P):
+                dtmp3[i, j, p] = dRg[i, 0, p] * r0 + dRg[i, 1, p] * r1 + dRg[i, 2, p] * r2
+            if has_d:
+                g0, g1, g2 = Rg[i, 0], Rg[i, 1], Rg[i, 2]
+                for p in range(P):
+                    dtmp3[i, j, p] += g0 * dR[0, j, p] + g1 * dR[1, j, p] + g2 * dR[2, j, p]
+    for i in range(3):
+        for j in range(3):
+            Rg[i, j] = tmp3[i, j]
+            for p in range(P):
+                dRg[i, j, p] = dtmp3[i, j, p]
+    if rate != 0.0 or has_d:
+        _rate_cols(Fv, dFv, u, rate, drate, has_d, n)
+        _rate_cols(Fo, dFo, u, rate, drate, has_d, n)
+        for i in range(3):
+            Fo[i, n] += rate * u[i]
+        if has_d:
+            for i in range(3):
+                for p in range(P):
+                    dFo[i, n, p] += drate[p] * u[i]
+
+
+@njit(cache=True)
+def _translate_t(tw, r, dr, has_d, act, na):
+    """Fv <- Fv - r~ Fo over the columns ``act[:na + 2]``, and its lanes (``dr`` (3, P) if ``has_d``)."""
+    Fv, Fo, dFv, dFo = tw.Fv, tw.Fo, tw.dFv, tw.dFo
+    P = dFv.shape[2]
+    r0, r1, r2 = r[0], r[1], r[2]
+    for jj in range(na + 2):
+        j = act[jj]
+        o0, o1, o2 = Fo[0, j], Fo[1, j], Fo[2, j]
+        Fv[0, j] += o1 * r2 - o2 * r1
+        Fv[1, j] += o2 * r0 - o0 * r2
+        Fv[2, j] += o0 * r1 - o1 * r0
+        for p in range(P):
+            dFv[0, j, p] += dFo[1, j, p] * r2 - dFo[2, j, p] * r1
+            dFv[1, j, p] += dFo[2, j, p] * r0 - dFo[0, j, p] * r2
+            dFv[2, j, p] += dFo[0, j, p] * r1 - dFo[1, j, p] * r0
+        if has_d:
+            for p in range(P):
+                dFv[0, j, p] += o1 * dr[2, p] - o2 * dr[1, p]
+                dFv[1, j, p] += o2 * dr[0, p] - o0 * dr[2, p]
+                dFv[2, j, p] += o0 * dr[1, p] - o1 * dr[0, p]
+
+
+@njit(cache=True)
+def _cross_t(vec, dvec, ia, ib, io):
+    """vec[io] = vec[ia] x vec[ib] and its lanes (rows of :class:`TangentWork`'s vec, dvec)."""
+    P = dvec.shape[2]
+    a0, a1, a2 = vec[ia, 0], vec[ia, 1], vec[ia, 2]
+    b0, b1, b2 = vec[ib, 0], vec[ib, 1], vec[ib, 2]
+    for p in range(P):
+        da0, da1, da2 = dvec[ia, 0, p], dvec[ia, 1, p], dvec[ia, 2, p]
+        db0, db1, db2 = dvec[ib, 0, p], dvec[ib, 1, p], dvec[ib, 2, p]
+        dvec[io, 0, p] = da1 * b2 - da2 * b1 + a1 * db2 - a2 * db1
+        dvec[io, 1, p] = da2 * b0 - da0 * b2 + a2 * db0 - a0 * db2
+        dvec[io, 2, p] = da0 * b1 - da1 * b0 + a0 * db1 - a1 * db0
+    vec[io, 0] = a1 * b2 - a2 * b1
+    vec[io, 1] = a2 * b0 - a0 * b2
+    vec[io, 2] = a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def _gravity_t(tw, gravity):
+    """g = Rg^T gravity in the frame, and its lanes (row _G)."""
+    vec, dvec, Rg, dRg = tw.vec, tw.dvec, tw.Rg, tw.dRg
+    P = dvec.shape[2]
+    for i in range(3):
+        vec[_G, i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
+        for p in range(P):
+            dvec[_G, i, p] = dRg[0, i, p] * gravity[0] + dRg[1, i, p] * gravity[1] + dRg[2, i, p] * gravity[2]
+
+
+@njit(cache=True)
+def _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, G, dG, act, na, has_dz):
+    """M += T^T Mz T and f += T^T force (upper triangle of M) for ``T = [Fv; Fo; E]`` over the columns
+    ``act[:na]``, E the identity rows of the modal columns ``off..off + mk - 1`` (rows 6.. of Mz), and the lanes;
+    ``dMz`` is read if ``has_dz`` (the link body; a tip body's Mb has no lanes)."""
+    P = dM.shape[2]
+    # G = Mz T (nz, columns) and dG = dMz T + Mz dT
+    for a in range(nz):
+        for jj in range(na):
+            j = act[jj]
+            s = 0.0
+            for b in range(3):
+                s += Mz[a, b] * Fv[b, j] + Mz[a, 3 + b] * Fo[b, j]
+            if off <= j < off + mk:
+                s += Mz[a, 6 + j - off]
+            G[a, j] = s
+            for p in range(P):
+                dG[a, j, p] = 0.0
+            for b in range(3):
+                z0 = Mz[a, b]
+                z1 = Mz[a, 3 + b]
+                for p in range(P):
+                    dG[a, j, p] += z0 * dFv[b, j, p] + z1 * dFo[b, j, p]
+            if has_dz:
+                for b in range(3):
+                    t0 = Fv[b, j]
+                    t1 = Fo[b, j]
+                    for p in range(P):
+                        dG[a, j, p] += dMz[a, b, p] * t0 + dMz[a, 3 + b, p] * t1
+                if off <= j < off + mk:
+                    for p in range(P):
+                        dG[a, j, p] += dMz[a, 6 + j - off, p]
+    for ii in range(na):
+        i = act[ii]
+        own = off <= i < off + mk
+        r = 6 + i - off
+        s = 0.0
+        for b in range(3):
+            s += Fv[b, i] * force[b] + Fo[b, i] * force[3 + b]
+        if own:
+            s += force[r]
+        f[i] += s
+        for b in range(3):
+            t0 = Fv[b, i]
+            t1 = Fo[b, i]
+            e0 = force[b]
+            e1 = force[3 + b]
+            for p in range(P):
+                df[i, p] += dFv[b, i, p] * e0 + t0 * dforce[b, p] + dFo[b, i, p] * e1 + t1 * dforce[3 + b, p]
+        if own:
+            for p in range(P):
+                df[i, p] += dforce[r, p]
+        for jj in range(ii, na):
+            j = act[jj]
+            s = 0.0
+            for b in range(3):
+                s += Fv[b, i] * G[b, j] + Fo[b, i] * G[3 + b, j]
+            if own:
+                s += G[r, j]
+            M[i, j] += s
+            for b in range(3):
+                t0 = Fv[b, i]
+                t1 = Fo[b, i]
+                g0 = G[b, j]
+                g1 = G[3 + b, j]
+                for p in range(P):
+                    dM[i, j, p] += dFv[b, i, p] * g0 + t0 * dG[b, j, p] + dFo[b, i, p] * g1 + t1 * dG[3 + b, j, p]
+            if own:
+                for p in range(P):
+                    dM[i, j, p] += dG[r, j, p]
+
+
+# ---------------------------------------------------------------- the equations of motion and their lanes
+@njit(cache=True)
+def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
+    """:func:`~om_flexarm.model.spatial.kernel.eom` of ``model`` into ``work`` (M, f) and its derivatives along
+    the lanes into ``tw.dM`` (n, n, P), ``tw.df`` (n, P): ``dmodel`` the invariants' lanes (:func:`lanes`),
+    ``deta``, ``detad`` (n_modes, P) the modal state's; the joint motion is prescribed (no lanes)."""
+    ints, scal, vec3, rots, tiprot = model.ints, model.scal, model.vec3, model.rots, model.tiprot
+    SN, XN, NN, NNe, Mee, tI = model.SN, model.XN, model.NN, model.NNe, model.Mee, model.tI
+    Ntip, Ctip, Mb, K, D, KG = model.Ntip, model.Ctip, model.Mb, model.K, model.D, model.KG
+    base, gravity, stiffening = model.base, model.gravity, model.stiffening
+    dscal, dSN, dXN, dNN, dNNe, dMee, dtI = (dmodel.scal, dmodel.SN, dmodel.XN, dmodel.NN, dmodel.NNe, dmodel.Mee,
+                                             dmodel.tI)
+    dNtip, dCtip, dK, dD, dKG = dmodel.Ntip, dmodel.Ctip, dmodel.K, dmodel.D, dmodel.KG
+    M, f, dM, df = work.M, work.f, tw.dM, tw.df
+    Fv, Fo, dFv, dFo = tw.Fv, tw.Fo, tw.dFv, tw.dFo
+    U, dU, Vd, dVd = tw.U, tw.dU, tw.Vd, tw.dVd
+    P2, dP2, A, dA, O2, dO2 = tw.P2, tw.dP2, tw.A, tw.dA, tw.O2, tw.dO2
+    Mz, dMz, h, dh, force, dforce = tw.Mz, tw.dMz, tw.h, tw.dh, tw.force, tw.dforce
+    vec, dvec, ds, act = tw.vec, tw.dvec, tw.ds, tw.act
+    R, Rp, dR, axes = tw.R, tw.Rp, tw.dR, tw.axes
+    N = ints.shape[0]
+    n = M.shape[0]
+    P = df.shape[1]
+    for i in range(n):
+        f[i] = 0.0
+        for p in range(P):
+            df[i, p] = 0.0
+        for j in range(n):
+            M[i, j] = 0.0
+            for p in range(P):
+                dM[i, j, p] = 0.0
+    for a in range(3):
+        for j in range(n + 2):
+            Fv[a, j] = 0.0
+            Fo[a, j] = 0.0
+            for p in range(P):
+                dFv[a, j, p] = 0.0
+                dFo[a, j, p] = 0.0
+        for b in range(3):
+            tw.Rg[a, b] = base[a, b]
+            for p in range(P):
+                tw.dRg[a, b, p] = 0.0
+    for k in range(N):
+        mk, off = ints[k, 0], ints[k, 1]
+        eo = off - N
+        # ---------------- joint: offset, fixed rotation, revolute rotation (no lanes of their own)
+        na = _active(act, k, N, off, n)
+        if ints[k, 3] & 1:
+            _translate_t(tw, vec3[k, 2], tw.zero3, False, act, na)
+        if ints[k, 3] & 2:
+            _rotate_t(tw, rots[k], dR, axes[0], 0.0, tw.zeroP, False, act, na)
+        u = vec3[k, 1]
+        _rotation(u[0], u[1], u[2], theta[k], R)
+        _rotate_t(tw, R, dR, u, thd[k], tw.zeroP, False, act, na)
+        for i in range(3):
+            Fo[i, k] += u[i]
+        na = _active(act, k + 1, N, off + mk, n)
+        _gravity_t(tw, gravity)
+        # ---------------- link body
+        m, sx, I0, Ipt = scal[k, 1], scal[k, 2], scal[k, 3], scal[k, 4]
+        for a in range(3):
+            vec[_V, a], vec[_OM, a], vec[_AV, a], vec[_AO, a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
+            for p in range(P):
+                dvec[_V, a, p] = dFv[a, n, p]
+                dvec[_OM, a, p] = dFo[a, n, p]
+                dvec[_AV, a, p] = dFv[a, n + 1, p]
+                dvec[_AO, a, p] = dFo[a, n + 1, p]
+        for a in range(3):
+            s_ = 0.0
+            sd_ = 0.0
+            x_ = 0.0
+            xd_ = 0.0
+            for p in range(P):
+                dvec[_S, a, p] = 0.0
+                dvec[_SNQD, a, p] = 0.0
+                dvec[_XNQ, a, p] = 0.0
+                dvec[_XNQD, a, p] = 0.0
+            for i in range(mk):
+                qi = eta[eo + i]
+                qdi = etad[eo + i]
+                sn = SN[k, a, i]
+                xn = XN[k, a, i]
+                s_ += sn * qi
+                sd_ += sn * qdi
+                x_ += xn * qi
+                xd_ += xn * qdi
+                for p in range(P):
+                    dsn = dSN[k, a, i, p]
+                    dxn = dXN[k, a, i, p]
+                    dqi = deta[eo + i, p]
+                    dqdi = detad[eo + i, p]
+                    dvec[_S, a, p] += dsn * qi + sn * dqi
+                    dvec[_SNQD, a, p] += dsn * qdi + sn * dqdi
+                    dvec[_XNQ, a, p] += dxn * qi + xn * dqi
+                    dvec[_XNQD, a, p] += dxn * qdi + xn * dqdi
+            vec[_S, a], vec[_SNQD, a], vec[_XNQ, a], vec[_XNQD, a] = s_, sd_, x_, xd_
+        vec[_S, 0] += sx
+        for p in range(P):
+            dvec[_S, 0, p] += dscal[k, 2, p]
+        # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot
+        for a in range(3):
+            for i in range(mk):
+                for b in range(3):
+                    su = 0.0
+                    sv = 0.0
+                    for p in range(P):
+                        dU[a, i, b, p] = 0.0
+                        dVd[a, i, b, p] = 0.0
+                    for j in range(mk):
+                        w = NN[k, a, i, b, j]
+                        qj = eta[eo + j]
+                        qdj = etad[eo + j]
+                        su += w * qj
+                        sv += w * qdj
+                        for p in range(P):
+                            dw = dNN[k, a, i, b, j, p]
+                            dU[a, i, b, p] += dw * qj + w * deta[eo + j, p]
+                            dVd[a, i, b, p] += dw * qdj + w * detad[eo + j, p]
+                    U[a, i, b] = su
+                    Vd[a, i, b] = sv
+        for a in range(3):
+            for b in range(3):
+                sp = 0.0
+                sa = 0.0
+                for p in range(P):
+                    dP2[a, b, p] = 0.0
+                    dA[a, b, p] = 0.0
+                for i in range(mk):
+                    qi = eta[eo + i]
+                    u_ = U[a, i, b]
+                    v_ = Vd[a, i, b]
+                    sp += qi * u_
+                    sa += qi * v_
+                    for p in range(P):
+                        dqi = deta[eo + i, p]
+                        dP2[a, b, p] += dqi * u_ + qi * dU[a, i, b, p]
+                        dA[a, b, p] += dqi * v_ + qi * dVd[a, i, b, p]
+                P2[a, b] = sp
+                A[a, b] = sa
+        P2[0, 0] += I0
+        for p in range(P):
+            dP2[0, 0, p] += dscal[k, 3, p]
+        for a in range(3):
+            P2[0, a] += vec[_XNQ, a]
+            P2[a, 0] += vec[_XNQ, a]
+            A[0, a] += vec[_XNQD, a]
+            for p in range(P):
+                dP2[0, a, p] += dvec[_XNQ, a, p]
+                dP2[a, 0, p] += dvec[_XNQ, a, p]
+                dA[0, a, p] += dvec[_XNQD, a, p]
+        tr = P2[0, 0] + P2[1, 1] + P2[2, 2]
+        for p in range(P):
+            ds[_TR, p] = dP2[0, 0, p] + dP2[1, 1, p] + dP2[2, 2, p]
+        nz = 6 + mk
+        for a in range(nz):
+            for b in range(nz):
+                Mz[a, b] = 0.0
+                for p in range(P):
+                    dMz[a, b, p] = 0.0
+        for a in range(3):
+            Mz[a, a] = m
+            for p in range(P):
+                dMz[a, a, p] = dscal[k, 1, p]
+            for b in range(3):
+                Mz[3 + a, 3 + b] = -P2[a, b]
+                for p in range(P):
+                    dMz[3 + a, 3 + b, p] = -dP2[a, b, p]
+            Mz[3 + a, 3 + a] += tr
+            for p in range(P):
+                dMz[3 + a, 3 + a, p] += ds[_TR, p]
+        Mz[3, 3] += Ipt
+        for p in range(P):
+            dMz[3, 3, p] += dscal[k, 4, p]
+        # -S~ and S~
+        S0, S1, S2 = vec[_S, 0], vec[_S, 1], vec[_S, 2]
+        Mz[0, 4], Mz[0, 5], Mz[1, 3], Mz[1, 5], Mz[2, 3], Mz[2, 4] = S2, -S1, -S2, S0, S1, -S0
+        Mz[4, 0], Mz[5, 0], Mz[3, 1], Mz[5, 1], Mz[3, 2], Mz[4, 2] = S2, -S1, -S2, S0, S1, -S0
+        for p in range(P):
+            d0, d1, d2 = dvec[_S, 0, p], dvec[_S, 1, p], dvec[_S, 2, p]
+            dMz[0, 4, p], dMz[0, 5, p], dMz[1, 3, p], dMz[1, 5, p], dMz[2, 3, p], dMz[2, 4, p] = d2, -d1, -d2, d0, d1, -d0
+            dMz[4, 0, p], dMz[5, 0, p], dMz[3, 1, p], dMz[5, 1, p], dMz[3, 2, p], dMz[4, 2, p] = d2, -d1, -d2, d0, d1, -d0
+        for j in range(mk):
+            for a in range(3):
+                Mz[a, 6 + j] = SN[k, a, j]
+                Mz[6 + j, a] = SN[k, a, j]
+                for p in range(P):
+                    dMz[a, 6 + j, p] = dSN[k, a, j, p]
+                    dMz[6 + j, a, p] = dSN[k, a, j, p]
+                s_ = 0.0
+                for p in range(P):
+                    dMz[3 + a, 6 + j, p] = 0.0
+                for i in range(mk):
+                    qi = eta[eo + i]
+                    w = NNe[k, a, i, j]
+                    s_ += qi * w
+                    for p in range(P):
+                        dMz[3 + a, 6 + j, p] += deta[eo + i, p] * w + qi * dNNe[k, a, i, j, p]
+                if a == 0:
+                    s_ += tI[k, j]
+                    for p in range(P):
+                        dMz[3, 6 + j, p] += dtI[k, j, p]
+                elif a == 1:
+                    s_ -= XN[k, 2, j]
+                    for p in range(P):
+                        dMz[4, 6 + j, p] -= dXN[k, 2, j, p]
+                else:
+                    s_ += XN[k, 1, j]
+                    for p in range(P):
+                        dMz[5, 6 + j, p] += dXN[k, 1, j, p]
+                Mz[3 + a, 6 + j] = s_
+                Mz[6 + j, 3 + a] = s_
+                for p in range(P):
+                    dMz[6 + j, 3 + a, p] = dMz[3 + a, 6 + j, p]
+            for i in range(mk):
+                Mz[6 + i, 6 + j] = Mee[k, i, j]
+                for p in range(P):
+                    dMz[6 + i, 6 + j, p] = dMee[k, i, j, p]
+        # velocity products
+        _cross_t(vec, dvec, _OM, _V, _WXW)
+        om0, om1, om2 = vec[_OM, 0], vec[_OM, 1], vec[_OM, 2]
+        for a in range(3):
+            vec[_JOM, a] = Mz[3 + a, 3] * om0 + Mz[3 + a, 4] * om1 + Mz[3 + a, 5] * om2
+            for p in range(P):
+                dvec[_JOM, a, p] = (dMz[3 + a, 3, p] * om0 + Mz[3 + a, 3] * dvec[_OM, 0, p]
+                                    + dMz[3 + a, 4, p] * om1 + Mz[3 + a, 4] * dvec[_OM, 1, p]
+                                    + dMz[3 + a, 5, p] * om2 + Mz[3 + a, 5] * dvec[_OM, 2, p])
+        vec[_JOM, 0] -= Ipt * om0                                  # the beam's own inertia about the origin
+        Hx = Ipt * om0
+        for p in range(P):
+            dvec[_JOM, 0, p] -= dscal[k, 4, p] * om0 + Ipt * dvec[_OM, 0, p]
+            ds[_HX, p] = dscal[k, 4, p] * om0 + Ipt * dvec[_OM, 0, p]
+        for i in range(mk):
+            t_ = tI[k, i]
+            qdi = etad[eo + i]
+            Hx += t_ * qdi
+            for p in range(P):
+                ds[_HX, p] += dtI[k, i, p] * qdi + t_ * detad[eo + i, p]
+        _cross_t(vec, dvec, _OM, _S, _C3)
+        _cross_t(vec, dvec, _OM, _C3, _D3)
+        _cross_t(vec, dvec, _OM, _SNQD, _E3)
+        for a in range(3):
+            h[a] = m * vec[_WXW, a] + vec[_D3, a] + 2.0 * vec[_E3, a]
+            for p in range(P):
+                dh[a, p] = (dscal[k, 1, p] * vec[_WXW, a] + m * dvec[_WXW, a, p] + dvec[_D3, a, p]
+                            + 2.0 * dvec[_E3, a, p])
+        _cross_t(vec, dvec, _S, _WXW, _C3)
+        _cross_t(vec, dvec, _OM, _JOM, _D3)
+        trA = A[0, 0] + A[1, 1] + A[2, 2]
+        for p in range(P):
+            ds[_TRA, p] = dA[0, 0, p] + dA[1, 1, p] + dA[2, 2, p]
+        for a in range(3):
+            oma = vec[_OM, a]
+            ATom = A[0, a] * om0 + A[1, a] * om1 + A[2, a] * om2
+            h[3 + a] = vec[_C3, a] + vec[_D3, a] + 2.0 * (oma * trA - ATom)
+            for p in range(P):
+                dATom = (dA[0, a, p] * om0 + A[0, a] * dvec[_OM, 0, p] + dA[1, a, p] * om1
+                         + A[1, a] * dvec[_OM, 1, p] + dA[2, a, p] * om2 + A[2, a] * dvec[_OM, 2, p])
+                dh[3 + a, p] = (dvec[_C3, a, p] + dvec[_D3, a, p]
+                                + 2.0 * (dvec[_OM, a, p] * trA + oma * ds[_TRA, p] - dATom))
+        h[4] += Hx * om2
+        h[5] -= Hx * om1
+        for p in range(P):
+            dh[4, p] += ds[_HX, p] * om2 + Hx * dvec[_OM, 2, p]
+            dh[5, p] -= ds[_HX, p] * om1 + Hx * dvec[_OM, 1, p]
+        oo = om0 * om0 + om1 * om1 + om2 * om2
+        for p in range(P):
+            ds[_OO, p] = 2.0 * (om0 * dvec[_OM, 0, p] + om1 * dvec[_OM, 1, p] + om2 * dvec[_OM, 2, p])
+        for a in range(3):
+            for b in range(3):
+                O2[a, b] = vec[_OM, a] * vec[_OM, b]
+                for p in range(P):
+                    dO2[a, b, p] = dvec[_OM, a, p] * vec[_OM, b] + vec[_OM, a] * dvec[_OM, b, p]
+            O2[a, a] -= oo
+            for p in range(P):
+                dO2[a, a, p] -= ds[_OO, p]
+        # W = om~ (skew): W[0,1] = -om2, W[0,2] = om1, W[1,0] = om2, W[1,2] = -om0, W[2,0] = -om1, W[2,1] = om0
+        for i in range(mk):
+            s_ = 0.0
+            for p in range(P):
+                dh[6 + i, p] = 0.0
+            for a in range(3):
+                sn = SN[k, a, i]
+                xn = XN[k, a, i]
+                wa = vec[_WXW, a]
+                o2a = O2[a, 0]
+                s_ += sn * wa + o2a * xn
+                for p in range(P):
+                    dh[6 + i, p] += (dSN[k, a, i, p] * wa + sn * dvec[_WXW, a, p] + dO2[a, 0, p] * xn
+                                     + o2a * dXN[k, a, i, p])
+                for b in range(3):
+                    o2 = O2[a, b]
+                    u_ = U[a, i, b]
+                    s_ += o2 * u_
+                    for p in range(P):
+                        dh[6 + i, p] += dO2[a, b, p] * u_ + o2 * dU[a, i, b, p]
+            # 2 W[a, b] Vd[a, i, b] over the six non-zero entries of W
+            s_ += 2.0 * (-om2 * Vd[0, i, 1] + om1 * Vd[0, i, 2] + om2 * Vd[1, i, 0] - om0 * Vd[1, i, 2]
+                         - om1 * Vd[2, i, 0] + om0 * Vd[2, i, 1])
+            for p in range(P):
+                do0, do1, do2 = dvec[_OM, 0, p], dvec[_OM, 1, p], dvec[_OM, 2, p]
+                dh[6 + i, p] += 2.0 * (-do2 * Vd[0, i, 1] - om2 * dVd[0, i, 1, p] + do1 * Vd[0, i, 2]
+                                       + om1 * dVd[0, i, 2, p] + do2 * Vd[1, i, 0] + om2 * dVd[1, i, 0, p]
+                                       - do0 * Vd[1, i, 2] - om0 * dVd[1, i, 2, p] - do1 * Vd[2, i, 0]
+                                       - om1 * dVd[2, i, 0, p] + do0 * Vd[2, i, 1] + om0 * dVd[2, i, 1, p])
+            h[6 + i] = s_
+        for a in range(nz):
+            s_ = -h[a]
+            for p in range(P):
+                dforce[a, p] = -dh[a, p]
+            for b in range(3):
+                z0 = Mz[a, b]
+                z1 = Mz[a, 3 + b]
+                av = vec[_AV, b]
+                ao = vec[_AO, b]
+                s_ -= z0 * av + z1 * ao
+                for p in range(P):
+                    dforce[a, p] -= (dMz[a, b, p] * av + z0 * dvec[_AV, b, p] + dMz[a, 3 + b, p] * ao
+                                     + z1 * dvec[_AO, b, p])
+            force[a] = s_
+        _cross_t(vec, dvec, _S, _G, _C3)
+        for a in range(3):
+            ga = vec[_G, a]
+            force[a] += m * ga
+            force[3 + a] += vec[_C3, a]
+            for p in range(P):
+                dforce[a, p] += dscal[k, 1, p] * ga + m * dvec[_G, a, p]
+                dforce[3 + a, p] += dvec[_C3, a, p]
+        stiff_rate = (om1 * om1 + om2 * om2) if stiffening else 0.0
+        for p in range(P):
+            ds[_SR, p] = 2.0 * (om1 * dvec[_OM, 1, p] + om2 * dvec[_OM, 2, p]) if stiffening else 0.0
+        for i in range(mk):
+            s_ = 0.0
+            for a in range(3):
+                sn = SN[k, a, i]
+                ga = vec[_G, a]
+                s_ += sn * ga
+                for p in range(P):
+                    dforce[6 + i, p] += dSN[k, a, i, p] * ga + sn * dvec[_G, a, p]
+            for j in range(mk):
+                kij = K[k, i, j] + stiff_rate * KG[k, i, j]
+                qj = eta[eo + j]
+                qdj = etad[eo + j]
+                dij = D[k, i, j]
+                gij = KG[k, i, j]
+                s_ -= kij * qj + dij * qdj
+                for p in range(P):
+                    dforce[6 + i, p] -= ((dK[k, i, j, p] + ds[_SR, p] * gij + stiff_rate * dKG[k, i, j, p]) * qj
+                                         + kij * deta[eo + j, p] + dD[k, i, j, p] * qdj + dij * detad[eo + j, p])
+            force[6 + i] += s_
+        _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, tw.G, tw.dG, act, na,
+                      True)
+        # ---------------- tip frame: deformed tip node position and rotations z, y, x
+        for a in range(3):
+            s_ = 0.0
+            sd_ = 0.0
+            for p in range(P):
+                dvec[_P, a, p] = 0.0
+                dvec[_PD, a, p] = 0.0
+            for i in range(mk):
+                nt = Ntip[k, a, i]
+                qi = eta[eo + i]
+                qdi = etad[eo + i]
+                s_ += nt * qi
+                sd_ += nt * qdi
+                for p in range(P):
+                    dnt = dNtip[k, a, i, p]
+                    dvec[_P, a, p] += dnt * qi + nt * deta[eo + i, p]
+                    dvec[_PD, a, p] += dnt * qdi + nt * detad[eo + i, p]
+            vec[_P, a], vec[_PD, a] = s_, sd_
+        vec[_P, 0] += scal[k, 0]
+        _translate_t(tw, vec[_P], dvec[_P], True, act, na)
+        for a in range(3):
+            vec[_OM, a] = Fo[a, n]
+            for p in range(P):
+                dvec[_OM, a, p] = dFo[a, n, p]
+        _cross_t(vec, dvec, _OM, _PD, _C3)
+        for a in range(3):
+            Fv[a, n] += vec[_PD, a]
+            Fv[a, n + 1] += vec[_C3, a]
+            for p in range(P):
+                dFv[a, n, p] += dvec[_PD, a, p]
+                dFv[a, n + 1, p] += dvec[_C3, a, p]
+            for i in range(mk):
+                Fv[a, off + i] += Ntip[k, a, i]
+                for p in range(P):
+                    dFv[a, off + i, p] += dNtip[k, a, i, p]
+        for ax in (2, 1, 0):
+            if tiprot[k, ax] != 0.0:
+                ang = 0.0
+                rate = 0.0
+                for p in range(P):
+                    ds[_ANG, p] = 0.0
+                    ds[_RATE, p] = 0.0
+                for i in range(mk):
+                    c_ = Ctip[k, ax, i]
+                    qi = eta[eo + i]
+                    qdi = etad[eo + i]
+                    ang += c_ * qi
+                    rate += c_ * qdi
+                    for p in range(P):
+                        dc = dCtip[k, ax, i, p]
+                        ds[_ANG, p] += dc * qi + c_ * deta[eo + i, p]
+                        ds[_RATE, p] += dc * qdi + c_ * detad[eo + i, p]
+                u = axes[ax]
+                _rotation(u[0], u[1], u[2], ang, R)
+                _rotation_rate(u[0], u[1], u[2], ang, Rp)
+                for i in range(3):
+                    for j in range(3):
+                        rp = Rp[i, j]
+                        for p in range(P):
+                            dR[i, j, p] = rp * ds[_ANG, p]
+                _rotate_t(tw, R, dR, u, rate, ds[_RATE], True, act, na)
+                for i in range(mk):
+                    Fo[ax, off + i] += Ctip[k, ax, i]
+                    for p in range(P):
+                        dFo[ax, off + i, p] += dCtip[k, ax, i, p]
+        # ---------------- tip body (its mass, offset and inertia have no lanes)
+        if ints[k, 2]:
+            mt = scal[k, 5]
+            Mbk = Mb[k]
+            _gravity_t(tw, gravity)
+            for a in range(3):
+                vec[_V, a], vec[_OM, a], vec[_P, a] = Fv[a, n], Fo[a, n], vec3[k, 0, a]
+                for p in range(P):
+                    dvec[_V, a, p] = dFv[a, n, p]
+                    dvec[_OM, a, p] = dFo[a, n, p]
+                    dvec[_P, a, p] = 0.0
+            _cross_t(vec, dvec, _OM, _V, _WXW)
+            _cross_t(vec, dvec, _OM, _P, _C3)
+            _cross_t(vec, dvec, _OM, _C3, _D3)
+            for a in range(3):
+                h[a] = mt * (vec[_WXW, a] + vec[_D3, a])
+                for p in range(P):
+                    dh[a, p] = mt * (dvec[_WXW, a, p] + dvec[_D3, a, p])
+            _cross_t(vec, dvec, _P, _WXW, _C3)
+            om0, om1, om2 = vec[_OM, 0], vec[_OM, 1], vec[_OM, 2]
+            for a in range(3):
+                b0, b1, b2 = Mbk[3 + a, 3], Mbk[3 + a, 4], Mbk[3 + a, 5]
+                vec[_JOM, a] = b0 * om0 + b1 * om1 + b2 * om2
+                for p in range(P):
+                    dvec[_JOM, a, p] = b0 * dvec[_OM, 0, p] + b1 * dvec[_OM, 1, p] + b2 * dvec[_OM, 2, p]
+            _cross_t(vec, dvec, _OM, _JOM, _D3)
+            _cross_t(vec, dvec, _P, _G, _E3)
+            for a in range(3):
+                h[3 + a] = mt * vec[_C3, a] + vec[_D3, a]
+                for p in range(P):
+                    dh[3 + a, p] = mt * dvec[_C3, a, p] + dvec[_D3, a, p]
+            for a in range(6):
+                s_ = -h[a]
+                for p in range(P):
+                    dforce[a, p] = -dh[a, p]
+                for b in range(3):
+                    z0 = Mbk[a, b]
+                    z1 = Mbk[a, 3 + b]
+                    s_ -= z0 * Fv[b, n + 1] + z1 * Fo[b, n + 1]
+                    for p in range(P):
+                        dforce[a, p] -= z0 * dFv[b, n + 1, p] + z1 * dFo[b, n + 1, p]
+                force[a] = s_
+            for a in range(3):
+                force[a] += mt * vec[_G, a]
+                force[3 + a] += mt * vec[_E3, a]
+                for p in range(P):
+                    dforce[a, p] += mt * dvec[_G, a, p]
+                    dforce[3 + a, p] += mt * dvec[_E3, a, p]
+            _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mbk, dMz, force, dforce, 6, off, 0, tw.G, tw.dG, act, na,
+                          False)
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
+            for p in range(P):
+                dM[i, j, p] = dM[j, i, p]
+
+
+# ---------------------------------------------------------------- prescribed joint motion: rates and torques
+@njit(cache=True)
+def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
+    """:func:`~om_flexarm.model.spatial.kernel.prescribed_rates` (the state rates ``[eta_dot, eta_ddot]`` into
+    ``out``) and its lanes into ``dout`` (ns, P): ``M_ff eta_ddot = f_f - M_fr theta_ddot`` by LDL^T, every
+    lane a right-hand side of the same factor."""
+    N = model.ints.shape[0]
+    nm = x.shape[0] // 2
+    P = dx.shape[1]
+    eom_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
+    M, f, dM, df = work.M, work.f, tw.dM, tw.df
+    rhs, col, sol = tw.rhs, tw.col, tw.sol
+    for i in range(nm):
+        s = f[N + i]
+        for j in range(N):
+            s -= M[N + i, j] * theta_ddot[j]
+        rhs[i] = s
+        out[i] = x[nm + i]
+    chol_solve(M, rhs, N, N + nm, tw.wsL, out[nm:])
+    for i in range(nm):
+        for p in range(P):
+            col[i, p] = df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, j, p] * t
+        for j in range(nm):
+            t = out[nm + j]
+            for p in range(P):
+                col[i, p] -= dM[N + i, N + j, p] * t
+    ldl_solve_lanes(tw.wsL, nm, col, sol)
+    for i in range(nm):
+        for p in range(P):
+            dout[i, p] = dx[nm + i, p]
+            dout[nm + i, p] = sol[i, p]
+
+
+@njit(cache=True)
+def _record_torques(model, work, tw, theta_ddot, rates, drates, tau, dtau):
+    """The joint torques ``M_joint,: [theta_ddot, eta_ddot] - f_joint`` and their lanes into ``tau`` (N),
+    ``dtau`` (N, P), from the evaluation :func:`prescribed_rates_tangent` just left in ``work`` and ``tw``."""
+    N = model.ints.shape[0]
+    nm = rates.shape[0] // 2
+    P = drates.shape[1]
+    M, f, dM, df = work.M, work.f, tw.dM, tw.df
+    for j in range(N):
+        s = -f[j]
+        for c in range(N):
+            s += M[j, c] * theta_ddot[c]
+        for i in range(nm):
+            s += M[j, N + i] * rates[nm + i]
+        tau[j] = s
+        for p in range(P):
+            dtau[j, p] = -df[j, p]
+        for c in range(N):
+            t = theta_ddot[c]
+            for p in range(P):
+                dtau[j, p] += dM[j, c, p] * t
+        for i in range(nm):
+            t = rates[nm + i]
+            mi = M[j, N + i]
+            for p in range(P):
+                dtau[j, p] += dM[j, N + i, p] * t + mi * drates[nm + i, p]
+
+
+@njit(cache=True)
+def rk4_tangent(model, dmodel, drive, x0, dx0, h, sub, n_out):
+    """:func:`~om_flexarm.model.integrators.rk4` (prescribed joints, ``drive`` sampled at every half step) and
+    its lanes: (states (n_out, ns), their derivatives (n_out, ns, P), joint torques (n_out, N), theirs
+    (n_out, N, P)); the torques come from the first stage of each output interval, evaluated at the output
+    state."""
+    ns = x0.shape[0]
+    P = dx0.shape[1]
+    N = model.ints.shape[0]
+    n = N + ns // 2
+    work = workspace(model, n)
+    tw = tangent_work(model, n, P)
+    out = np.zeros((n_out, ns))
+    dout = np.zeros((n_out, ns, P))
+    x = x0.copy()
+    dx = dx0.copy()
+    out[0] = x
+    dout[0] = dx
+    k = np.zeros((4, ns))
+    dk = np.zeros((4, ns, P))
+    xs = np.zeros(ns)
+    dxs = np.zeros((ns, P))
+    tau = np.zeros((n_out, N))
+    dtau = np.zeros((n_out, N, P))
+    step = 0
+    for i in range(1, n_out):
+        for j in range(sub):
+            a = 2 * step
+            for st in range(4):
+                if st == 0:
+                    for c in range(ns):
+                        xs[c] = x[c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p]
+                    b = a
+                else:
+                    frac = 0.5 if st < 3 else 1.0
+                    for c in range(ns):
+                        xs[c] = x[c] + frac * h * k[st - 1, c]
+                        for p in range(P):
+                            dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
+                    b = a + 1 if st < 3 else a + 2
+                prescribed_rates_tangent(model, dmodel, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
+                                         drive.theta_ddot[b], k[st], dk[st])
+                if st == 0 and j == 0:
+                    _record_torques(model, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
+            for c in range(ns):
+                x[c] += h / 6.0 * (k[0, c] + 2.0 * k[1, c] + 2.0 * k[2, c] + k[3, c])
+                for p in range(P):
+                    dx[c, p] += h / 6.0 * (dk[0, c, p] + 2.0 * dk[1, c, p] + 2.0 * dk[2, c, p] + dk[3, c, p])
+            step += 1
+        out[i] = x
+        dout[i] = dx
+    a = 2 * step
+    prescribed_rates_tangent(model, dmodel, work, tw, x, dx, drive.theta[a], drive.theta_dot[a],
+                             drive.theta_ddot[a], k[0], dk[0])
+    _record_torques(model, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[n_out - 1], dtau[n_out - 1])
+    return out, dout, tau, dtau
+
+
+def lanes(real: SpatialInvariants, tangents) -> SpatialInvariants:
+    """The derivatives of the invariants along P directions as one SpatialInvariants with a trailing lane axis,
+    from P SpatialInvariants of derivatives (float fields; the integer fields, the tip-rotation flags and the
+    stiffening switch are taken from ``real``)."""
+    fields = {}
+    for name in SpatialInvariants._fields:
+        value = getattr(real, name)
+        if name in ("tiprot", "stiffening") or not isinstance(value, np.ndarray) or value.dtype.kind == "i":
+            fields[name] = value
+        else:
+            fields[name] = np.ascontiguousarray(np.stack([np.asarray(getattr(t, name), dtype=float)
+                                                          for t in tangents], axis=-1))
+    return SpatialInvariants(**fields)
