@@ -138,30 +138,33 @@ def _active(act, n_joints, N, modal_end, n):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rotate_cols(F, dF, R, dR, has_d, tmp, dtmp, act, na):
     """F <- R^T F over the columns ``act[:na]``, and its lanes (``dR`` read if ``has_d``)."""
     P = dF.shape[2]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0],
+                                                   R[2, 1], R[2, 2])
     for jj in range(na):
         j = act[jj]
         a0, a1, a2 = F[0, j], F[1, j], F[2, j]
-        for i in range(3):
-            r0, r1, r2 = R[0, i], R[1, i], R[2, i]
-            tmp[i, j] = r0 * a0 + r1 * a1 + r2 * a2
+        F[0, j] = r00 * a0 + r10 * a1 + r20 * a2
+        F[1, j] = r01 * a0 + r11 * a1 + r21 * a2
+        F[2, j] = r02 * a0 + r12 * a1 + r22 * a2
+        if has_d:
             for p in range(P):
-                dtmp[i, j, p] = r0 * dF[0, j, p] + r1 * dF[1, j, p] + r2 * dF[2, j, p]
-            if has_d:
-                for p in range(P):
-                    dtmp[i, j, p] += dR[0, i, p] * a0 + dR[1, i, p] * a1 + dR[2, i, p] * a2
-    for jj in range(na):
-        j = act[jj]
-        for i in range(3):
-            F[i, j] = tmp[i, j]
+                b0, b1, b2 = dF[0, j, p], dF[1, j, p], dF[2, j, p]
+                dF[0, j, p] = r00 * b0 + r10 * b1 + r20 * b2 + dR[0, 0, p] * a0 + dR[1, 0, p] * a1 + dR[2, 0, p] * a2
+                dF[1, j, p] = r01 * b0 + r11 * b1 + r21 * b2 + dR[0, 1, p] * a0 + dR[1, 1, p] * a1 + dR[2, 1, p] * a2
+                dF[2, j, p] = r02 * b0 + r12 * b1 + r22 * b2 + dR[0, 2, p] * a0 + dR[1, 2, p] * a1 + dR[2, 2, p] * a2
+        else:
             for p in range(P):
-                dF[i, j, p] = dtmp[i, j, p]
+                b0, b1, b2 = dF[0, j, p], dF[1, j, p], dF[2, j, p]
+                dF[0, j, p] = r00 * b0 + r10 * b1 + r20 * b2
+                dF[1, j, p] = r01 * b0 + r11 * b1 + r21 * b2
+                dF[2, j, p] = r02 * b0 + r12 * b1 + r22 * b2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rate_cols(F, dF, u, rate, drate, has_d, n):
     """F[:, n + 1] -= rate u x F[:, n], and its lanes."""
     P = dF.shape[2]
@@ -183,7 +186,7 @@ def _rate_cols(F, dF, u, rate, drate, has_d, n):
             dF[2, n + 1, p] -= drate[p] * c2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rotate_t(tw, R, dR, u, rate, drate, has_d, act, na):
     """:func:`~om_flexarm.model.spatial.kernel._rotate` on the frame of ``tw`` and its lanes: ``dR`` (3, 3, P)
     and ``drate`` (P,) are the lanes of the rotation and of its rate when ``has_d`` (a rotation by a modal
@@ -220,7 +223,7 @@ def _rotate_t(tw, R, dR, u, rate, drate, has_d, act, na):
                     dFo[i, n, p] += drate[p] * u[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _translate_t(tw, r, dr, has_d, act, na):
     """Fv <- Fv - r~ Fo over the columns ``act[:na + 2]``, and its lanes (``dr`` (3, P) if ``has_d``)."""
     Fv, Fo, dFv, dFo = tw.Fv, tw.Fo, tw.dFv, tw.dFo
@@ -243,7 +246,7 @@ def _translate_t(tw, r, dr, has_d, act, na):
                 dFv[2, j, p] += o0 * dr[1, p] - o1 * dr[0, p]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cross_t(vec, dvec, ia, ib, io):
     """vec[io] = vec[ia] x vec[ib] and its lanes (rows of :class:`TangentWork`'s vec, dvec)."""
     P = dvec.shape[2]
@@ -260,7 +263,7 @@ def _cross_t(vec, dvec, ia, ib, io):
     vec[io, 2] = a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gravity_t(tw, gravity):
     """g = Rg^T gravity in the frame, and its lanes (row _G)."""
     vec, dvec, Rg, dRg = tw.vec, tw.dvec, tw.Rg, tw.dRg
@@ -271,73 +274,67 @@ def _gravity_t(tw, gravity):
             dvec[_G, i, p] = dRg[0, i, p] * gravity[0] + dRg[1, i, p] * gravity[1] + dRg[2, i, p] * gravity[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, G, dG, act, na, has_dz):
     """M += T^T Mz T and f += T^T force (upper triangle of M) for ``T = [Fv; Fo; E]`` over the columns
     ``act[:na]``, E the identity rows of the modal columns ``off..off + mk - 1`` (rows 6.. of Mz), and the lanes;
-    ``dMz`` is read if ``has_dz`` (the link body; a tip body's Mb has no lanes)."""
+    ``dMz`` is read if ``has_dz`` (the link body; a tip body's Mb has no lanes).  One lane loop per entry."""
     P = dM.shape[2]
     # G = Mz T (nz, columns) and dG = dMz T + Mz dT
     for a in range(nz):
+        z0, z1, z2, z3, z4, z5 = Mz[a, 0], Mz[a, 1], Mz[a, 2], Mz[a, 3], Mz[a, 4], Mz[a, 5]
         for jj in range(na):
             j = act[jj]
-            s = 0.0
-            for b in range(3):
-                s += Mz[a, b] * Fv[b, j] + Mz[a, 3 + b] * Fo[b, j]
-            if off <= j < off + mk:
+            v0, v1, v2, o0, o1, o2 = Fv[0, j], Fv[1, j], Fv[2, j], Fo[0, j], Fo[1, j], Fo[2, j]
+            s = z0 * v0 + z1 * v1 + z2 * v2 + z3 * o0 + z4 * o1 + z5 * o2
+            own = off <= j < off + mk
+            if own:
                 s += Mz[a, 6 + j - off]
             G[a, j] = s
-            for p in range(P):
-                dG[a, j, p] = 0.0
-            for b in range(3):
-                z0 = Mz[a, b]
-                z1 = Mz[a, 3 + b]
-                for p in range(P):
-                    dG[a, j, p] += z0 * dFv[b, j, p] + z1 * dFo[b, j, p]
             if has_dz:
-                for b in range(3):
-                    t0 = Fv[b, j]
-                    t1 = Fo[b, j]
+                for p in range(P):
+                    dG[a, j, p] = (z0 * dFv[0, j, p] + z1 * dFv[1, j, p] + z2 * dFv[2, j, p] + z3 * dFo[0, j, p]
+                                   + z4 * dFo[1, j, p] + z5 * dFo[2, j, p]
+                                   + dMz[a, 0, p] * v0 + dMz[a, 1, p] * v1 + dMz[a, 2, p] * v2
+                                   + dMz[a, 3, p] * o0 + dMz[a, 4, p] * o1 + dMz[a, 5, p] * o2)
+                if own:
+                    c = 6 + j - off
                     for p in range(P):
-                        dG[a, j, p] += dMz[a, b, p] * t0 + dMz[a, 3 + b, p] * t1
-                if off <= j < off + mk:
-                    for p in range(P):
-                        dG[a, j, p] += dMz[a, 6 + j - off, p]
+                        dG[a, j, p] += dMz[a, c, p]
+            else:
+                for p in range(P):
+                    dG[a, j, p] = (z0 * dFv[0, j, p] + z1 * dFv[1, j, p] + z2 * dFv[2, j, p] + z3 * dFo[0, j, p]
+                                   + z4 * dFo[1, j, p] + z5 * dFo[2, j, p])
+    e0, e1, e2, e3, e4, e5 = force[0], force[1], force[2], force[3], force[4], force[5]
     for ii in range(na):
         i = act[ii]
         own = off <= i < off + mk
         r = 6 + i - off
-        s = 0.0
-        for b in range(3):
-            s += Fv[b, i] * force[b] + Fo[b, i] * force[3 + b]
+        t0, t1, t2, t3, t4, t5 = Fv[0, i], Fv[1, i], Fv[2, i], Fo[0, i], Fo[1, i], Fo[2, i]
+        s = t0 * e0 + t1 * e1 + t2 * e2 + t3 * e3 + t4 * e4 + t5 * e5
         if own:
             s += force[r]
         f[i] += s
-        for b in range(3):
-            t0 = Fv[b, i]
-            t1 = Fo[b, i]
-            e0 = force[b]
-            e1 = force[3 + b]
-            for p in range(P):
-                df[i, p] += dFv[b, i, p] * e0 + t0 * dforce[b, p] + dFo[b, i, p] * e1 + t1 * dforce[3 + b, p]
+        for p in range(P):
+            df[i, p] += (dFv[0, i, p] * e0 + dFv[1, i, p] * e1 + dFv[2, i, p] * e2 + dFo[0, i, p] * e3
+                         + dFo[1, i, p] * e4 + dFo[2, i, p] * e5
+                         + t0 * dforce[0, p] + t1 * dforce[1, p] + t2 * dforce[2, p] + t3 * dforce[3, p]
+                         + t4 * dforce[4, p] + t5 * dforce[5, p])
         if own:
             for p in range(P):
                 df[i, p] += dforce[r, p]
         for jj in range(ii, na):
             j = act[jj]
-            s = 0.0
-            for b in range(3):
-                s += Fv[b, i] * G[b, j] + Fo[b, i] * G[3 + b, j]
+            g0, g1, g2, g3, g4, g5 = G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j]
+            s = t0 * g0 + t1 * g1 + t2 * g2 + t3 * g3 + t4 * g4 + t5 * g5
             if own:
                 s += G[r, j]
             M[i, j] += s
-            for b in range(3):
-                t0 = Fv[b, i]
-                t1 = Fo[b, i]
-                g0 = G[b, j]
-                g1 = G[3 + b, j]
-                for p in range(P):
-                    dM[i, j, p] += dFv[b, i, p] * g0 + t0 * dG[b, j, p] + dFo[b, i, p] * g1 + t1 * dG[3 + b, j, p]
+            for p in range(P):
+                dM[i, j, p] += (dFv[0, i, p] * g0 + dFv[1, i, p] * g1 + dFv[2, i, p] * g2 + dFo[0, i, p] * g3
+                                + dFo[1, i, p] * g4 + dFo[2, i, p] * g5
+                                + t0 * dG[0, j, p] + t1 * dG[1, j, p] + t2 * dG[2, j, p] + t3 * dG[3, j, p]
+                                + t4 * dG[4, j, p] + t5 * dG[5, j, p])
             if own:
                 for p in range(P):
                     dM[i, j, p] += dG[r, j, p]

@@ -11,9 +11,17 @@ it is performed:
   (:func:`om_flexarm.model.modes.mode_derivatives`), and a static-corrected basis's static shapes by the chain of
   their construction (:func:`om_flexarm.model.modes.basis_derivatives`);
 * the invariants of eq. 8 in 3-D by complex arithmetic (they are polynomials in the above);
-* the static initial deflection by the implicit derivative of its equilibrium;
-* the fixed-step rk4 integration and the joint torques by the compiled kernel run in complex arithmetic, once per
-  direction: the exact tangent of the discrete scheme.
+* the static initial deflection by the implicit derivative of its equilibrium (its Jacobian and load term from
+  the tangent equations of motion);
+* the fixed-step rk4 integration and the joint torques: by default (``method='lanes'``, prescribed joint motion)
+  every direction is a lane of the hand-differentiated kernel (:mod:`om_flexarm.model.spatial.kernel_tangent`)
+  beside one real integration; with ``method='complex'`` (and for torque driving) the compiled kernel runs once
+  per direction in complex arithmetic.  Either way the exact tangent of the discrete scheme; the two agree to
+  round-off (tests/test_spatial_tangent.py).
+
+The invariants' derivatives are the imaginary parts of the complex-step invariants (one complex assembly per
+direction; exact, since the assembly has no real-only operation), packed as the lanes of one
+:class:`~om_flexarm.model.spatial.kernel.SpatialInvariants` (:func:`lane_invariants`).
 """
 from __future__ import annotations
 
@@ -23,17 +31,19 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import integrators
 from ..modes import Modes, basis_derivatives
 from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
 from . import kernel as _kernel
+from . import kernel_tangent
 from .arm import Arm
 from .dynamics import SpatialDynamics
 from .invariants import contracted_invariants
 from .modes import eigenproblem_mass, spatial_families
 from .recovery import SpatialResponse
 from .sections import SectionArrays
-from .simulate import SimulationOptions, _simulate_compiled, simulate
+from .simulate import SimulationOptions, _simulate_compiled, fixed_substeps, simulate
 
 
 def stepped_sections(sec: SectionArrays, tangent: SectionArrays, h: float) -> SectionArrays:
@@ -101,17 +111,78 @@ def _static_deflection_tangent(dyn: SpatialDynamics, stepped: SpatialDynamics, t
     return np.linalg.solve(jac, -load)
 
 
+def lane_invariants(real: _kernel.SpatialInvariants, stepped: Sequence[SpatialDynamics], h: float):
+    """The derivatives of the packed invariants along every direction as lanes (trailing axis): the imaginary
+    parts of the complex-step models ``stepped`` (one per direction, :func:`_stepped_dynamics`) over ``h``."""
+    parts = []
+    for s in stepped:
+        packed = _kernel.pack(s)
+        parts.append(_kernel.SpatialInvariants(*(np.asarray(a).imag / h if isinstance(a, np.ndarray) else a
+                                                 for a in packed)))
+    return kernel_tangent.lanes(real, parts)
+
+
+def _static_deflection_tangents(real: _kernel.SpatialInvariants, dmodel: _kernel.SpatialInvariants,
+                                dyn: SpatialDynamics, theta0, eta0):
+    """d eta0 (n_modes, P): the implicit derivative of the static equilibrium f_modes(theta0, eta0) = 0,
+    ``-(d f_modes / d eta)^-1 d f_modes / d design``, both from :func:`~om_flexarm.model.spatial.kernel_tangent.
+    eom_tangent` at rest (the Jacobian with the unit vectors as lanes)."""
+    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    P = dmodel.SN.shape[-1]
+    theta0 = np.ascontiguousarray(theta0, dtype=float)
+    eta0 = np.ascontiguousarray(eta0, dtype=float)
+    zero_r, zero_m = np.zeros(nr), np.zeros(nm)
+    work = _kernel.workspace(real, n)
+    still = kernel_tangent.lanes(real, [_kernel.SpatialInvariants(*(np.zeros_like(a) if isinstance(a, np.ndarray)
+                                                                    else a for a in real))] * nm)
+    tw = kernel_tangent.tangent_work(real, n, nm)
+    kernel_tangent.eom_tangent(real, still, work, tw, theta0, eta0, np.eye(nm), zero_r, zero_m, np.zeros((nm, nm)))
+    jac = tw.df[nr:].copy()
+    tw = kernel_tangent.tangent_work(real, n, P)
+    kernel_tangent.eom_tangent(real, dmodel, work, tw, theta0, eta0, np.zeros((nm, P)), zero_r, zero_m,
+                               np.zeros((nm, P)))
+    return np.linalg.solve(jac, -tw.df[nr:])
+
+
+def _integrate_lanes(dyn: SpatialDynamics, real, dmodel, motion, t_grid, options, eta0, deta0):
+    """The rk4 tangent (:func:`~om_flexarm.model.spatial.kernel_tangent.rk4_tangent`) on the steps and drive
+    samples of :func:`~om_flexarm.model.spatial.simulate._simulate_compiled`: (d eta (n_t, n_modes, P),
+    d tau (n_t, N, P))."""
+    sub = fixed_substeps(t_grid, options, dyn, motion)
+    n_out = len(t_grid)
+    total = sub * (n_out - 1)
+    t0, t1 = float(t_grid[0]), float(t_grid[-1])
+    t_drive = np.linspace(t0, t1, 2 * total + 1)
+    TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_drive), dyn.n_links)), dtype=float)
+                     for a in motion.joint_motion(t_drive))
+    drive = integrators.Drive(TH, THD, THDD, np.zeros((1, dyn.n_links)))
+    nm = dyn.n_modes
+    x0 = np.concatenate([eta0, np.zeros(nm)]).astype(float)
+    dx0 = np.zeros((2 * nm, deta0.shape[1]))
+    dx0[:nm] = deta0
+    with np.errstate(all="ignore"):
+        _, dstates, _, dtau = kernel_tangent.rk4_tangent(real, dmodel, drive, x0, dx0, (t1 - t0) / total, sub,
+                                                         n_out)
+    return dstates[:, :nm], dtau
+
+
 def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[SectionArrays]],
                                 options: SimulationOptions = SimulationOptions(),
                                 response: SpatialResponse | None = None,
-                                dynamics: SpatialDynamics | None = None) -> tuple[SpatialResponse, Sensitivities]:
+                                dynamics: SpatialDynamics | None = None,
+                                method: str = "lanes") -> tuple[SpatialResponse, Sensitivities]:
     """The response of :func:`~om_flexarm.model.spatial.simulate` and its exact derivatives along each design
     direction in ``tangents`` (one :class:`~om_flexarm.model.spatial.sections.SectionArrays` of derivatives per
     link for each direction); the compiled rk4 integrator only.  ``response``: the response of this very
-    design, if already simulated; ``dynamics``: the :class:`SpatialDynamics` of ``arm``, if already built."""
+    design, if already simulated; ``dynamics``: the :class:`SpatialDynamics` of ``arm``, if already built.
+    ``method``: ``'lanes'`` (default) carries every direction beside one real integration
+    (:mod:`om_flexarm.model.spatial.kernel_tangent`; prescribed joints, else as ``'complex'``), ``'complex'``
+    runs the kernel once per direction in complex arithmetic (the check of the lanes)."""
     if options.integrator != "rk4" or options.kernel != "compiled" or not _kernel.available():
         raise ValueError(f"simulation.integrator: exact derivatives need the compiled rk4 integrator, got "
                          f"{options.integrator!r} with kernel {options.kernel!r}")
+    if method not in ("lanes", "complex"):
+        raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
     for j, tangent in enumerate(tangents):
         if len(tangent) != arm.n_links:
             raise ValueError(f"tangents[{j}]: expected one SectionArrays per link ({arm.n_links}), got {len(tangent)}")
@@ -125,18 +196,26 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
     P, n_t = len(tangents), len(t_grid)
     d_theta, d_eta, d_tau = np.zeros((n_t, nr, P)), np.zeros((n_t, nm, P)), np.zeros((n_t, nr, P))
     d_freq = [np.zeros((inv.n_modes, P)) for inv in dyn.links]
-    d_nodal = []
     h = COMPLEX_STEP
-    for j, tangent in enumerate(tangents):
-        stepped, domegas = _stepped_dynamics(dyn, arm, tangent, h)
-        deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h) if options.initial_state == "static"
-                 else np.zeros(nm))
-        theta, _, eta, _, tau, _ = _simulate_compiled(dyn, motion, t_grid, options, theta0, theta_dot0,
-                                                      eta0 + 1j * h * deta0, np.zeros(nm), None, stepped=stepped)
-        d_eta[:, :, j] = eta.imag / h
-        d_tau[:, :, j] = np.asarray(tau).imag / h
-        if options.driving != "prescribed":
-            d_theta[:, :, j] = np.asarray(theta).imag / h
+    steps = [_stepped_dynamics(dyn, arm, tangent, h) for tangent in tangents]
+    if P and method == "lanes" and options.driving == "prescribed":
+        real = _kernel.pack(dyn)
+        dmodel = lane_invariants(real, [stepped for stepped, _ in steps], h)
+        deta0 = (_static_deflection_tangents(real, dmodel, dyn, theta0, eta0) if options.initial_state == "static"
+                 else np.zeros((nm, P)))
+        d_eta[:], d_tau[:] = _integrate_lanes(dyn, real, dmodel, motion, t_grid, options, eta0, deta0)
+    else:
+        for j, (stepped, _) in enumerate(steps):
+            deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h) if options.initial_state == "static"
+                     else np.zeros(nm))
+            theta, _, eta, _, tau, _ = _simulate_compiled(dyn, motion, t_grid, options, theta0, theta_dot0,
+                                                          eta0 + 1j * h * deta0, np.zeros(nm), None, stepped=stepped)
+            d_eta[:, :, j] = eta.imag / h
+            d_tau[:, :, j] = np.asarray(tau).imag / h
+            if options.driving != "prescribed":
+                d_theta[:, :, j] = np.asarray(theta).imag / h
+    d_nodal = []
+    for j, (stepped, domegas) in enumerate(steps):
         per_link = []
         for k, (inv, stepped_inv, sl) in enumerate(zip(dyn.links, stepped.links, dyn.eta_slices)):
             e = dyn.modal_slice(sl)
@@ -145,5 +224,7 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
             per_link.append(np.concatenate([np.zeros((n_t, 6)), free], axis=1))
             d_freq[k][:, j] = domegas[k] / (2.0 * np.pi)
         d_nodal.append(np.concatenate(per_link, axis=1))
-    return response, Sensitivities(theta_rad=d_theta, eta=d_eta, nodal_displacements=np.stack(d_nodal, axis=-1),
+    nodal = (np.stack(d_nodal, axis=-1) if d_nodal else
+             np.zeros((n_t, sum(6 + inv.modes.phi.shape[0] for inv in dyn.links), 0)))
+    return response, Sensitivities(theta_rad=d_theta, eta=d_eta, nodal_displacements=nodal,
                                    torques_Nm=d_tau, frequencies_hz=tuple(d_freq))
