@@ -58,16 +58,15 @@ def test_eom_tangent_matches_the_complex_step_eom(repo_root, name, stiffening):
     work = kernel.workspace(real, n)
     tw = kernel_tangent.tangent_work(real, n, P)
     kernel_tangent.eom_tangent(real, dmodel, work, tw, th, eta, deta, thd, etad, detad)
-    M, f = np.zeros((n, n)), np.zeros(n)
-    kernel.eom(th, eta, thd, etad, *real.arrays(), M, f, np.zeros(kernel.workspace_size(n, real.SN.shape[2])))
-    assert _relative(work.M, M) < 1e-13 and _relative(work.f, f) < 1e-13
+    plain = kernel.workspace(real, n)
+    kernel.eom(real, plain, th, eta, thd, etad)
+    assert _relative(work.M, plain.M) < 1e-13 and _relative(work.f, plain.f) < 1e-13
     for j, s in enumerate(stepped):
         packed = kernel.pack(s)
-        Mc, fc = np.zeros((n, n), complex), np.zeros(n, complex)
-        kernel.eom(th, eta + 1j * h * deta[:, j], thd, etad + 1j * h * detad[:, j], *packed.arrays(), Mc, fc,
-                   np.zeros(kernel.workspace_size(n, packed.SN.shape[2]), complex))
-        assert _relative(tw.dM[:, :, j], Mc.imag / h) < 1e-11
-        assert _relative(tw.df[:, j], fc.imag / h) < 1e-11
+        cs = kernel.workspace(packed, n)
+        kernel.eom(packed, cs, th, eta + 1j * h * deta[:, j], thd, etad + 1j * h * detad[:, j])
+        assert _relative(tw.dM[:, :, j], cs.M.imag / h) < 1e-11
+        assert _relative(tw.df[:, j], cs.f.imag / h) < 1e-11
 
 
 @pytest.fixture(scope="module", params=EXAMPLES)
@@ -122,3 +121,4 @@ def test_an_unknown_method_is_refused_in_one_line(derivatives):
     with pytest.raises(ValueError, match="method: expected 'lanes' or 'complex', got 'adjoint'"):
         simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
                                     case.spatial_options, response=response, method="adjoint")
+

@@ -21,10 +21,12 @@ mirrored.  Prescribed joint motion only; torque driving takes the complex-step p
 """
 from __future__ import annotations
 
+import types
 from typing import NamedTuple
 
 import numpy as np
 
+from .. import kernel_tangent as _planar
 from ..integrators import chol_solve
 from ..kernel_tangent import ldl_solve_lanes
 from .kernel import SpatialInvariants, _rotation, njit, workspace
@@ -346,13 +348,16 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
     """:func:`~om_flexarm.model.spatial.kernel.eom` of ``model`` into ``work`` (M, f) and its derivatives along
     the lanes into ``tw.dM`` (n, n, P), ``tw.df`` (n, P): ``dmodel`` the invariants' lanes (:func:`lanes`),
     ``deta``, ``detad`` (n_modes, P) the modal state's; the joint motion is prescribed (no lanes)."""
-    ints, scal, vec3, rots, tiprot = model.ints, model.scal, model.vec3, model.rots, model.tiprot
+    n_modes, eta_start, has_tip_body = model.n_modes, model.eta_start, model.has_tip_body
+    has_offset, has_offset_rotation, tip_rotates = model.has_offset, model.has_offset_rotation, model.tip_rotates
+    length_m, mass, Ipt_, tip_mass, tip_offset = model.length_m, model.m, model.Ipt, model.tip_mass, model.tip_offset
     SN, XN, NN, NNe, Mee, tI = model.SN, model.XN, model.NN, model.NNe, model.Mee, model.tI
-    Ntip, Ctip, Mb, K, D, KG = model.Ntip, model.Ctip, model.Mb, model.K, model.D, model.KG
-    base, gravity, stiffening = model.base, model.gravity, model.stiffening
-    dscal, dSN, dXN, dNN, dNNe, dMee, dtI = (dmodel.scal, dmodel.SN, dmodel.XN, dmodel.NN, dmodel.NNe, dmodel.Mee,
-                                             dmodel.tI)
-    dNtip, dCtip, dK, dD, dKG = dmodel.Ntip, dmodel.Ctip, dmodel.K, dmodel.D, dmodel.KG
+    Ntip, Ctip, Mb, K, D, KG = model.N_tip, model.C_tip, model.Mb, model.K, model.D, model.KG
+    axis, offset_m, offset_rotation = model.axis, model.offset_m, model.offset_rotation
+    base, gravity, stiffening = model.base_rotation, model.gravity, model.geometric_stiffening
+    dmass, dsx, dI0, dIpt = dmodel.m, dmodel.sx, dmodel.I0, dmodel.Ipt
+    dSN, dXN, dNN, dNNe, dMee, dtI = dmodel.SN, dmodel.XN, dmodel.NN, dmodel.NNe, dmodel.Mee, dmodel.tI
+    dNtip, dCtip, dK, dD, dKG = dmodel.N_tip, dmodel.C_tip, dmodel.K, dmodel.D, dmodel.KG
     M, f, dM, df = work.M, work.f, tw.dM, tw.df
     Fv, Fo, dFv, dFo = tw.Fv, tw.Fo, tw.dFv, tw.dFo
     U, dU, Vd, dVd = tw.U, tw.dU, tw.Vd, tw.dVd
@@ -360,7 +365,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
     Mz, dMz, h, dh, force, dforce = tw.Mz, tw.dMz, tw.h, tw.dh, tw.force, tw.dforce
     vec, dvec, ds, act = tw.vec, tw.dvec, tw.ds, tw.act
     R, Rp, dR, axes = tw.R, tw.Rp, tw.dR, tw.axes
-    N = ints.shape[0]
+    N = n_modes.shape[0]
     n = M.shape[0]
     P = df.shape[1]
     for i in range(n):
@@ -383,15 +388,15 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
             for p in range(P):
                 tw.dRg[a, b, p] = 0.0
     for k in range(N):
-        mk, off = ints[k, 0], ints[k, 1]
+        mk, off = n_modes[k], eta_start[k]
         eo = off - N
         # ---------------- joint: offset, fixed rotation, revolute rotation (no lanes of their own)
         na = _active(act, k, N, off, n)
-        if ints[k, 3] & 1:
-            _translate_t(tw, vec3[k, 2], tw.zero3, False, act, na)
-        if ints[k, 3] & 2:
-            _rotate_t(tw, rots[k], dR, axes[0], 0.0, tw.zeroP, False, act, na)
-        u = vec3[k, 1]
+        if has_offset[k]:
+            _translate_t(tw, offset_m[k], tw.zero3, False, act, na)
+        if has_offset_rotation[k]:
+            _rotate_t(tw, offset_rotation[k], dR, axes[0], 0.0, tw.zeroP, False, act, na)
+        u = axis[k]
         _rotation(u[0], u[1], u[2], theta[k], R)
         _rotate_t(tw, R, dR, u, thd[k], tw.zeroP, False, act, na)
         for i in range(3):
@@ -399,7 +404,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
         na = _active(act, k + 1, N, off + mk, n)
         _gravity_t(tw, gravity)
         # ---------------- link body
-        m, sx, I0, Ipt = scal[k, 1], scal[k, 2], scal[k, 3], scal[k, 4]
+        m, sx, I0, Ipt = mass[k], model.sx[k], model.I0[k], Ipt_[k]
         for a in range(3):
             vec[_V, a], vec[_OM, a], vec[_AV, a], vec[_AO, a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
             for p in range(P):
@@ -438,7 +443,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
             vec[_S, a], vec[_SNQD, a], vec[_XNQ, a], vec[_XNQD, a] = s_, sd_, x_, xd_
         vec[_S, 0] += sx
         for p in range(P):
-            dvec[_S, 0, p] += dscal[k, 2, p]
+            dvec[_S, 0, p] += dsx[k, p]
         # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot
         for a in range(3):
             for i in range(mk):
@@ -481,7 +486,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                 A[a, b] = sa
         P2[0, 0] += I0
         for p in range(P):
-            dP2[0, 0, p] += dscal[k, 3, p]
+            dP2[0, 0, p] += dI0[k, p]
         for a in range(3):
             P2[0, a] += vec[_XNQ, a]
             P2[a, 0] += vec[_XNQ, a]
@@ -502,7 +507,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
         for a in range(3):
             Mz[a, a] = m
             for p in range(P):
-                dMz[a, a, p] = dscal[k, 1, p]
+                dMz[a, a, p] = dmass[k, p]
             for b in range(3):
                 Mz[3 + a, 3 + b] = -P2[a, b]
                 for p in range(P):
@@ -512,7 +517,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                 dMz[3 + a, 3 + a, p] += ds[_TR, p]
         Mz[3, 3] += Ipt
         for p in range(P):
-            dMz[3, 3, p] += dscal[k, 4, p]
+            dMz[3, 3, p] += dIpt[k, p]
         # -S~ and S~
         S0, S1, S2 = vec[_S, 0], vec[_S, 1], vec[_S, 2]
         Mz[0, 4], Mz[0, 5], Mz[1, 3], Mz[1, 5], Mz[2, 3], Mz[2, 4] = S2, -S1, -S2, S0, S1, -S0
@@ -569,8 +574,8 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
         vec[_JOM, 0] -= Ipt * om0                                  # the beam's own inertia about the origin
         Hx = Ipt * om0
         for p in range(P):
-            dvec[_JOM, 0, p] -= dscal[k, 4, p] * om0 + Ipt * dvec[_OM, 0, p]
-            ds[_HX, p] = dscal[k, 4, p] * om0 + Ipt * dvec[_OM, 0, p]
+            dvec[_JOM, 0, p] -= dIpt[k, p] * om0 + Ipt * dvec[_OM, 0, p]
+            ds[_HX, p] = dIpt[k, p] * om0 + Ipt * dvec[_OM, 0, p]
         for i in range(mk):
             t_ = tI[k, i]
             qdi = etad[eo + i]
@@ -583,7 +588,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
         for a in range(3):
             h[a] = m * vec[_WXW, a] + vec[_D3, a] + 2.0 * vec[_E3, a]
             for p in range(P):
-                dh[a, p] = (dscal[k, 1, p] * vec[_WXW, a] + m * dvec[_WXW, a, p] + dvec[_D3, a, p]
+                dh[a, p] = (dmass[k, p] * vec[_WXW, a] + m * dvec[_WXW, a, p] + dvec[_D3, a, p]
                             + 2.0 * dvec[_E3, a, p])
         _cross_t(vec, dvec, _S, _WXW, _C3)
         _cross_t(vec, dvec, _OM, _JOM, _D3)
@@ -665,7 +670,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
             force[a] += m * ga
             force[3 + a] += vec[_C3, a]
             for p in range(P):
-                dforce[a, p] += dscal[k, 1, p] * ga + m * dvec[_G, a, p]
+                dforce[a, p] += dmass[k, p] * ga + m * dvec[_G, a, p]
                 dforce[3 + a, p] += dvec[_C3, a, p]
         stiff_rate = (om1 * om1 + om2 * om2) if stiffening else 0.0
         for p in range(P):
@@ -709,7 +714,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                     dvec[_P, a, p] += dnt * qi + nt * deta[eo + i, p]
                     dvec[_PD, a, p] += dnt * qdi + nt * detad[eo + i, p]
             vec[_P, a], vec[_PD, a] = s_, sd_
-        vec[_P, 0] += scal[k, 0]
+        vec[_P, 0] += length_m[k]
         _translate_t(tw, vec[_P], dvec[_P], True, act, na)
         for a in range(3):
             vec[_OM, a] = Fo[a, n]
@@ -727,7 +732,7 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                 for p in range(P):
                     dFv[a, off + i, p] += dNtip[k, a, i, p]
         for ax in (2, 1, 0):
-            if tiprot[k, ax] != 0.0:
+            if tip_rotates[k, ax]:
                 ang = 0.0
                 rate = 0.0
                 for p in range(P):
@@ -757,12 +762,12 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                     for p in range(P):
                         dFo[ax, off + i, p] += dCtip[k, ax, i, p]
         # ---------------- tip body (its mass, offset and inertia have no lanes)
-        if ints[k, 2]:
-            mt = scal[k, 5]
+        if has_tip_body[k]:
+            mt = tip_mass[k]
             Mbk = Mb[k]
             _gravity_t(tw, gravity)
             for a in range(3):
-                vec[_V, a], vec[_OM, a], vec[_P, a] = Fv[a, n], Fo[a, n], vec3[k, 0, a]
+                vec[_V, a], vec[_OM, a], vec[_P, a] = Fv[a, n], Fo[a, n], tip_offset[k, a]
                 for p in range(P):
                     dvec[_V, a, p] = dFv[a, n, p]
                     dvec[_OM, a, p] = dFo[a, n, p]
@@ -819,7 +824,7 @@ def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, t
     """:func:`~om_flexarm.model.spatial.kernel.prescribed_rates` (the state rates ``[eta_dot, eta_ddot]`` into
     ``out``) and its lanes into ``dout`` (ns, P): ``M_ff eta_ddot = f_f - M_fr theta_ddot`` by LDL^T, every
     lane a right-hand side of the same factor."""
-    N = model.ints.shape[0]
+    N = model.n_modes.shape[0]
     nm = x.shape[0] // 2
     P = dx.shape[1]
     eom_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
@@ -854,7 +859,7 @@ def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, t
 def _record_torques(model, work, tw, theta_ddot, rates, drates, tau, dtau):
     """The joint torques ``M_joint,: [theta_ddot, eta_ddot] - f_joint`` and their lanes into ``tau`` (N),
     ``dtau`` (N, P), from the evaluation :func:`prescribed_rates_tangent` just left in ``work`` and ``tw``."""
-    N = model.ints.shape[0]
+    N = model.n_modes.shape[0]
     nm = rates.shape[0] // 2
     P = drates.shape[1]
     M, f, dM, df = work.M, work.f, tw.dM, tw.df
@@ -886,7 +891,7 @@ def rk4_tangent(model, dmodel, drive, x0, dx0, h, sub, n_out):
     state."""
     ns = x0.shape[0]
     P = dx0.shape[1]
-    N = model.ints.shape[0]
+    N = model.n_modes.shape[0]
     n = N + ns // 2
     work = workspace(model, n)
     tw = tangent_work(model, n, P)
@@ -938,14 +943,70 @@ def rk4_tangent(model, dmodel, drive, x0, dx0, h, sub, n_out):
     return out, dout, tau, dtau
 
 
+@njit(cache=True)
+def prescribed_forces_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
+    """The forces ``f_modal - M_modal,joint theta_ddot`` of the implicit stages
+    (:func:`~om_flexarm.model.spatial.kernel._stage_forces`, prescribed joints) into ``out`` and their lanes
+    into ``dout`` (nm, P); ``work.M``, ``tw.dM`` hold the mass matrix and its lanes."""
+    N = model.n_modes.shape[0]
+    nm = x.shape[0] // 2
+    P = dx.shape[1]
+    eom_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
+    M, f, dM, df = work.M, work.f, tw.dM, tw.df
+    for i in range(nm):
+        acc = f[N + i]
+        for j in range(N):
+            acc -= M[N + i, j] * theta_ddot[j]
+        out[i] = acc
+        for p in range(P):
+            dout[i, p] = df[N + i, p]
+        for j in range(N):
+            t = theta_ddot[j]
+            for p in range(P):
+                dout[i, p] -= dM[N + i, j, p] * t
+
+
+@njit(cache=True)
+def _rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
+    """:func:`prescribed_rates_tangent` with the planar signature (``col``, ``sol``: the caller's scratch,
+    unused here)."""
+    prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout)
+
+
+@njit(cache=True)
+def _n_speeds(model, prescribed, ns):
+    """The generalised speeds n of a state of ``ns`` entries."""
+    return model.n_modes.shape[0] + ns // 2 if prescribed else ns // 2
+
+
+def _on_spatial_equations(planar, name):
+    """The planar tangent integrator ``planar`` (:mod:`om_flexarm.model.kernel_tangent`, written against the
+    functions below by name) compiled on the spatial equations: the same Python code, its global names of the
+    kind's functions bound to this module's, so that the integrator tangent is written once for both kinds.
+    ``name``: the compiled function's own name (its numba cache entry)."""
+    fn = planar.py_func
+    names = dict(fn.__globals__)
+    names.update(workspace=workspace, tangent_workspace=tangent_work, _n_speeds=_n_speeds,
+                 prescribed_rates_tangent=_rates_tangent, _record_torques=_record_torques,
+                 prescribed_forces_tangent=prescribed_forces_tangent)
+    rebound = types.FunctionType(fn.__code__, names, fn.__name__, fn.__defaults__, fn.__closure__)
+    rebound.__qualname__ = name
+    rebound.__doc__ = fn.__doc__
+    return njit(cache=True)(rebound)
+
+
+trapezoidal_tangent = _on_spatial_equations(_planar.trapezoidal_tangent, "spatial_trapezoidal_tangent")
+dirk_tangent = _on_spatial_equations(_planar.dirk_tangent, "spatial_dirk_tangent")
+
+
 def lanes(real: SpatialInvariants, tangents) -> SpatialInvariants:
     """The derivatives of the invariants along P directions as one SpatialInvariants with a trailing lane axis,
-    from P SpatialInvariants of derivatives (float fields; the integer fields, the tip-rotation flags and the
-    stiffening switch are taken from ``real``)."""
+    from P SpatialInvariants of derivatives (their float fields; the integer and boolean fields, the layout and
+    the switches, are taken from ``real``)."""
     fields = {}
     for name in SpatialInvariants._fields:
         value = getattr(real, name)
-        if name in ("tiprot", "stiffening") or not isinstance(value, np.ndarray) or value.dtype.kind == "i":
+        if not isinstance(value, np.ndarray) or value.dtype.kind in "ib":
             fields[name] = value
         else:
             fields[name] = np.ascontiguousarray(np.stack([np.asarray(getattr(t, name), dtype=float)

@@ -32,6 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import integrators
+from ..integration import DIRK_METHODS, TRAPEZOIDAL_ITERATIONS
 from ..modes import Modes, basis_derivatives
 from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
@@ -44,6 +45,11 @@ from .modes import eigenproblem_mass, spatial_families
 from .recovery import SpatialResponse
 from .sections import SectionArrays
 from .simulate import SimulationOptions, _simulate_compiled, fixed_substeps, simulate
+
+
+# the integrators with exact derivatives here; the trapezoidal rule's and esdirk4's tangents
+# (kernel_tangent.trapezoidal_tangent, dirk_tangent) are built but not yet held to the complex-step kernel
+EXACT_INTEGRATORS = ("rk4",)
 
 
 def stepped_sections(sec: SectionArrays, tangent: SectionArrays, h: float) -> SectionArrays:
@@ -138,15 +144,35 @@ def _static_deflection_tangents(real: _kernel.SpatialInvariants, dmodel: _kernel
     return np.linalg.solve(jac, -tw.df[nr:])
 
 
-def _integrate_lanes(dyn: SpatialDynamics, real, dmodel, motion, t_grid, options, eta0, deta0):
-    """The rk4 tangent (:func:`~om_flexarm.model.spatial.kernel_tangent.rk4_tangent`) on the steps and drive
-    samples of :func:`~om_flexarm.model.spatial.simulate._simulate_compiled`: (d eta (n_t, n_modes, P),
-    d tau (n_t, N, P))."""
+def _lanes_apply(options: SimulationOptions) -> bool:
+    """Whether the lanes tangent integrates ``options``: prescribed joints and rk4, the trapezoidal rule or a DIRK
+    method with an explicit first stage (esdirk4)."""
+    if options.driving != "prescribed":
+        return False
+    if options.integrator in DIRK_METHODS:
+        return bool(integrators.TABLEAUX[DIRK_METHODS[options.integrator][0]].explicit_first)
+    return options.integrator in ("rk4", "trapezoidal")
+
+
+def _integrate_lanes(dyn: SpatialDynamics, stepped, real, dmodel, motion, t_grid, options, eta0, deta0, h_cs):
+    """The tangent integrator of ``options`` (:mod:`om_flexarm.model.spatial.kernel_tangent`: rk4, trapezoidal,
+    esdirk4) on the steps and drive samples of :func:`~om_flexarm.model.spatial.simulate._simulate_compiled`:
+    (d eta (n_t, n_modes, P), d tau (n_t, N, P)); ``stepped``: the complex-step models of the directions (the
+    implicit methods' modal stiffness and damping derivatives, their imaginary parts over ``h_cs``)."""
     sub = fixed_substeps(t_grid, options, dyn, motion)
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     t0, t1 = float(t_grid[0]), float(t_grid[-1])
-    t_drive = np.linspace(t0, t1, 2 * total + 1)
+    h = (t1 - t0) / total
+    method = options.integrator
+    if method in DIRK_METHODS:
+        name, n_iter, _ = DIRK_METHODS[method]
+        tab = integrators.TABLEAUX[name]
+        nodes = integrators.drive_nodes(tab)
+        steps = np.arange(total, dtype=float)
+        t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(), t1)
+    else:
+        t_drive = np.linspace(t0, t1, 2 * total + 1)[::2 if method == "trapezoidal" else 1]
     TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_drive), dyn.n_links)), dtype=float)
                      for a in motion.joint_motion(t_drive))
     drive = integrators.Drive(TH, THD, THDD, np.zeros((1, dyn.n_links)))
@@ -155,8 +181,20 @@ def _integrate_lanes(dyn: SpatialDynamics, real, dmodel, motion, t_grid, options
     dx0 = np.zeros((2 * nm, deta0.shape[1]))
     dx0[:nm] = deta0
     with np.errstate(all="ignore"):
-        _, dstates, _, dtau = kernel_tangent.rk4_tangent(real, dmodel, drive, x0, dx0, (t1 - t0) / total, sub,
-                                                         n_out)
+        if method == "rk4":
+            _, dstates, _, dtau = kernel_tangent.rk4_tangent(real, dmodel, drive, x0, dx0, h, sub, n_out)
+        else:
+            stiffness, damping = (np.ascontiguousarray(a, dtype=float) for a in (dyn.K, dyn.D))
+            dstiffness, ddamping = (np.ascontiguousarray(np.stack([getattr(s, name).imag / h_cs for s in stepped],
+                                                                  axis=-1)) for name in ("K", "D"))
+            if method == "trapezoidal":
+                _, dstates, _, dtau = kernel_tangent.trapezoidal_tangent(
+                    real, dmodel, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping,
+                    TRAPEZOIDAL_ITERATIONS)
+            else:
+                _, dstates, _, dtau = kernel_tangent.dirk_tangent(
+                    real, dmodel, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, tab.A,
+                    tab.b, n_iter)
     return dstates[:, :nm], dtau
 
 
@@ -167,14 +205,16 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
                                 method: str = "lanes") -> tuple[SpatialResponse, Sensitivities]:
     """The response of :func:`~om_flexarm.model.spatial.simulate` and its exact derivatives along each design
     direction in ``tangents`` (one :class:`~om_flexarm.model.spatial.sections.SectionArrays` of derivatives per
-    link for each direction); the compiled rk4 integrator only.  ``response``: the response of this very
-    design, if already simulated; ``dynamics``: the :class:`SpatialDynamics` of ``arm``, if already built.
+    link for each direction); the compiled integrators of :data:`EXACT_INTEGRATORS`.  ``response``: the
+    response of this very design, if already simulated; ``dynamics``: the :class:`SpatialDynamics` of ``arm``,
+    if already built.
     ``method``: ``'lanes'`` (default) carries every direction beside one real integration
     (:mod:`om_flexarm.model.spatial.kernel_tangent`; prescribed joints, else as ``'complex'``), ``'complex'``
     runs the kernel once per direction in complex arithmetic (the check of the lanes)."""
-    if options.integrator != "rk4" or options.kernel != "compiled" or not _kernel.available():
-        raise ValueError(f"simulation.integrator: exact derivatives need the compiled rk4 integrator, got "
-                         f"{options.integrator!r} with kernel {options.kernel!r}")
+    if options.integrator not in EXACT_INTEGRATORS or options.kernel != "compiled" or not _kernel.available():
+        raise ValueError(f"simulation.integrator: exact derivatives need the compiled "
+                         f"{' or '.join(EXACT_INTEGRATORS)} integrator, got {options.integrator!r} with kernel "
+                         f"{options.kernel!r}")
     if method not in ("lanes", "complex"):
         raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
     for j, tangent in enumerate(tangents):
@@ -192,12 +232,13 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
     d_freq = [np.zeros((inv.n_modes, P)) for inv in dyn.links]
     h = COMPLEX_STEP
     steps = [_stepped_dynamics(dyn, arm, tangent, h) for tangent in tangents]
-    if P and method == "lanes" and options.driving == "prescribed":
+    if P and method == "lanes" and _lanes_apply(options):
         real = _kernel.pack(dyn)
         dmodel = lane_invariants(real, [stepped for stepped, _ in steps], h)
         deta0 = (_static_deflection_tangents(real, dmodel, dyn, theta0, eta0) if options.initial_state == "static"
                  else np.zeros((nm, P)))
-        d_eta[:], d_tau[:] = _integrate_lanes(dyn, real, dmodel, motion, t_grid, options, eta0, deta0)
+        d_eta[:], d_tau[:] = _integrate_lanes(dyn, [stepped for stepped, _ in steps], real, dmodel, motion, t_grid,
+                                              options, eta0, deta0, h)
     else:
         for j, (stepped, _) in enumerate(steps):
             deta0 = (_static_deflection_tangent(dyn, stepped, theta0, eta0, h) if options.initial_state == "static"
