@@ -122,3 +122,23 @@ def test_an_unknown_method_is_refused_in_one_line(derivatives):
         simulate_with_sensitivities(case.arm(d), case.make_trajectory(), case.section_tangents(d),
                                     case.spatial_options, response=response, method="adjoint")
 
+
+
+@pytest.mark.parametrize("integrator", ["esdirk4", "trapezoidal"])
+def test_implicit_integrator_lanes_match_the_complex_step_kernel(repo_root, integrator):
+    """The planar trapezoidal and esdirk4 tangents compiled on the spatial equations
+    (:func:`~om_flexarm.model.spatial.kernel_tangent.dirk_tangent`, ``trapezoidal_tangent``), Newton iterations
+    differentiated, against the complex-step kernel on the same integrator (SCARA, short motion), 1e-11."""
+    case = _short_case(repo_root, "scara_pick", f"simulation.integrator={integrator}", "simulation.max_step_s=5e-4")
+    d = _design(case)
+    arm, motion, options = case.arm(d), case.make_trajectory(), case.spatial_options
+    dyn = SpatialDynamics(arm)
+    response = simulate(dyn, motion, options)
+    tangents = case.section_tangents(d)
+    _, lanes = simulate_with_sensitivities(arm, motion, tangents, options, response=response, dynamics=dyn)
+    _, cs = simulate_with_sensitivities(arm, motion, tangents, options, response=response, dynamics=dyn,
+                                        method="complex")
+    assert np.max(np.abs(cs.eta)) > 0.0
+    for j in range(d.size):
+        assert _relative(lanes.eta[..., j], cs.eta[..., j]) < 1e-11
+        assert _relative(lanes.torques_Nm[..., j], cs.torques_Nm[..., j]) < 1e-11

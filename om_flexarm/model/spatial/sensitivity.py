@@ -32,7 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import integrators
-from ..integration import DIRK_METHODS, TRAPEZOIDAL_ITERATIONS
+from ..integration import DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS
 from ..modes import Modes, basis_derivatives
 from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
@@ -47,9 +47,8 @@ from .sections import SectionArrays
 from .simulate import SimulationOptions, _simulate_compiled, fixed_substeps, simulate
 
 
-# the integrators with exact derivatives here; the trapezoidal rule's and esdirk4's tangents
-# (kernel_tangent.trapezoidal_tangent, dirk_tangent) are built but not yet held to the complex-step kernel
-EXACT_INTEGRATORS = ("rk4",)
+# the integrators with exact derivatives here (lanes: kernel_tangent.rk4_tangent, trapezoidal_tangent, dirk_tangent)
+EXACT_INTEGRATORS = FIXED_STEP
 
 
 def stepped_sections(sec: SectionArrays, tangent: SectionArrays, h: float) -> SectionArrays:
