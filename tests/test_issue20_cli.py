@@ -147,7 +147,7 @@ def _fake(**overrides):
                 critical_task="", task_sampled_constraint_min={}, task_fine_constraint_min={}, iterations=1,
                 model_evaluations=1, simulations=1, wall_s=0.0, recorder=None, optimizer="SLSQP",
                 posture_max_deviation_m=None, posture_max_abs_stress_Pa=None, drives=[], buckling_margin_min=None,
-                fatigue_life_h=None, fatigue_checks={})
+                fatigue_life_h=None, fatigue_checks={}, gains={}, duration_s=0.5)
     base.update(overrides)
     result = SimpleNamespace(**base)
     result.to_dict = lambda: dict(base)

@@ -211,14 +211,17 @@ def test_esdirk4_needs_the_compiled_kernel_one_line(paper_case_path):
         fa.load_case(paper_case_path, ['simulation.integrator="esdirk4"', 'simulation.kernel="numpy"'])
 
 
-def test_a_spatial_case_keeps_rk4_and_its_step_by_default(repo_root, tmp_path):
+def test_a_spatial_case_without_an_integrator_gets_esdirk4_at_its_validated_step(repo_root, tmp_path):
+    """Issue 21: the spatial default is esdirk4 at 0.5 ms, the step at which both spatial examples stay within
+    3e-4 of rk4 at 25 us (tests/test_spatial_integrators.py); the planar default is untouched."""
     text = (repo_root / "cases" / "scara_pick.toml").read_text()
     lines = [l for l in text.splitlines() if not l.startswith(("integrator", "max_step_s"))]
     path = tmp_path / "scara.toml"
     path.write_text("\n".join(lines) + "\n")
     sim = fa.load_case(path).simulation
-    assert (sim.integrator, sim.max_step_s) == ("rk4", 1e-4)
+    assert (sim.integrator, sim.max_step_s) == ("esdirk4", 5e-4)
     assert fa.load_case(path, ["simulation.max_step_s=2e-4"]).simulation.max_step_s == 2e-4
+    assert fa.load_case(path, ['simulation.integrator="rk4"']).simulation.max_step_s == 1e-4
     planar = fa.load_case(repo_root / "cases" / "two_link_pick_and_place.toml").simulation   # no such keys
     assert (planar.integrator, planar.max_step_s) == ("esdirk4", 2.5e-3)
 
