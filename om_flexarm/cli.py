@@ -514,7 +514,8 @@ def _print_drives(result) -> None:
         for d in r["drives"]:
             used = ("" if d["peak_torque_used"] is None else
                     f"; uses peak {d['peak_torque_used']:.2f}, rms {d['rms_torque_used']:.2f} N m, "
-                    f"{d['peak_speed_used_rad_s']:.2f} rad/s")
+                    f"{d['peak_speed_used_rad_s']:.2f} rad/s, {100 * d['torque_speed_used']:.0f} % of its torque-speed "
+                    f"line")
             print(f"    joint {d['joint']} ({d['carried_by']}): {d['name']}, rated {d['rated_torque_Nm']:.2f} N m, "
                   f"peak {d['peak_torque_Nm']:.2f} N m, {d['max_speed_rad_s']:.1f} rad/s, {d['mass_kg']:.3f} kg"
                   + used)

@@ -10,7 +10,7 @@ from openmdao.utils.assert_utils import assert_check_partials, assert_check_tota
 
 import om_flexarm as fa
 from om_flexarm.case import CaseError
-from om_flexarm.case.drives import CATALOG_DIR, load_catalog, shipped_catalogs
+from om_flexarm.case.drives import CATALOG_DIR, load_catalog, shipped_catalogs, torque_speed_demand
 from om_flexarm.cli import main
 from om_flexarm.components import DriveLimits
 from om_flexarm.problem.run import fine_case
@@ -180,10 +180,9 @@ def test_at_the_optimum_the_simulated_masses_are_the_sized_drives(optimum):
     assert result.objective_N == pytest.approx(result.weight_N + 9.81 * mass.sum(), rel=1e-12)
 
 
-def test_at_the_optimum_every_drive_limit_holds_on_the_fine_grid(optimum):
-    case, prob, result = optimum
-    T = prob.get_val("design.T_drive", units="N*m")
-    D = prob.get_val("design.D", units="m")
+def _limits_hold_on_the_fine_grid(case, T, D):
+    """Every drive limit of the law's drives at rated torques T, in every task of the case, re-simulated on
+    the ten times finer grid, from the law fitted here (not the code's)."""
     sized = case.with_drive_sizes(T)
     peak, J, speed = (_law(case, q, T) for q in ("peak_torque_Nm", "rotor_inertia_kg_m2", "max_speed_rad_s"))
     for k in range(len(case.task_list)):
@@ -194,8 +193,16 @@ def test_at_the_optimum_every_drive_limit_holds_on_the_fine_grid(optimum):
         w = np.full(len(tau), 1.0 / (len(tau) - 1))
         w[[0, -1]] *= 0.5
         assert np.all(np.max(np.abs(tau), axis=0) <= peak * (1 + 1e-3))
+        # the torque-speed line: |tau| <= peak (1 - |w| / w0) at every instant
+        assert np.all(np.max(np.abs(tau) / peak + np.abs(qd) / speed, axis=0) <= 1 + 1e-3)
         assert np.all(np.sqrt(w @ tau**2) <= T * (1 + 1e-3))     # the RMS limit is the rated torque
         assert np.all(np.max(np.abs(qd), axis=0) <= speed)
+
+
+def test_at_the_optimum_every_drive_limit_holds_on_the_fine_grid(optimum):
+    case, prob, result = optimum
+    T = prob.get_val("design.T_drive", units="N*m")
+    _limits_hold_on_the_fine_grid(case, T, prob.get_val("design.D", units="m"))
     assert result.fine_constraint_min > -1e-3
     used = [d["rms_torque_used"] for d in result.drives]
     assert max(u / t for u, t in zip(used, T)) > 0.99        # a drive is sized by its RMS torque
@@ -212,12 +219,21 @@ def test_the_snap_takes_the_lightest_unit_that_meets_every_limit(tmp_path):
     catalog = load_catalog(_catalog(tmp_path, (("light", 5.0, 10.0, 0.5), ("mid", 20.0, 40.0, 1.0),
                                                ("heavy", 50.0, 100.0, 2.0))))
     # rotor inertia 1e-3 for every unit: an acceleration of 1000 rad/s^2 adds 1 N m to the peak
-    demands = [(lambda J: 9.0 + 1000.0 * J, lambda J: 4.0, 10.0),     # peak 10 <= 10: light
-               (lambda J: 9.5 + 1000.0 * J, lambda J: 4.0, 10.0),     # peak 10.5 > 10: mid
-               (lambda J: 20.0, lambda J: 21.0, 10.0),                # rms 21 > 20: heavy
-               (lambda J: 5.0, lambda J: 1.0, 31.0),                  # every unit too slow (30 rad/s)
-               (lambda J: 101.0, lambda J: 1.0, 1.0)]                 # beyond every peak
-    assert smallest_units(catalog, demands) == ("light", "mid", "heavy", None, None)
+    demands = [(lambda J, w0: 9.0 + 1000.0 * J, lambda J: 4.0, 10.0),     # peak 10 <= 10: light
+               (lambda J, w0: 9.5 + 1000.0 * J, lambda J: 4.0, 10.0),     # peak 10.5 > 10: mid
+               (lambda J, w0: 20.0, lambda J: 21.0, 10.0),                # rms 21 > 20: heavy
+               (lambda J, w0: 5.0, lambda J: 1.0, 31.0),                  # every unit too slow (30 rad/s)
+               (lambda J, w0: 101.0, lambda J: 1.0, 1.0),                 # beyond every peak
+               # 5 N m at 20 of the units' 30 rad/s: the line leaves 10 / 3 N m of the light unit's 10
+               (lambda J, w0: torque_speed_demand([5.0], [20.0], w0), lambda J: 1.0, 20.0)]
+    assert smallest_units(catalog, demands) == ("light", "mid", "heavy", None, None, "mid")
+
+
+def test_the_torque_speed_demand_is_the_peak_on_the_straight_line_to_the_no_load_speed():
+    # |tau| <= peak (1 - |w| / w0): 6 N m at half the no-load speed needs 12 N m, 2 N m at standstill 2 N m
+    assert torque_speed_demand([2.0, -6.0, 1.0], [0.0, -5.0, 7.5], 10.0) == pytest.approx(12.0, rel=1e-15)
+    assert torque_speed_demand([0.0, 1.0], [10.0, 2.0], 10.0) == pytest.approx(1.25, rel=1e-15)  # no torque at w0
+    assert torque_speed_demand([0.0, 1e-9], [0.0, 10.0], 10.0) == np.inf     # a torque at the no-load speed
 
 
 @pytest.mark.slow
@@ -234,6 +250,7 @@ def test_optimize_drives_catalog_reports_both_designs(capsys):
         assert d["peak_torque_used"] <= u.peak_torque_Nm * (1 + 1e-3)
         assert d["rms_torque_used"] <= u.rated_torque_Nm * (1 + 1e-3)
         assert d["peak_speed_used_rad_s"] <= u.max_speed_rad_s
+        assert d["torque_speed_used"] <= 1 + 1e-3          # within the unit's torque-speed line
     continuous = out["continuous_design"]
     assert all(d["sized"] and d["name"].startswith("law(") for d in continuous["drives"])
     # the catalog units are heavier than the law's at the continuous optimum, so the moving mass grows
@@ -250,3 +267,59 @@ def test_the_spatial_problem_with_drive_design_variables_passes_check_totals():
     data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
     assert ("drive_aggregate.KS", "design.T_drive") in data
     assert_check_totals(data, atol=1e-6, rtol=1e-4)
+
+
+@pytest.mark.slow       # about a minute: the three-task duty cycle optimised with its drives sized
+def test_every_task_simulates_the_sized_drives_and_meets_their_limits_on_the_fine_grid():
+    """Issue 23's drive consistency in every task: at the optimum of the multi-task case every task's simulation
+    carries the sized elbow drive's mass and every task's limits its rotor inertia (to 1e-9), and every drive
+    limit holds on the fine grid of every task."""
+    case = fa.load_case("cases/two_link_pick_and_place.toml", DRIVES + ['design.objective="moving-mass"',
+                                                                       "simulation.n_time_points=51"])
+    prob = fa.build_problem(case, "ks-adaptive", derivatives="exact")
+    result = fa.run_problem(prob)
+    assert result.success, result.message
+    T = prob.get_val("design.T_drive", units="N*m")
+    D = prob.get_val("design.D", units="m")
+    mass, J = _law(case, "mass_kg", T), _law(case, "rotor_inertia_kg_m2", T)
+    names = prob.model.task_names
+    assert len(names) == 3
+    for k, name in enumerate(names):
+        task = getattr(prob.model.tasks, name)
+        arm = task.simulation._sized_case().arm(D)
+        assert abs(arm.links[0].tip_mass_kg - mass[1]) <= 1e-9                 # drive 2 at link 1's tip
+        assert arm.links[1].tip_mass_kg == case.for_task(k).arm(D).links[1].tip_mass_kg     # end effector + payload
+        assert np.allclose(task.drive_limits.get_val("rotor_inertia"), J, rtol=0, atol=1e-9)
+    _limits_hold_on_the_fine_grid(case, T, D)
+    assert [d["mass_kg"] for d in result.drives] == pytest.approx(mass, abs=1e-9)
+
+
+def test_drives_fixed_at_todays_tip_mass_change_nothing_in_the_spatial_kind(tmp_path):
+    """The SCARA with its 2 kg elbow mass a fixed 2 kg catalog unit: the spatial simulation is today's, bit for bit."""
+    path = _catalog(tmp_path, (("base", 50.0, 100.0, 3.0), ("elbow", 5.0, 10.0, 2.0)))
+    short = ["simulation.n_time_points=11", "simulation.max_step_s=5e-4", 'links.*.basis="clamped-free"']
+    case = fa.load_case(SCARA, short)
+    fixed = fa.load_case(SCARA, short + [f'drives.catalog="{path}"', 'drives.mode="fixed"',
+                                         'drives.units=["base", "elbow"]'])
+    assert fixed.tip_masses_kg == case.tip_masses_kg == (2.0, 1.0)
+    a, b = case.simulate(), fixed.simulate()
+    assert np.array_equal(a.torques_Nm, b.torques_Nm) and np.array_equal(a.stress_Pa, b.stress_Pa)
+    assert np.array_equal(a.deviation_m, b.deviation_m)
+
+
+@pytest.mark.slow       # two optimisations of the paper's case on a short grid
+def test_drives_fixed_at_todays_tip_masses_leave_todays_optimum_unchanged(tmp_path):
+    """Issue 23: with the drives fixed at today's tip masses (a 2 kg elbow unit, ratings far above what the move
+    asks) and buckling and fatigue off (the paper's case), the optimum is today's: weight, diameters, iterations."""
+    path = _catalog(tmp_path, (("base", 1000.0, 1e4, 3.0), ("elbow", 500.0, 1e4, 2.0)))
+    grid = ["simulation.n_time_points=41"]
+    today = fa.load_case(CASE, grid)
+    fixed = fa.load_case(CASE, grid + [f'drives.catalog="{path}"', 'drives.mode="fixed"',
+                                       'drives.units=["base", "elbow"]'])
+    assert not fixed.constraints.local_buckling and fixed.constraints.fatigue_life_h == 0
+    a = fa.run_problem(fa.build_problem(today, "ks-adaptive"))
+    b = fa.run_problem(fa.build_problem(fixed, "ks-adaptive"))
+    assert a.success and b.success and b.objective == "link-weight"
+    assert b.iterations == a.iterations and b.model_evaluations == a.model_evaluations
+    assert b.weight_N == pytest.approx(a.weight_N, rel=1e-12)
+    np.testing.assert_allclose(b.diameters_mm, a.diameters_mm, rtol=1e-10)

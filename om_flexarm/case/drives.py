@@ -16,7 +16,9 @@ Where a drive acts (both model kinds):
   must deliver ``tau_drive = tau + J theta_ddot`` (``tau`` the simulated joint torque, ``theta_ddot`` the
   joint's relative acceleration); the reaction on the previous link is ``J theta_ddot / N`` (N the gear
   ratio), neglected (rigid-joint model, as Spong's);
-* its limits over every task: ``|tau_drive| <= peak``, ``rms(tau_drive) <= rated``, ``|theta_dot| <= speed``.
+* its limits over every task: ``|tau_drive| <= peak (1 - |theta_dot| / speed)`` (the torque-speed line from the
+  peak torque at standstill to no torque at the no-load speed ``speed``), ``rms(tau_drive) <= rated``,
+  ``|theta_dot| <= speed``.
 
 Plain Python and numpy (no OpenMDAO): :mod:`om_flexarm.components.drive_sizing` and
 :mod:`om_flexarm.components.drive_limits` wrap it.
@@ -295,15 +297,29 @@ def drives_from_table(table: dict, n_joints: int, source: str) -> DrivesCase:
     return drives.sized(initial)
 
 
+def torque_speed_demand(tau_drive_Nm, theta_dot_rad_s, max_speed_rad_s) -> float:
+    """The peak torque a drive of no-load speed ``max_speed_rad_s`` needs for the history: on the straight
+    torque-speed line from its peak torque at standstill to none at its no-load speed, ``|tau| <= peak (1 -
+    |theta_dot| / max_speed)``, so ``max |tau| / (1 - |theta_dot| / max_speed)``; infinite where it must deliver
+    a torque at or above its no-load speed."""
+    tau = np.abs(np.asarray(tau_drive_Nm, dtype=float))
+    left = 1.0 - np.abs(np.asarray(theta_dot_rad_s, dtype=float)) / float(max_speed_rad_s)
+    positive = left > 0.0
+    need = np.where(positive, tau / np.where(positive, left, 1.0), np.where(tau > 0.0, np.inf, 0.0))
+    return float(np.max(need)) if need.size else 0.0
+
+
 def smallest_units(catalog: DriveCatalog, demands) -> tuple[str | None, ...]:
     """For each joint's demand ``(peak_fn, rms_fn, max_speed)`` the lightest unit that meets all three; the
-    torques depend on the unit's own rotor inertia, hence functions of J (N m).  None: no unit meets them."""
+    torques depend on the unit's own rotor inertia J and the peak torque also on its no-load speed, hence
+    ``peak_fn(J, speed)`` (the peak torque it needs, :func:`torque_speed_demand`) and ``rms_fn(J)`` (N m).
+    None: no unit meets them."""
     out = []
     for peak_fn, rms_fn, speed in demands:
         chosen = None
         for u in catalog.by_size():
-            J = u.rotor_inertia_kg_m2
-            if peak_fn(J) <= u.peak_torque_Nm and rms_fn(J) <= u.rated_torque_Nm and speed <= u.max_speed_rad_s:
+            J, w0 = u.rotor_inertia_kg_m2, u.max_speed_rad_s
+            if speed <= w0 and peak_fn(J, w0) <= u.peak_torque_Nm and rms_fn(J) <= u.rated_torque_Nm:
                 chosen = u.name
                 break
         out.append(chosen)

@@ -335,7 +335,9 @@ SCHEMA["drive catalog units"] = (
     Key("rated_torque_Nm", "float", "N m", REQUIRED, "rated (continuous) output torque", lo=0, lo_open=True,
         hi=1e7),
     Key("peak_torque_Nm", "float", "N m", REQUIRED, "peak output torque (>= rated)", lo=0, lo_open=True, hi=1e7),
-    Key("max_speed_rad_s", "float", "rad/s", REQUIRED, "largest output speed", lo=0, lo_open=True, hi=1e5),
+    Key("max_speed_rad_s", "float", "rad/s", REQUIRED, "no-load output speed: the largest speed, and the end of "
+        "the torque-speed line, drive torque <= peak (1 - speed / max_speed) at every instant of a task",
+        lo=0, lo_open=True, hi=1e5),
     Key("mass_kg", "float", "kg", REQUIRED, "mass of the unit (motor, gear, housing)", lo=0, lo_open=True,
         hi=1e5),
     Key("rotor_inertia_kg_m2", "float", "kg m^2", REQUIRED, "rotor inertia reflected to the output (J_rotor "

@@ -3,8 +3,12 @@
 With the joint motion prescribed, each drive delivers ``tau_drive = tau + J theta_ddot`` (``J`` its rotor
 inertia at the output, :mod:`om_flexarm.case.drives`).  Outputs, feasible when >= 0:
 
-* ``g`` (2 n, N_t): ``1 - tau_drive / peak`` for every joint, then ``1 + tau_drive / peak``: the peak-torque
-  histories, aggregated over time by the case's aggregation as the other histories are;
+* ``g`` (2 n, N_t): ``1 - |theta_dot| / max_speed - tau_drive / peak`` for every joint, then
+  ``1 - |theta_dot| / max_speed + tau_drive / peak``: the torque-speed histories, aggregated over time by the
+  case's aggregation as the other histories are.  ``|tau_drive| <= peak (1 - |theta_dot| / max_speed)`` is the
+  straight line from the peak torque at standstill to no torque at the no-load speed (``max_speed``): a drive
+  has no torque left at its no-load speed, so the speed at which it must deliver a torque counts, not only the
+  largest speed (:func:`om_flexarm.case.drives.torque_speed_demand`);
 * ``g_rms`` (n): ``1 - rms(tau_drive) / rated`` over the task (trapezoidal mean, as ``[actuators]``);
 * ``g_speed`` (n): ``1 - max |theta_dot| / max_speed`` (the prescribed speed: a constraint on the drive alone).
 
@@ -23,14 +27,16 @@ from ..constraints.violation_integral import trapezoid_weights
 def drive_limit_labels(n_joints: int) -> tuple[str, ...]:
     """Row labels of ``g`` then of ``g_rms`` and ``g_speed``."""
     j = range(1, n_joints + 1)
-    return (tuple(f"joint {k} drive tau<=+peak" for k in j) + tuple(f"joint {k} drive tau>=-peak" for k in j)
+    return (tuple(f"joint {k} drive tau<=+peak(1-|w|/w0)" for k in j)
+            + tuple(f"joint {k} drive tau>=-peak(1-|w|/w0)" for k in j)
             + tuple(f"joint {k} drive rms(tau)<=rated" for k in j) + tuple(f"joint {k} drive speed<=max" for k in j))
 
 
 def drive_limit_values(torque_Nm, theta_dot, theta_ddot, peak, rated, inertia, speed):
     """``(g, g_rms, g_speed)`` of :class:`DriveLimits` in plain numpy (also the fine-grid check's)."""
     tau = drive_torque(torque_Nm, theta_ddot, inertia)
-    g = np.vstack([1.0 - (tau / peak).T, 1.0 + (tau / peak).T])
+    s = np.abs(theta_dot) / np.asarray(speed)          # the fraction of the no-load speed
+    g = np.vstack([1.0 - s.T - (tau / peak).T, 1.0 - s.T + (tau / peak).T])
     g_rms = 1.0 - rms_torque(tau) / np.asarray(rated)
     g_speed = 1.0 - np.max(np.abs(theta_dot), axis=0) / np.asarray(speed)
     return g, g_rms, g_speed
@@ -51,7 +57,8 @@ class DriveLimits(om.ExplicitComponent):
         self.add_input("rated_torque_limit", shape=n, units="N*m", desc="rated torque of each drive")
         self.add_input("rotor_inertia", shape=n, units="kg*m**2", desc="rotor inertia of each drive at the output")
         self.add_input("max_speed", shape=n, units="rad/s", desc="largest output speed of each drive")
-        self.add_output("g", shape=(2 * n, n_t), desc="1 -/+ tau_drive / peak (rows: joints upper, joints lower)")
+        self.add_output("g", shape=(2 * n, n_t), desc="1 - |theta_dot| / max_speed -/+ tau_drive / peak (rows: "
+                                                       "joints upper, joints lower)")
         self.add_output("g_rms", shape=n, desc="1 - rms(tau_drive) / rated of each joint")
         self.add_output("g_speed", shape=n, desc="1 - max |theta_dot| / max_speed of each joint")
         time, j = np.meshgrid(np.arange(n_t), np.arange(n), indexing="ij")
@@ -59,7 +66,7 @@ class DriveLimits(om.ExplicitComponent):
         row = (j * n_t + time).ravel()
         self._torque_rows = np.concatenate([row, row + n * n_t])
         self.declare_partials("g", "torque", rows=self._torque_rows, cols=np.concatenate([col, col]))
-        for wrt in ("peak_torque", "rotor_inertia"):
+        for wrt in ("peak_torque", "rotor_inertia", "max_speed"):
             self.declare_partials("g", wrt, rows=np.concatenate([row, row + n * n_t]),
                                   cols=np.concatenate([j.ravel(), j.ravel()]))
         self.declare_partials("g_rms", "torque", rows=np.repeat(np.arange(n), n_t),
@@ -84,6 +91,8 @@ class DriveLimits(om.ExplicitComponent):
         partials["g", "peak_torque"] = np.concatenate([d_peak, -d_peak])
         d_J = (-qdd / peak).ravel()
         partials["g", "rotor_inertia"] = np.concatenate([d_J, -d_J])
+        d_speed = (np.abs(qd) / inputs["max_speed"] ** 2).ravel()          # the same in both blocks
+        partials["g", "max_speed"] = np.concatenate([d_speed, d_speed])
         w = trapezoid_weights(len(tau))
         rms = rms_torque(tau)
         rated = inputs["rated_torque_limit"]

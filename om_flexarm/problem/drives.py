@@ -1,10 +1,11 @@
 """Catalog drives (``--drives catalog``, ``[drives] mode = "catalog"``): the continuous optimum snapped to units.
 
 1. the continuous optimum: every sized joint's rated torque a design variable on the catalog's fitted law;
-2. the snap: every sized joint gets the lightest catalog unit whose peak torque, rated torque and speed meet
-   what the tasks ask of it (:func:`om_flexarm.case.drives.smallest_units`), on the fine grid, at the
-   continuous optimum's diameters; the demands depend on the units (their masses load the links inside, their
-   rotor inertias their own joints), so the snap is repeated with the chosen units until it stops changing;
+2. the snap: every sized joint gets the lightest catalog unit whose torque-speed line (peak torque at
+   standstill to none at the no-load speed), rated torque and speed meet what the tasks ask of it
+   (:func:`om_flexarm.case.drives.smallest_units`), on the fine grid, at the continuous optimum's diameters;
+   the demands depend on the units (their masses load the links inside, their rotor inertias their own
+   joints), so the snap is repeated with the chosen units until it stops changing;
 3. the diameters re-optimised with the drives fixed to those units (the drive limits still constraints).
 
 :func:`optimize_with_catalog` returns the second result with the first in its ``continuous_design``.
@@ -16,7 +17,7 @@ import dataclasses
 import numpy as np
 
 from ..case import Case, CaseError
-from ..case.drives import smallest_units
+from ..case.drives import smallest_units, torque_speed_demand
 from .build import build_problem
 from .run import OptimizationResult, fine_case, run_problem
 
@@ -24,8 +25,9 @@ MAX_SNAPS = 6
 
 
 def _demands(case: Case, diameters_m) -> list:
-    """Per joint ``(peak(J), rms(J), speed)``: what every task asks of the joint's drive on the fine grid, the
-    torques as functions of the drive's own rotor inertia J."""
+    """Per joint ``(peak(J, w0), rms(J), speed)``: what every task asks of the joint's drive on the fine grid,
+    the torques as functions of the drive's own rotor inertia J, the peak torque also of its no-load speed w0
+    (the torque-speed line)."""
     n = len(case.links)
     histories = []
     for k in range(len(case.task_list)):
@@ -39,8 +41,8 @@ def _demands(case: Case, diameters_m) -> list:
         wk /= wk.sum()
     out = []
     for j in range(n):
-        def peak(J, j=j):
-            return max(float(np.max(np.abs(tau[:, j] + J * qdd[:, j]))) for tau, _, qdd in histories)
+        def peak(J, w0, j=j):       # the peak torque needed on the torque-speed line of no-load speed w0
+            return max(torque_speed_demand(tau[:, j] + J * qdd[:, j], qd[:, j], w0) for tau, qd, qdd in histories)
 
         def rms(J, j=j):
             return max(float(np.sqrt(wk @ (tau[:, j] + J * qdd[:, j]) ** 2)) for (tau, _, qdd), wk in zip(histories, w))
@@ -60,8 +62,8 @@ def snap_to_catalog(case: Case, diameters_m, rated_torque_Nm) -> tuple[str, ...]
         chosen = smallest_units(drives.catalog, _demands(current, diameters_m))
         missing = [j + 1 for j, name in enumerate(chosen) if name is None and not drives.units[j]]
         if missing:
-            raise CaseError(f"{case.source}: drives.catalog: no unit of {drives.catalog.name} meets the peak torque, "
-                            f"rated torque and speed that joint(s) {', '.join(map(str, missing))} need at the "
+            raise CaseError(f"{case.source}: drives.catalog: no unit of {drives.catalog.name} meets the torque-speed "
+                            f"line, rated torque and speed that joint(s) {', '.join(map(str, missing))} need at the "
                             f"continuous optimum")
         new = tuple(fixed or name for fixed, name in zip(drives.units, chosen))
         if new == names:

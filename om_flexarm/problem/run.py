@@ -175,11 +175,15 @@ def _drive_values(case: Case, response):
 
 def drive_usage(case: Case, response) -> dict:
     """What the task asks of each drive (N m, rad/s): ``peak`` max |tau + J theta_ddot|, ``rms`` its RMS,
-    ``speed`` max |theta_dot|, one value per joint."""
+    ``speed`` max |theta_dot|, ``line`` max (|tau_drive| / peak + |theta_dot| / max speed) (at most 1 on the
+    drive's torque-speed line), one value per joint."""
     props = case.drives.properties()
     qd, qdd = _drive_motion(case, response.t_s)
     tau = drive_torque(response.torques_Nm, qdd, [p.rotor_inertia_kg_m2 for p in props])
-    return {"peak": np.max(np.abs(tau), axis=0), "rms": rms_torque(tau), "speed": np.max(np.abs(qd), axis=0)}
+    line = (np.abs(tau) / np.array([p.peak_torque_Nm for p in props])
+            + np.abs(qd) / np.array([p.max_speed_rad_s for p in props]))
+    return {"peak": np.max(np.abs(tau), axis=0), "rms": rms_torque(tau), "speed": np.max(np.abs(qd), axis=0),
+            "line": np.max(line, axis=0)}
 
 
 def drive_entries(case: Case, usages) -> list[dict]:
@@ -193,7 +197,8 @@ def drive_entries(case: Case, usages) -> list[dict]:
                     "carried_by": "ground" if j == 0 else f"tip of link {j}",
                     "peak_torque_used": max(float(u["peak"][j]) for u in usages) if usages else None,
                     "rms_torque_used": max(float(u["rms"][j]) for u in usages) if usages else None,
-                    "peak_speed_used_rad_s": max(float(u["speed"][j]) for u in usages) if usages else None})
+                    "peak_speed_used_rad_s": max(float(u["speed"][j]) for u in usages) if usages else None,
+                    "torque_speed_used": max(float(u["line"][j]) for u in usages) if usages else None})
     return out
 
 
