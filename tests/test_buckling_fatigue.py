@@ -324,20 +324,31 @@ def test_the_margin_map_shows_the_buckling_margin_of_every_design(tmp_path):
     assert [f.name for f in files] == ["filmstrip.png", "margin_map.png"] and files[1].stat().st_size > 0
 
 
-@pytest.mark.slow       # about 30 s on a shared machine
+@pytest.mark.slow       # about a minute on a shared machine
 def test_check_totals_of_the_buildable_scara_drives_free_walls_and_buckling():
-    # cases/scara_buildable.toml's problem (sized drives, free walls, the buckling constraint, moving mass) on a
-    # short grid: every constraint of the whole problem (KS of the histories with their buckling rows, the drive
-    # limits' KS, RMS and speed margins) against central differences
+    # cases/scara_buildable.toml's problem (sized drives, free walls, the buckling and fatigue constraints, moving
+    # mass) on a short grid: every constraint of the whole problem (KS of the histories with their buckling rows,
+    # the fatigue margins, the drive limits' KS, RMS and speed margins) against central differences.  Its 6061-T6
+    # lives (1e13 h) leave the fatigue margin at 1 - 4e-9 with derivatives of that size: in steel (Eurocode's
+    # m = 3 line) with half the life required the fatigue margin is 0.5 at the critical point
     import om_flexarm as fa
-    case = fa.load_case("cases/scara_buildable.toml", ["simulation.n_time_points=11", "simulation.max_step_s=5e-4",
-                                                         'links.*.basis="clamped-free"'])
-    assert case.constraints.local_buckling and case.drives is not None
+    short = ["simulation.n_time_points=11", "simulation.max_step_s=5e-4", 'links.*.basis="clamped-free"']
+    shipped = fa.load_case("cases/scara_buildable.toml", short)
+    assert shipped.constraints.local_buckling and shipped.drives is not None
+    assert shipped.constraints.fatigue_life_h > 0 and {link.material for link in shipped.links} == {"al6061_t6"}
+    steel = short + ['links.*.material="steel_s355"']
+    probe = fa.build_problem(fa.load_case("cases/scara_buildable.toml", steel + ["constraints.fatigue_life_h=1.0"]),
+                             "ks", derivatives="fd-partials")
+    probe.run_model()
+    life_h = float(1.0 / (1.0 - probe.get_val("fatigue.g")).max())
+    case = fa.load_case("cases/scara_buildable.toml", steel + [f"constraints.fatigue_life_h={0.5 * life_h!r}"])
     prob = fa.build_problem(case, "ks", derivatives="fd-partials")
     prob.run_model()
+    assert prob.get_val("fatigue.g").min() == pytest.approx(0.5, rel=1e-6)
     assert prob.get_val("histories.g").shape[0] == 3 * len(case.stress_labels) + 1
     data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
-    assert {("aggregate.KS", "design.D"), ("drive_aggregate.KS", "design.T_drive"), ("drive_limits.g_rms", "design.D"),
+    assert {("aggregate.KS", "design.D"), ("fatigue.g", "design.D"), ("fatigue.g", "design.T_drive"),
+            ("drive_aggregate.KS", "design.T_drive"), ("drive_limits.g_rms", "design.D"),
             ("drive_limits.g_speed", "design.T_drive")} <= set(data)
     assert_check_totals(data, atol=1e-6, rtol=1e-4)
 

@@ -29,7 +29,7 @@ RESULTS = ROOT / "benchmarks" / "buildable_results.json"
 FIGURE = ROOT / "docs" / "figures" / "buildable" / "drives_and_walls.png"
 # the runs of the benchmark, in the order drawn, with their legend labels
 LABELS = {"pick_fd": "paper-style (scara_pick: wall ratio 0.1, 2 kg elbow mass)",
-          "buildable_fd": "buildable (scara_buildable: catalog drives, free walls, buckling)",
+          "buildable_fd": "buildable (scara_buildable: 6061-T6, catalog drives, free walls, buckling, fatigue)",
           "buildable_exact": "buildable, fixed wall ratio 0.1 (exact derivatives)"}
 
 
