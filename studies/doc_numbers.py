@@ -303,6 +303,68 @@ SPATIAL_D = ("D11", "D12", "D21", "D22")
 ART_D = ("D11", "D12", "D21", "D22", "D31", "D32")
 
 
+BUILDABLE_RESULTS = "benchmarks/buildable_results.json"
+BUILDABLE_RUNS = ("pick_fd", "pick_exact", "buildable_fd", "buildable_exact")
+BUILDABLE_DESIGN = ("D11", "D12", "D21", "D22", "t11", "t12", "t21", "t22")
+
+
+def _buildable_design_numbers(prefix: str, r: dict) -> dict:
+    """One design of the buildable benchmark: weights, iterations, walls, margins, the drives."""
+    vals = {f"{prefix}.weight_N": r["weight_N"], f"{prefix}.objective_N": r.get("objective_N", r["weight_N"]),
+            f"{prefix}.iterations": r["iterations"], f"{prefix}.fine_constraint_min": r["fine_constraint_min"],
+            f"{prefix}.buckling_margin_min": r.get("buckling_margin_min"),
+            f"{prefix}.fatigue_life_h": r.get("fatigue_life_h")}
+    vals.update(_design(prefix, r["design_labels"], r["diameters_mm"]))
+    for d in r.get("drives") or ():
+        j = f"{prefix}.drive{d['joint']}"
+        vals.update({f"{j}_name": d["name"], f"{j}_rated_Nm": d["rated_torque_Nm"], f"{j}_mass_kg": d["mass_kg"],
+                     f"{j}_peak_Nm": d["peak_torque_Nm"], f"{j}_speed_rad_s": d["max_speed_rad_s"],
+                     f"{j}_peak_used_Nm": d["peak_torque_used"], f"{j}_rms_used_Nm": d["rms_torque_used"],
+                     f"{j}_speed_used_rad_s": d["peak_speed_used_rad_s"],
+                     f"{j}_line_used": d.get("torque_speed_used")})
+    return vals
+
+
+BUILDABLE_DESIGN_KEYS = {"weight_N": ("N", "links' weight"), "objective_N": ("N", "objective (moving mass: links "
+                                                                              "and drives)"),
+                         "iterations": ("", "SLSQP iterations"), "fine_constraint_min": ("", "fine-grid margin"),
+                         "buckling_margin_min": ("", "local buckling margin (fine grid)"),
+                         "fatigue_life_h": ("h", "fatigue life over the duty")}
+BUILDABLE_DRIVE_KEYS = {"name": ("", "unit"), "rated_Nm": ("N m", "rated torque"), "mass_kg": ("kg", "mass"),
+                        "peak_Nm": ("N m", "peak torque"), "speed_rad_s": ("rad/s", "no-load speed"),
+                        "peak_used_Nm": ("N m", "largest |tau_drive|"), "rms_used_Nm": ("N m", "RMS torque"),
+                        "speed_used_rad_s": ("rad/s", "largest speed"),
+                        "line_used": ("", "largest |tau|/peak + |speed|/no-load speed")}
+
+
+def _buildable_keys() -> dict:
+    keys = {}
+    for run in BUILDABLE_RUNS:
+        keys[f"buildable.{run}.cpu_s"] = ("s", f"{run}: CPU time")
+        keys[f"buildable.{run}.wall_s"] = ("s", f"{run}: wall time (a shared machine)")
+        for prefix, what in ((f"buildable.{run}", f"{run}"), (f"buildable.{run}.law", f"{run}, continuous drives")):
+            keys.update({f"{prefix}.{k}": (u, f"{what}: {w}") for k, (u, w) in BUILDABLE_DESIGN_KEYS.items()})
+            keys.update({f"{prefix}.{label}_mm": ("mm", f"{what}: {label}") for label in BUILDABLE_DESIGN})
+            keys.update({f"{prefix}.drive{j}_{k}": (u, f"{what}: joint {j} drive's {w}") for j in (1, 2)
+                         for k, (u, w) in BUILDABLE_DRIVE_KEYS.items()})
+    return keys
+
+
+def _buildable(src: Source) -> dict:
+    """The numbers of benchmarks/buildable_results.json (written by benchmarks/buildable_bench.py, one run of
+    its four optimisations; this reads it, it does not run them)."""
+    data = json.loads((ROOT / BUILDABLE_RESULTS).read_text())
+    vals = {}
+    for name in (n for n in BUILDABLE_RUNS if n in data["runs"]):
+        entry = data["runs"][name]
+        prefix = f"buildable.{name}"
+        vals.update({f"{prefix}.cpu_s": entry["cpu_s"], f"{prefix}.wall_s": entry["wall_s"]})
+        vals.update(_buildable_design_numbers(prefix, entry["result"]))
+        if entry["result"].get("continuous_design"):
+            vals.update(_buildable_design_numbers(f"{prefix}.law", entry["result"]["continuous_design"]))
+    return {k: v for k, v in vals.items() if v is not None}
+
+
 def _mcc_extra(out: dict) -> dict:
     return {"mcc.fine_excess_um": (out["fine_max_deviation_m"] - 1e-3) * 1e6}
 
@@ -368,6 +430,8 @@ SOURCES: list[Source] = [
     optimize_source("scara_free", "python -m om_flexarm optimize cases/scara_pick.toml --set 'design.wall=\"free\"' "
                                   "--set 'links.*.basis=\"clamped-free\"' "
                                   "--json --quiet", SPATIAL_D + ("t11", "t12", "t21", "t22"), slow=True),
+    Source("buildable", f"python benchmarks/buildable_bench.py  (read from {BUILDABLE_RESULTS})",
+           _buildable_keys(), _buildable),
     optimize_source("scara_exact", "python -m om_flexarm optimize cases/scara_pick.toml --derivatives exact "
                                    "--set 'links.*.basis=\"clamped-free\"' --json "
                                    "--quiet", SPATIAL_D, slow=True),

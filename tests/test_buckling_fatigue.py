@@ -222,6 +222,40 @@ def test_free_wall_scara_optimum_reports_a_non_negative_buckling_margin():
     assert 0.0 <= check["buckling_margin_min"] < 0.99       # non-negative, and thin enough to be far from 1
 
 
+def test_the_buildable_scara_optimum_signs_off_on_the_fine_grid():
+    # cases/scara_buildable.toml's catalog optimum (benchmarks/buildable_results.json, docs/buildable.md): on the
+    # ten times finer grid its buckling margin is non-negative (SP-8007's closed form from D and t, evaluated
+    # here), its fatigue life meets the 40 000 h the case requires, and its drives meet their torque-speed line,
+    # RMS torque and speed (the catalog's numbers, read here)
+    import dataclasses
+    from om_flexarm.model.fatigue import fatigue_check
+    from om_flexarm.problem.run import fine_grid_check
+    case = load_case("cases/scara_buildable.toml")
+    case = dataclasses.replace(case, drives=case.drives.fixed_to(["AK10-9", "AK80-9"]))
+    x = np.array([75.22069295207015, 58.90165578175943, 41.86963539592831, 25.22400248861003,
+                  0.5, 0.5, 0.5, 0.5]) * 1e-3
+    check = fine_grid_check(case, x, keep_stress=True)
+    sigma = check["_normal_stress"]
+    E, nu = 68.9e9, 0.33                                   # 6061-T6 (MIL-HDBK-5J)
+    crit = []
+    for k, link in enumerate(case.links):
+        for e in range(link.n_elements):
+            D, t = x[2 * k + e // (link.n_elements // 2)], x[4 + 2 * k + e // (link.n_elements // 2)]
+            R = (D - t) / 2
+            gamma = 1 - 0.901 * (1 - math.exp(-math.sqrt(R / t) / 16))
+            crit += [gamma * E * t / (R * math.sqrt(3 * (1 - nu**2)))] * (2 * link.n_ring)
+    margin = 1 - np.max(np.maximum(0.0, -sigma) / np.asarray(crit)[None, :])
+    assert check["buckling_margin_min"] == pytest.approx(margin, rel=1e-12) and margin >= 0.0
+    assert case.constraints.fatigue_life_h == 40000.0 and case.cycles_per_hour == 3600.0
+    assert fatigue_check(case, [sigma])["fatigue_life_h"] >= case.constraints.fatigue_life_h
+    use = check["drive_usage"]
+    for j, name in enumerate(["AK10-9", "AK80-9"]):
+        u = case.drives.catalog.unit(name)
+        assert use["line"][j] <= 1.0 and use["rms"][j] <= u.rated_torque_Nm and use["speed"][j] <= u.max_speed_rad_s
+        assert use["peak"][j] <= u.peak_torque_Nm
+    assert check["fine_constraint_min"] >= 0.0             # every constraint of the case, the deviation active
+
+
 @pytest.mark.parametrize("wall", ["ratio", "free"])
 def test_spatial_normal_stress_output_partials_by_complex_step(wall):
     import om_flexarm as fa
