@@ -222,6 +222,40 @@ def test_free_wall_scara_optimum_reports_a_non_negative_buckling_margin():
     assert 0.0 <= check["buckling_margin_min"] < 0.99       # non-negative, and thin enough to be far from 1
 
 
+def test_the_buildable_scara_optimum_signs_off_on_the_fine_grid():
+    # cases/scara_buildable.toml's catalog optimum (benchmarks/buildable_results.json, docs/buildable.md): on the
+    # ten times finer grid its buckling margin is non-negative (SP-8007's closed form from D and t, evaluated
+    # here), its fatigue life meets the 40 000 h the case requires, and its drives meet their torque-speed line,
+    # RMS torque and speed (the catalog's numbers, read here)
+    import dataclasses
+    from om_flexarm.model.fatigue import fatigue_check
+    from om_flexarm.problem.run import fine_grid_check
+    case = load_case("cases/scara_buildable.toml")
+    case = dataclasses.replace(case, drives=case.drives.fixed_to(["AK10-9", "AK80-9"]))
+    x = np.array([75.22069295207015, 58.90165578175943, 41.86963539592831, 25.22400248861003,
+                  0.5, 0.5, 0.5, 0.5]) * 1e-3
+    check = fine_grid_check(case, x, keep_stress=True)
+    sigma = check["_normal_stress"]
+    E, nu = 68.9e9, 0.33                                   # 6061-T6 (MIL-HDBK-5J)
+    crit = []
+    for k, link in enumerate(case.links):
+        for e in range(link.n_elements):
+            D, t = x[2 * k + e // (link.n_elements // 2)], x[4 + 2 * k + e // (link.n_elements // 2)]
+            R = (D - t) / 2
+            gamma = 1 - 0.901 * (1 - math.exp(-math.sqrt(R / t) / 16))
+            crit += [gamma * E * t / (R * math.sqrt(3 * (1 - nu**2)))] * (2 * link.n_ring)
+    margin = 1 - np.max(np.maximum(0.0, -sigma) / np.asarray(crit)[None, :])
+    assert check["buckling_margin_min"] == pytest.approx(margin, rel=1e-12) and margin >= 0.0
+    assert case.constraints.fatigue_life_h == 40000.0 and case.cycles_per_hour == 3600.0
+    assert fatigue_check(case, [sigma])["fatigue_life_h"] >= case.constraints.fatigue_life_h
+    use = check["drive_usage"]
+    for j, name in enumerate(["AK10-9", "AK80-9"]):
+        u = case.drives.catalog.unit(name)
+        assert use["line"][j] <= 1.0 and use["rms"][j] <= u.rated_torque_Nm and use["speed"][j] <= u.max_speed_rad_s
+        assert use["peak"][j] <= u.peak_torque_Nm
+    assert check["fine_constraint_min"] >= 0.0             # every constraint of the case, the deviation active
+
+
 @pytest.mark.parametrize("wall", ["ratio", "free"])
 def test_spatial_normal_stress_output_partials_by_complex_step(wall):
     import om_flexarm as fa
@@ -324,20 +358,31 @@ def test_the_margin_map_shows_the_buckling_margin_of_every_design(tmp_path):
     assert [f.name for f in files] == ["filmstrip.png", "margin_map.png"] and files[1].stat().st_size > 0
 
 
-@pytest.mark.slow       # about 30 s on a shared machine
+@pytest.mark.slow       # about a minute on a shared machine
 def test_check_totals_of_the_buildable_scara_drives_free_walls_and_buckling():
-    # cases/scara_buildable.toml's problem (sized drives, free walls, the buckling constraint, moving mass) on a
-    # short grid: every constraint of the whole problem (KS of the histories with their buckling rows, the drive
-    # limits' KS, RMS and speed margins) against central differences
+    # cases/scara_buildable.toml's problem (sized drives, free walls, the buckling and fatigue constraints, moving
+    # mass) on a short grid: every constraint of the whole problem (KS of the histories with their buckling rows,
+    # the fatigue margins, the drive limits' KS, RMS and speed margins) against central differences.  Its 6061-T6
+    # lives (1e13 h) leave the fatigue margin at 1 - 4e-9 with derivatives of that size: in steel (Eurocode's
+    # m = 3 line) with half the life required the fatigue margin is 0.5 at the critical point
     import om_flexarm as fa
-    case = fa.load_case("cases/scara_buildable.toml", ["simulation.n_time_points=11", "simulation.max_step_s=5e-4",
-                                                         'links.*.basis="clamped-free"'])
-    assert case.constraints.local_buckling and case.drives is not None
+    short = ["simulation.n_time_points=11", "simulation.max_step_s=5e-4", 'links.*.basis="clamped-free"']
+    shipped = fa.load_case("cases/scara_buildable.toml", short)
+    assert shipped.constraints.local_buckling and shipped.drives is not None
+    assert shipped.constraints.fatigue_life_h > 0 and {link.material for link in shipped.links} == {"al6061_t6"}
+    steel = short + ['links.*.material="steel_s355"']
+    probe = fa.build_problem(fa.load_case("cases/scara_buildable.toml", steel + ["constraints.fatigue_life_h=1.0"]),
+                             "ks", derivatives="fd-partials")
+    probe.run_model()
+    life_h = float(1.0 / (1.0 - probe.get_val("fatigue.g")).max())
+    case = fa.load_case("cases/scara_buildable.toml", steel + [f"constraints.fatigue_life_h={0.5 * life_h!r}"])
     prob = fa.build_problem(case, "ks", derivatives="fd-partials")
     prob.run_model()
+    assert prob.get_val("fatigue.g").min() == pytest.approx(0.5, rel=1e-6)
     assert prob.get_val("histories.g").shape[0] == 3 * len(case.stress_labels) + 1
     data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
-    assert {("aggregate.KS", "design.D"), ("drive_aggregate.KS", "design.T_drive"), ("drive_limits.g_rms", "design.D"),
+    assert {("aggregate.KS", "design.D"), ("fatigue.g", "design.D"), ("fatigue.g", "design.T_drive"),
+            ("drive_aggregate.KS", "design.T_drive"), ("drive_limits.g_rms", "design.D"),
             ("drive_limits.g_speed", "design.T_drive")} <= set(data)
     assert_check_totals(data, atol=1e-6, rtol=1e-4)
 
