@@ -360,6 +360,23 @@ def _sample_times(t0: float, t1: float, n: int, start: int, stop: int):
     return t
 
 
+def drive_times(method: str, t0: float, t1: float, sub: int, n_out: int, i0: int = 0, i1: int | None = None):
+    """The times at which the fixed-step integrator ``method`` samples the drive over the output intervals
+    ``i0:i1`` (default: all) of a grid of ``n_out`` points from ``t0`` to ``t1``, ``sub`` steps per interval:
+    every half step (rk4), every step (trapezoidal), or the start and the stages of every step and the last
+    interval's end (:data:`DIRK_METHODS`).  One definition for both kinds and every chunk of a simulation."""
+    i1 = n_out - 1 if i1 is None else i1
+    total = sub * (n_out - 1)
+    if method in DIRK_METHODS:
+        h = (t1 - t0) / total
+        nodes = kernel_implicit.drive_nodes(kernel_implicit.TABLEAUX[DIRK_METHODS[method][0]])
+        steps = np.arange(sub * i0, sub * i1, dtype=float)
+        return np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(),
+                         t1 if i1 == n_out - 1 else t0 + sub * i1 * h)
+    stride = 2 if method == "trapezoidal" else 1
+    return _sample_times(t0, t1, 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
+
+
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
                        torques=None, sub: int | None = None, arm: kernel.ArmInvariants | None = None,
                        stepped=None, lanes=None):
@@ -390,7 +407,7 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
     with np.errstate(all="ignore"):
         for i0 in range(0, n_out - 1, chunk):
             i1 = min(i0 + chunk, n_out - 1)
-            t_drive = _sample_times(t_grid[0], t_grid[-1], 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
+            t_drive = drive_times(options.integrator, t_grid[0], t_grid[-1], sub, n_out, i0, i1)
             TH, THD, THDD = joint_motion(trajectory, t_drive)
             if prescribed and lanes is not None:
                 drive = kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))
@@ -490,9 +507,7 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
     with np.errstate(all="ignore"):
         for i0 in range(0, n_out - 1, chunk):
             i1 = min(i0 + chunk, n_out - 1)
-            steps = np.arange(sub * i0, sub * i1, dtype=float)
-            t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(),
-                                t1 if i1 == n_out - 1 else t0 + sub * i1 * h)
+            t_drive = drive_times(options.integrator, t0, t1, sub, n_out, i0, i1)
             TH, THD, THDD = joint_motion(trajectory, t_drive)
             tau_out = np.zeros((i1 - i0 + 1, nr), dtype=arm.m.dtype)   # the joint torques (prescribed joints)
             if prescribed:
@@ -595,12 +610,7 @@ def _simulate_joints(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options
     with np.errstate(all="ignore"):
         for i0 in range(0, n_out - 1, chunk):
             i1 = min(i0 + chunk, n_out - 1)
-            if name in DIRK_METHODS:
-                steps = np.arange(sub * i0, sub * i1, dtype=float)
-                t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(),
-                                    t1 if i1 == n_out - 1 else t0 + sub * i1 * h)
-            else:
-                t_drive = _sample_times(t0, t1, 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
+            t_drive = drive_times(name, t0, t1, sub, n_out, i0, i1)
             TH, THD, THDD = joint_motion(trajectory, t_drive)
             if not ff_needed:
                 TAU = np.zeros((1, nr))

@@ -32,7 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import integrators
-from ..integration import DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS
+from ..integration import DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, drive_times
 from ..modes import Modes, basis_derivatives
 from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
@@ -168,14 +168,7 @@ def _integrate_lanes(dyn: SpatialDynamics, stepped, real, dmodel, motion, t_grid
     t0, t1 = float(t_grid[0]), float(t_grid[-1])
     h = (t1 - t0) / total
     method = options.integrator
-    if method in DIRK_METHODS:
-        name, n_iter, _ = DIRK_METHODS[method]
-        tab = integrators.TABLEAUX[name]
-        nodes = integrators.drive_nodes(tab)
-        steps = np.arange(total, dtype=float)
-        t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(), t1)
-    else:
-        t_drive = np.linspace(t0, t1, 2 * total + 1)[::2 if method == "trapezoidal" else 1]
+    t_drive = drive_times(method, t0, t1, sub, n_out)
     TH, THD, THDD = (np.ascontiguousarray(np.broadcast_to(a, (len(t_drive), dyn.n_links)), dtype=float)
                      for a in motion.joint_motion(t_drive))
     drive = integrators.Drive(TH, THD, THDD, np.zeros((1, dyn.n_links)))
@@ -195,6 +188,8 @@ def _integrate_lanes(dyn: SpatialDynamics, stepped, real, dmodel, motion, t_grid
                     real, dmodel, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping,
                     TRAPEZOIDAL_ITERATIONS)
             else:
+                name, n_iter, _ = DIRK_METHODS[method]
+                tab = integrators.TABLEAUX[name]
                 _, dstates, _, dtau = kernel_tangent.dirk_tangent(
                     real, dmodel, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, tab.A,
                     tab.b, n_iter)

@@ -28,7 +28,7 @@ from scipy.linalg import eigh
 from .. import compiling, integrators
 from ..budget import checked_spatial_dynamics
 # one SimulationOptions, one SimulationError and one step-by-step integrate for both kinds (the planar module's)
-from ..integration import (DIRK_METHODS, FIXED_STEP, SCIPY_METHODS, TRAPEZOIDAL_ITERATIONS, SimulationError,
+from ..integration import (DIRK_METHODS, drive_times, FIXED_STEP, SCIPY_METHODS, TRAPEZOIDAL_ITERATIONS, SimulationError,
                            SimulationOptions, _stiffness_and_damping, integrate, reference_rates)
 from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
@@ -193,13 +193,10 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
         name, n_prescribed, n_free = DIRK_METHODS[method]
         tab = integrators.TABLEAUX[name]
         nodes = integrators.drive_nodes(tab)
-        steps = np.arange(total, dtype=float)
-        t_drive = np.append(t0 + ((steps[:, None] + nodes[None, :]) * h).ravel(), t1)
         per = sub * len(nodes)
     else:
-        stride = 2 if method == "trapezoidal" else 1
-        t_drive = np.linspace(t0, t1, 2 * total + 1)[::stride]
-        per = 2 * sub // stride
+        per = 2 * sub // (2 if method == "trapezoidal" else 1)
+    t_drive = drive_times(method, t0, t1, sub, n_out)
     # writable C-contiguous copies: the compiled kernels then see one array type everywhere (a read-only view or
     # a strided slice would be another type, and numba would compile the equations once more for it)
     TH, THD, THDD = (_owned(np.broadcast_to(a, (len(t_drive), dyn.n_links))) for a in motion.joint_motion(t_drive))
