@@ -463,6 +463,9 @@ def cmd_optimize(args) -> int:
         print(f"  max |stress|  {_mpa(result.posture_max_abs_stress_Pa)} in the posture model; "
               f"{_mpa(result.max_abs_stress_Pa)} dynamic at {result.critical_stress_point or '-'} "
               f"(allowable {c.allowable_stress_Pa / 1e6:g} MPa)")
+    if "post_motion_window_s" in out:          # the window after the motion, on the fine grid (docs/settling.md)
+        print(_settling_text(out, c) + ("" if not result.task_settling else
+                                        "\n                (the worst of the tasks)"))
     print(f"  margins       aggregated constraint {_g(result.constraint_min)} (what SLSQP holds >= 0), sampled "
           f"minimum {_g(result.sampled_constraint_min)}, fine-grid minimum {_g(result.fine_constraint_min)}"
           + (f" ({result.fine_worst_constraint})" if result.fine_worst_constraint else "") + "  (g >= 0 feasible)")

@@ -267,3 +267,41 @@ def test_a_hand_built_case_without_a_window_is_refused_in_one_line():
         fa.build_problem(bare, "mcc").setup()
     assert "simulation.settle_time_s: expected a window after the motion longer than" in str(err.value)
     assert "\n" not in str(err.value)
+
+
+# ------------------------------------------------------------ 5. the optimum's window (optimize's result)
+CLOSED_LOOP = PAPER.parent / "two_link_deploy_closed_loop.toml"
+
+
+def test_optimize_reports_the_settling_of_its_optimum(capsys):
+    """`optimize` reports the keys `simulate` reports, at its final design on the fine-grid check: the residual
+    amplitude and the peak during the motion against an independent simulation of that design on the finer grid,
+    the settling time as the last time the deviation is above the tolerance (the samples on either side of it);
+    the text names them; a result without a window has none of the keys."""
+    sets = ["simulation.n_time_points=51", "design.gains='fixed'"]
+    argv = ["optimize", str(CLOSED_LOOP), "--maxiter", "1", "--quiet"] + [a for s in sets for a in ("--set", s)]
+    main(argv + ["--json"])
+    out = json.loads(capsys.readouterr().out)
+    case = fa.load_case(CLOSED_LOOP, sets)
+    c = case.constraints
+    T = case.duration_s
+    fine = case.with_motion_points(10 * 50 + 1)
+    r = fine.simulate(np.array(out["diameters_mm"]) * 1e-3)
+    t, dev = r.t_s, r.deviation_m
+    assert out["post_motion_window_s"] == pytest.approx(t[-1] - T, rel=1e-12) == pytest.approx(0.2, rel=1e-9)
+    assert out["max_deviation_in_motion_m"] == pytest.approx(np.max(dev[t <= T + 1e-12]), rel=1e-9)
+    assert out["residual_amplitude_m"] == pytest.approx(np.max(dev[t >= T + c.settle_time_s - 1e-12]), rel=1e-9)
+    assert out["settle_tolerance_m"] == c.settle_tolerance_m
+    ts = out["settling_time_s"]
+    assert 0.0 < ts < 0.2           # this design settles inside the window, after T (not at once)
+    h = t[1] - t[0]
+    assert np.all(dev[t > T + ts + 1e-12] <= c.settle_tolerance_m)          # within it after the settling time
+    assert np.any(dev[(t >= T + ts - h) & (t <= T + ts + 1e-12)] > c.settle_tolerance_m)   # outside just before
+    main(argv)
+    text = capsys.readouterr().out
+    assert f"settles within 1.5 mm {ts:.4f} s after T (required: 0.1 s)" in text
+    assert f"residual {out['residual_amplitude_m'] * 1e3:.4f} mm after T + 0.1 s" in text
+    bare = fa.problem.OptimizationResult(**{**{k: v for k, v in out.items() if k != "case"},
+                                            "post_motion_window_s": None, "settle_tolerance_m": None}).to_dict()
+    assert not {"settling_time_s", "residual_amplitude_m", "post_motion_window_s", "settle_tolerance_m",
+                "max_deviation_in_motion_m"} & set(bare)

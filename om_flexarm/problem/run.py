@@ -98,16 +98,33 @@ class OptimizationResult:
     fatigue_life_h: float | None = None         # shortest fatigue life over the duty cycle (None: not evaluated)
     fatigue_critical_point: str = ""
     fatigue_checks: dict = field(default_factory=dict)   # cycles per hour, required-life margin, notes
+    # the post-motion window of the optimum on the fine-grid check (settling_report, the keys `simulate` reports;
+    # with [[tasks]] the worst over them, each task's in task_settling); absent from to_dict() without a window
+    max_deviation_in_motion_m: float | None = None
+    residual_amplitude_m: float | None = None
+    post_motion_window_s: float | None = None
+    settle_tolerance_m: float | None = None      # with a tolerance: settling_time_s (None there: not settled)
+    settling_time_s: float | None = None
+    shaping: dict = field(default_factory=dict)  # [trajectory] shaping: the shaper and its cycle-time penalty
+    task_settling: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict: non-finite numbers become None."""
+        """A JSON-ready dict: non-finite numbers become None; the settling keys only where the case simulates a
+        window after the motion (``settle_tolerance_m`` and ``settling_time_s`` only with a tolerance), as in
+        ``simulate``'s JSON."""
         def clean(v):
             if isinstance(v, float) and not np.isfinite(v):
                 return None
             if isinstance(v, list):
                 return [clean(x) for x in v]
             return v
-        return {k: clean(v) for k, v in asdict(self).items()}
+        out = {k: clean(v) for k, v in asdict(self).items()}
+        absent = [k for k in ("shaping", "task_settling") if not out[k]]
+        if self.post_motion_window_s is None:
+            absent += ["max_deviation_in_motion_m", "residual_amplitude_m", "post_motion_window_s"]
+        if self.settle_tolerance_m is None:
+            absent += ["settle_tolerance_m", "settling_time_s"]
+        return {k: v for k, v in out.items() if k not in absent}
 
 
 def _gains(case: Case) -> dict:
@@ -189,6 +206,25 @@ def settling_report(case: Case, response) -> dict:
     return out
 
 
+def worst_settling(reports: dict) -> dict:
+    """The post-motion windows of several tasks (name -> :func:`settling_report`) in one: the largest peak during
+    the motion and residual amplitude, the shortest simulated window, the longest settling time (None if a task
+    has not settled), and ``task_settling``, each task's report."""
+    if not reports:
+        return {}
+    rs = list(reports.values())
+    out = {"max_deviation_in_motion_m": max(r["max_deviation_in_motion_m"] for r in rs),
+           "post_motion_window_s": min(r["post_motion_window_s"] for r in rs),
+           "residual_amplitude_m": (None if any(r["residual_amplitude_m"] is None for r in rs) else
+                                    max(r["residual_amplitude_m"] for r in rs)),
+           "task_settling": dict(reports)}
+    if all("settling_time_s" in r for r in rs):
+        times = [r["settling_time_s"] for r in rs]
+        out.update({"settle_tolerance_m": rs[0]["settle_tolerance_m"],
+                    "settling_time_s": None if None in times else max(times)})
+    return out
+
+
 def _drive_motion(case: Case, t_s):
     n = case.drives.n_joints
     _, qd, qdd = case.make_trajectory().joint_motion(np.asarray(t_s))
@@ -242,7 +278,8 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10, keep_stress: bool
 
     Returns ``fine_n_time_points``, ``fine_constraint_min`` (min over every constraint and time point,
     feasible when >= 0), ``fine_worst_constraint`` (its label), ``fine_max_deviation_m`` and
-    ``fine_max_abs_stress_Pa``, and ``fine_active_constraints``: label -> margin of the (at most 8) most
+    ``fine_max_abs_stress_Pa``, ``settling`` (:func:`settling_report` of the fine response: {} without a window
+    after the motion), and ``fine_active_constraints``: label -> margin of the (at most 8) most
     critical constraints whose margin is below :data:`ACTIVE_MARGIN` (active, or violated when < 0), and the
     local buckling check (``buckling_margin_min``, ``buckling_critical_point``, ``buckling_stress_min_Pa``;
     :mod:`om_flexarm.model.buckling`); ``keep_stress``: also the normal-stress history (``_normal_stress``).
@@ -269,6 +306,7 @@ def fine_grid_check(case: Case, diameters_m, factor: int = 10, keep_stress: bool
             "fine_critical_stress_point": str(r.critical_stress_point),
             "fine_validity": validity,
             **({"drive_usage": drive_usage(case, r)} if case.drives is not None else {}),
+            "settling": settling_report(case, r),     # {} without a window after the motion
             **buckling_check(case, diameters_m, r.stress_Pa),      # the normal (fibre) stress in both models
             **({"_normal_stress": r.stress_Pa} if keep_stress else {})}
 
@@ -387,10 +425,15 @@ def _run(prob, group, final_case, progress) -> OptimizationResult:
             checks = [fine_grid_check(case.for_task(k), prob.get_val(f"{p}design.D", units="m"), keep_stress=True)
                       for k in range(len(names))]
             usages = [c.pop("drive_usage") for c in checks if "drive_usage" in c]
+            settles = {n: c.pop("settling") for n, c in zip(names, checks)}
             design_checks = _design_checks(case, checks)
             k_fine = int(np.argmin([c["fine_constraint_min"] for c in checks]))
             fine = dict(checks[k_fine])
             fine.update(design_checks)
+            if case.is_multi_task:
+                fine.update(worst_settling({n: r for n, r in settles.items() if r}))
+            else:
+                fine.update(settles[names[0]])
             if case.is_multi_task:
                 fine["fine_worst_constraint"] = f"{names[k_fine]}: {fine['fine_worst_constraint']}"
                 fine["fine_max_deviation_m"] = max(c["fine_max_deviation_m"] for c in checks)
