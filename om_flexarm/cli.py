@@ -27,6 +27,7 @@ from .components import AGGREGATIONS, DEFAULT_AGGREGATION, DERIVATIVES
 from .components.arm_design_group import METHODS
 from .components.aggregations import aggregation_help
 from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot_runs
+from .figures.arm_figures import recorded_arm_designs
 from .model import SimulationError
 from .model.budget import ModelLimitError
 from .model.buckling import buckling_check
@@ -566,10 +567,13 @@ def cmd_plot(args) -> int:
         if not Path(f).is_file():
             raise CaseError(f"{f}: no such recording file")
     _check_writable_dir("--out-dir", args.out_dir)
+    # every recorded design simulated and checked first: one outside the model's range is refused in one line
+    # before any figure of any file is written
+    designs = [recorded_arm_designs(f, label) for f, label in zip(args.files, labels or [None] * len(args.files))]
     for path in plot_runs(args.files, args.out_dir, labels=labels):
         print(path)
-    for f, label in zip(args.files, labels or [None] * len(args.files)):
-        for path in arm_figures_of_recording(f, args.out_dir, gif=args.gif, scale=args.scale, label=label):
+    for f, checked in zip(args.files, designs):
+        for path in arm_figures_of_recording(f, args.out_dir, gif=args.gif, scale=args.scale, designs=checked):
             print(path)
     return 0
 

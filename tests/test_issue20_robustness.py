@@ -71,7 +71,8 @@ def test_arm_figures_refuse_an_invalid_response_before_drawing(tmp_path):
 
 def test_plot_of_a_recording_whose_design_is_outside_the_range_is_refused(tmp_path, capsys):
     """A recording whose final design is the 5 mm one (recorded as run_problem records a final case): its
-    filmstrip and margin map would draw a motion that is not a result; plot refuses in one line naming it."""
+    filmstrip and margin map would draw a motion that is not a result; plot refuses in one line naming it, before
+    it writes anything (issue 24: Figs 2-4 were written first), also beside a valid recording."""
     path = tmp_path / "thin.sql"
     prob = fa.build_problem(fa.load_case(CASE, FAST), "ks", recorder=path)
     prob.set_val("design.D", np.full(4, 5.0), units="mm")
@@ -80,9 +81,18 @@ def test_plot_of_a_recording_whose_design_is_outside_the_range_is_refused(tmp_pa
     prob.cleanup()
     out = tmp_path / "figures"
     assert main(["plot", str(path), "--out-dir", str(out)]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    captured = capsys.readouterr()
+    line = _one_error_line(captured.err)
     assert f"{path}: " in line and "small-deformation range" in line, line
-    assert not list(out.glob("*filmstrip*")) and not list(out.glob("*margin_map*"))
+    assert captured.out == "" and not out.exists()          # no figure of it, not even Figs 2-4
+    good = tmp_path / "good.sql"                             # the initial 50 mm design, recorded the same way
+    prob = fa.build_problem(fa.load_case(CASE, FAST), "ks", recorder=good)
+    prob.run_model()
+    prob.record("final")
+    prob.cleanup()
+    assert main(["plot", str(good), str(path), "--out-dir", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert _one_error_line(captured.err) == line and captured.out == "" and not out.exists()
 
 
 @pytest.mark.parametrize("offset", ["[1e4, 1e4, 1e4]", "[0.0, 0.0, 5.0]"])

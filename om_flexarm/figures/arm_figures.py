@@ -45,20 +45,35 @@ def arm_figures(case, diameters_m=None, out_dir=".", prefix: str = "", gif: bool
     return files
 
 
-def arm_figures_of_recording(path, out_dir=".", gif: bool = False, scale: float | None = None,
-                             label: str | None = None) -> list[Path]:
-    """:func:`arm_figures` of the recorded design, files prefixed with the recording's stem; a recorded design
-    outside the small-deformation range is refused (:class:`~om_flexarm.model.recovery.ValidityError`, naming
-    the file and the task)."""
+def recorded_arm_designs(path, label: str | None = None) -> list[tuple]:
+    """What :func:`arm_figures_of_recording` draws of a recording, simulated and checked before anything is drawn:
+    one ``(task case, design, prefix, title, response)`` per task of the recorded design; a design outside the
+    small-deformation range is refused (:class:`~om_flexarm.model.recovery.ValidityError`, naming the file and the
+    task)."""
     case, d, what = recorded_design(path)
-    files = []
+    out = []
     for k, task in enumerate(case.task_list):     # a multi-task design: the figures of every task
         name = f"{Path(path).stem}_{task.name}_" if case.is_multi_task else f"{Path(path).stem}_"
         title = (f"{label or Path(path).stem}{', task ' + task.name if case.is_multi_task else ''}, {what}, D = "
                  + ", ".join(f"{x * 1e3:.2f}" for x in d) + " mm")
+        one = case.for_task(k)
         try:
-            files += arm_figures(case.for_task(k), d, out_dir, prefix=name, gif=gif, scale=scale, title=title)
+            response = one.simulate(d).check_validity()
         except ValidityError as exc:
             raise ValidityError(f"{path}: {what}{', task ' + task.name if case.is_multi_task else ''}: {exc}") \
                 from None
+        out.append((one, d, name, title, response))
+    return out
+
+
+def arm_figures_of_recording(path, out_dir=".", gif: bool = False, scale: float | None = None,
+                             label: str | None = None, designs: list | None = None) -> list[Path]:
+    """:func:`arm_figures` of the recorded design, files prefixed with the recording's stem; a recorded design
+    outside the small-deformation range is refused (:class:`~om_flexarm.model.recovery.ValidityError`, naming
+    the file and the task) before any file is written; ``designs``: :func:`recorded_arm_designs` of ``path``,
+    when the caller has checked them already."""
+    designs = recorded_arm_designs(path, label) if designs is None else designs
+    files = []
+    for task, d, prefix, title, response in designs:
+        files += arm_figures(task, d, out_dir, prefix=prefix, gif=gif, scale=scale, title=title, response=response)
     return files
