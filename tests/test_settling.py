@@ -273,16 +273,16 @@ def test_a_hand_built_case_without_a_window_is_refused_in_one_line():
 CLOSED_LOOP = PAPER.parent / "two_link_deploy_closed_loop.toml"
 
 
-def test_optimize_reports_the_settling_of_its_optimum(capsys):
+def test_optimize_reports_the_settling_of_its_optimum(capsys, monkeypatch):
     """`optimize` reports the keys `simulate` reports, at its final design on the fine-grid check: the residual
     amplitude and the peak during the motion against an independent simulation of that design on the finer grid,
     the settling time as the last time the deviation is above the tolerance (the samples on either side of it);
     the text names them; a result without a window has none of the keys."""
+    import om_flexarm.cli as cli
     sets = ["simulation.n_time_points=51", "design.gains='fixed'"]
-    argv = ["optimize", str(CLOSED_LOOP), "--maxiter", "1", "--quiet"] + [a for s in sets for a in ("--set", s)]
-    main(argv + ["--json"])
-    out = json.loads(capsys.readouterr().out)
     case = fa.load_case(CLOSED_LOOP, sets)
+    result = fa.run_problem(fa.build_problem(case, maxiter=1))      # one SLSQP iteration: a design, not an optimum
+    out = result.to_dict()
     c = case.constraints
     T = case.duration_s
     fine = case.with_motion_points(10 * 50 + 1)
@@ -297,11 +297,36 @@ def test_optimize_reports_the_settling_of_its_optimum(capsys):
     h = t[1] - t[0]
     assert np.all(dev[t > T + ts + 1e-12] <= c.settle_tolerance_m)          # within it after the settling time
     assert np.any(dev[(t >= T + ts - h) & (t <= T + ts + 1e-12)] > c.settle_tolerance_m)   # outside just before
+    # the command's JSON and text of this result (its run replaced by the one above)
+    monkeypatch.setattr(cli, "run_problem", lambda prob: result)
+    argv = ["optimize", str(CLOSED_LOOP), "--quiet"] + [a for s in sets for a in ("--set", s)]
+    main(argv + ["--json"])
+    printed = json.loads(capsys.readouterr().out)
+    assert {k: printed[k] for k in ("settling_time_s", "residual_amplitude_m", "post_motion_window_s",
+                                    "max_deviation_in_motion_m", "settle_tolerance_m")} == {
+        k: out[k] for k in ("settling_time_s", "residual_amplitude_m", "post_motion_window_s",
+                            "max_deviation_in_motion_m", "settle_tolerance_m")}
     main(argv)
     text = capsys.readouterr().out
     assert f"settles within 1.5 mm {ts:.4f} s after T (required: 0.1 s)" in text
     assert f"residual {out['residual_amplitude_m'] * 1e3:.4f} mm after T + 0.1 s" in text
-    bare = fa.problem.OptimizationResult(**{**{k: v for k, v in out.items() if k != "case"},
-                                            "post_motion_window_s": None, "settle_tolerance_m": None}).to_dict()
+    bare = dataclasses.replace(result, post_motion_window_s=None, settle_tolerance_m=None).to_dict()
     assert not {"settling_time_s", "residual_amplitude_m", "post_motion_window_s", "settle_tolerance_m",
                 "max_deviation_in_motion_m"} & set(bare)
+
+
+def test_the_worst_settling_of_several_tasks():
+    """[[tasks]]: the largest peak and residual, the shortest window, the longest settling time, None if one task
+    has not settled; each task's report kept."""
+    from om_flexarm.problem.run import worst_settling
+    a = {"max_deviation_in_motion_m": 2e-3, "residual_amplitude_m": 1e-3, "post_motion_window_s": 0.2,
+         "settle_tolerance_m": 1.5e-3, "settling_time_s": 0.05}
+    b = {"max_deviation_in_motion_m": 1e-3, "residual_amplitude_m": 1.4e-3, "post_motion_window_s": 0.3,
+         "settle_tolerance_m": 1.5e-3, "settling_time_s": 0.08}
+    out = worst_settling({"a": a, "b": b})
+    assert (out["max_deviation_in_motion_m"], out["residual_amplitude_m"], out["post_motion_window_s"],
+            out["settling_time_s"]) == (2e-3, 1.4e-3, 0.2, 0.08)
+    assert out["task_settling"] == {"a": a, "b": b}
+    assert worst_settling({"a": a, "b": {**b, "settling_time_s": None}})["settling_time_s"] is None
+    assert "settling_time_s" not in worst_settling({"a": {k: v for k, v in a.items() if "settl" not in k}})
+    assert worst_settling({}) == {}
