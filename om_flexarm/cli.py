@@ -23,9 +23,9 @@ from . import simulate
 from .case import CaseError, case_reference_markdown, load_case
 from .case.basis_check import basis_check
 from .case.schema import short_repr
-from .components import AGGREGATIONS, DEFAULT_AGGREGATION, DERIVATIVES
-from .components.arm_design_group import METHODS
 from .components.aggregations import aggregation_help
+from .components.options import (NUMBER, OPTIONS, TABLE1_OPTIONS, OptionError, add_arguments, check_together,
+                                 flag_typed)
 from .figures import RecordingError, arm_figures, arm_figures_of_recording, plot_runs
 from .model import SimulationError
 from .model.budget import ModelLimitError
@@ -33,9 +33,8 @@ from .model.buckling import buckling_check
 from .model.fatigue import fatigue_check
 from .components.arm_simulation import exact_derivatives_refusal
 from .problem import DenseGridError, RecorderExistsError, RecordingPathError, build_problem, run_problem
-from .problem.build import DEFAULT_POSTURES
+from .components.options import DEFAULT_POSTURES
 from .problem.drives import optimize_with_catalog
-from .problem.move_limit import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT
 from .problem.run import response_constraints, settling_report
 from .reproduction import run_table1, table1_text, write_reproduction
 from .sweep.cli import add_parser as add_sweep_parser
@@ -103,7 +102,6 @@ Constraints are normalised: g >= 0 is feasible.  Recordings (.sql) read back wit
 openmdao.api.CaseReader; see docs/recorded-cases.md."""
 
 
-NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")   # ASCII, no '_'
 
 
 def _number(text: str) -> float:
@@ -131,41 +129,6 @@ def _positive_float(text: str) -> float:
         value = math.nan
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive finite number, got {short_repr(text)}")
-    return value
-
-
-MAXITER_LIMIT = 10 ** 6
-
-
-def _maxiter(text: str) -> int:
-    value = int(text) if re.fullmatch(r"[+-]?[0-9]{1,12}", text.strip()) else 0
-    if not 1 <= value <= MAXITER_LIMIT:
-        raise argparse.ArgumentTypeError(f"expected an integer from 1 to {MAXITER_LIMIT}, got {short_repr(text)}")
-    return value
-
-
-def _move_limit(text: str):
-    """A positive fraction, or 'off' (None: plain SLSQP, the behaviour before the move limit)."""
-    if text.strip().lower() == "off":
-        return None
-    try:
-        return _positive_float(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected a positive fraction (e.g. 0.2) or off, got {short_repr(text)}") \
-            from None
-
-
-def _confirm_restarts(text: str) -> int:
-    value = int(text) if re.fullmatch(r"[+]?[0-9]{1,3}", text.strip()) else -1
-    if not 0 <= value <= 100:
-        raise argparse.ArgumentTypeError(f"expected an integer from 0 to 100, got {short_repr(text)}")
-    return value
-
-
-def _postures(text: str) -> int:
-    value = int(text) if re.fullmatch(r"[+]?[0-9]{1,6}", text.strip()) else 0
-    if not 2 <= value <= 100000:
-        raise argparse.ArgumentTypeError(f"expected an integer from 2 to 100000, got {short_repr(text)}")
     return value
 
 
@@ -263,19 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_case_arguments(p)
     _add_optimizer_arguments(p)
-    p.add_argument("--aggregation", choices=tuple(AGGREGATIONS), default=DEFAULT_AGGREGATION, metavar="NAME",
-                   help=f"equivalent time-independent constraints, default {DEFAULT_AGGREGATION}; one of "
-                        f"{', '.join(AGGREGATIONS)} (each described below)")
-    p.add_argument("--rho", type=_positive_float, default=50.0, help="KS aggregation factor c (default 50)")
-    p.add_argument("--dense-spacing", type=_positive_float, default=None, metavar="SECONDS",
-                   help="critical-points: largest sample spacing (s) of the grid the simulation runs on, to locate "
-                        "the peaks between the case's N_t samples (default 1e-3; docs/convergence.md)")
-    p.add_argument("--method", choices=METHODS, default="dynamic",
-                   help="design basis: the coupled dynamic simulation (default, the paper), or the conventional "
-                        "static-postures (gravity and payload) or quasi-static-postures (plus the rigid motion's "
-                        "inertial loads) at --postures instants; the result's fine-grid check always simulates")
-    p.add_argument("--postures", type=_postures, default=None,
-                   help="number of postures of the static methods (default 21; refused with --method dynamic)")
+    # the rest of the design problem's options (om_flexarm.components.options: one declaration, the same names
+    # as build_problem's keywords and a sweep file's [optimization] keys)
+    add_arguments(p, [n for n in OPTIONS if n not in TABLE1_OPTIONS])
     p.add_argument("--record", default=None, metavar="FILE.sql",
                    help="record the run to this SQLite file (an existing file is refused, see --overwrite)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
@@ -327,18 +280,7 @@ def _add_arm_figure_arguments(p):
 
 
 def _add_optimizer_arguments(p):
-    p.add_argument("--derivatives", choices=DERIVATIVES, default="fd-partials",
-                   help="fd-partials: FD of the simulation only (default); fd-totals: overall FD (the paper); "
-                        "exact: exact derivatives of the simulation (no FD: the tangent of the integration; docs/sensitivities.md)")
-    p.add_argument("--tol", type=_positive_float, default=1e-6, help="SLSQP tolerance on the scaled objective")
-    p.add_argument("--maxiter", type=_maxiter, default=100, help="SLSQP iteration limit")
-    p.add_argument("--move-limit", type=_move_limit, default=DEFAULT_MOVE_LIMIT, metavar="FRACTION",
-                   help=f"bound every SLSQP step to this fraction of each current diameter (default "
-                        f"{DEFAULT_MOVE_LIMIT:g}; docs/convergence.md); off: plain SLSQP, no limit and no confirming "
-                        f"restarts (the optimiser before the move limit)")
-    p.add_argument("--confirm-restarts", type=_confirm_restarts, default=None, metavar="N",
-                   help=f"restart SLSQP from its end up to N times to confirm its success (default {DEFAULT_CONFIRM}; "
-                        f"0: one run; refused above 0 with --move-limit off)")
+    add_arguments(p, TABLE1_OPTIONS)          # om_flexarm.components.options: declared once
     p.add_argument("--quiet", action="store_true",
                    help="print nothing but the result (no progress lines, no third-party messages or warnings)")
 
@@ -397,12 +339,11 @@ def _g(value) -> str:
 def _check_ignored_options(args) -> None:
     """A one-line UsageError for an option the other options would make ignored (issue 20, item 5: a setting is
     refused rather than accepted and dropped)."""
-    if getattr(args, "postures", None) is not None and getattr(args, "method", "dynamic") == "dynamic":
-        raise UsageError(f"--postures: the number of postures of --method static-postures or quasi-static-postures; "
-                         f"expected none with --method dynamic, got {args.postures}")
-    if args.move_limit is None and args.confirm_restarts:
-        raise UsageError(f"--confirm-restarts: the restarts confirm the move-limited SLSQP; expected 0 or none "
-                         f"with --move-limit off, got {args.confirm_restarts}")
+    try:        # the one wording of om_flexarm.components.options, with the flags typed
+        check_together({n: getattr(args, n) for n in OPTIONS if hasattr(args, n)}, lambda n: flag_typed(args, n),
+                       off="off")
+    except OptionError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def cmd_optimize(args) -> int:
@@ -412,19 +353,15 @@ def cmd_optimize(args) -> int:
     drives = _drives_mode(case, args.drives)
     with tempfile.TemporaryDirectory() as tmp:
         record = args.record if args.record is not None else str(Path(tmp) / "run.sql")
-        options = {} if args.dense_spacing is None else {"dense_spacing_s": args.dense_spacing}
-        build = dict(aggregation=args.aggregation, ks_rho=args.rho, derivatives=args.derivatives,
-                     aggregation_options=options, recorder=record, tol=args.tol, maxiter=args.maxiter,
-                     progress=not (args.quiet or args.json), overwrite=args.overwrite,
-                     method=args.method, n_postures=args.postures, move_limit=args.move_limit,
-                     confirm_restarts=args.confirm_restarts)
+        build = dict({n: getattr(args, n) for n in OPTIONS}, recorder=record,
+                     progress=not (args.quiet or args.json), overwrite=args.overwrite)
         try:
             catalog = drives == "catalog"        # snaps to the catalog and re-optimises: builds its own problems
             prob = None if catalog else build_problem(case, **build)
             with _only_the_result(args):
                 result = optimize_with_catalog(case, **build) if catalog else run_problem(prob)
         except DenseGridError as exc:
-            raise UsageError(f"--dense-spacing {args.dense_spacing:g}: {exc.detail}") from None
+            raise UsageError(f"{flag_typed(args, 'dense_spacing_s')} {args.dense_spacing_s:g}: {exc.detail}") from None
     out = result.to_dict()
     if not args.record:
         out["recorder"] = None
@@ -433,9 +370,9 @@ def cmd_optimize(args) -> int:
         print(_json({"case": case.name, **out}))
         return status
     c = case.constraints
-    postures = DEFAULT_POSTURES if args.postures is None else args.postures
+    postures = DEFAULT_POSTURES if args.n_postures is None else args.n_postures
     method = args.method if args.method == "dynamic" else f"{args.method} ({postures} postures)"
-    print(f"case {case.name}: {args.aggregation}" + (f" (rho = {args.rho:g})" if args.aggregation == "ks" else "")
+    print(f"case {case.name}: {args.aggregation}" + (f" (rho = {result.ks_rho:g})" if args.aggregation == "ks" else "")
           + f", method {method}, derivatives {args.derivatives}, {result.optimizer}")
     if status == EXIT_NOT_CONVERGED:
         print(f"  NOT converged: {result.message} (exit status {status})")

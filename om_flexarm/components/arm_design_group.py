@@ -28,14 +28,15 @@ import openmdao.api as om
 
 from ..case import Case
 from ..constraints.histories import settle_start
-from .aggregations import AGGREGATIONS, DEFAULT_AGGREGATION, aggregation, aggregation_settings, settings_with_rho
-from ..model.postures import POSTURE_METHODS
-from .arm_simulation import FD_FORMS, FD_STEP_CALCS, ArmSimulation
+from .aggregations import AGGREGATIONS, aggregation, aggregation_settings, settings_with_rho
+from .arm_simulation import ArmSimulation
 from .buckling_stress import BucklingStress
 from .constraint_histories import ConstraintHistories
 from .drive_limits import DriveLimits
 from .drive_sizing import DriveSizing
 from .fatigue_damage import FatigueDamage
+from .options import DERIVATIVES, GROUP_OPTIONS, METHODS  # noqa: F401  (DERIVATIVES, METHODS: re-exported)
+from .options import declare as declare_options
 from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
 from .spatial_response_recovery import SpatialResponseRecovery
@@ -69,8 +70,6 @@ def kind_parts(case: Case) -> KindParts:
     return KIND_PARTS[case.kind.name]
 
 
-DERIVATIVES = ("fd-partials", "fd-totals", "exact")
-METHODS = ("dynamic",) + POSTURE_METHODS
 SIMULATION_OPTIONS = ("fd_step", "fd_form", "fd_step_calc", "on_failure", "method", "derivatives")
 
 
@@ -210,31 +209,25 @@ class ArmDesignGroup(om.Group):
     """Design variables, weight, simulated response, recovered stresses and deviation, constraint histories
     and their aggregation over time."""
 
+    def __init__(self, **kwargs):
+        if "ks_rho" in kwargs:          # the old name of the option rho (kept working; prefer rho)
+            old, rho = kwargs.pop("ks_rho"), kwargs.get("rho")
+            if old is not None and rho is not None and float(old) != float(rho):
+                raise ValueError(f"ks_rho = {old!r} and rho = {rho!r}: the KS factor given twice with two values "
+                                 f"(ks_rho is the old name of rho); pass rho")
+            kwargs["rho"] = old if rho is None else rho
+        super().__init__(**kwargs)
+
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case")
-        self.options.declare("aggregation", values=tuple(AGGREGATIONS), default=DEFAULT_AGGREGATION,
-                             desc="equivalent time-independent constraints (om_flexarm.components.aggregations)")
-        self.options.declare("ks_rho", types=(int, float), default=None, allow_none=True,
-                             desc="aggregation factor c (rho) of ks, ks-lower, ie; the first rho of ks-adaptive "
-                                  "(None: aggregation_options' rho, default 50; both with two values: refused)")
+        # aggregation, rho, derivatives, method, first_step_mm, on_failure, fd_step, fd_form, fd_step_calc: the
+        # design problem's options, declared once (om_flexarm.components.options); rho None: aggregation_options'
+        # rho, default 50 (both with two values: refused)
+        declare_options(self.options, GROUP_OPTIONS)
         self.options.declare("aggregation_options", types=dict, default={},
                              desc="settings of the aggregation (see aggregation_settings)")
-        self.options.declare("derivatives", values=DERIVATIVES, default="fd-partials",
-                             desc="fd-partials: FD of the simulation only; fd-totals: overall FD (the paper); "
-                                  "exact: the simulation's exact partials (model.sensitivity), no FD")
-        self.options.declare("fd_step", types=float, default=1e-6, desc="finite-difference step")
-        self.options.declare("fd_form", values=FD_FORMS, default="forward", desc="finite-difference form")
-        self.options.declare("fd_step_calc", values=FD_STEP_CALCS, default="rel_element",
-                             desc="finite-difference step scaling")
-        self.options.declare("on_failure", values=("penalty", "raise"), default="penalty",
-                             desc="what a failed simulation does (see ArmSimulation)")
         self.options.declare("declare_problem", types=bool, default=True,
                              desc="declare the design variables, objective and constraints")
-        self.options.declare("method", values=METHODS, default="dynamic",
-                             desc="design basis: the dynamic simulation (the paper) or the conventional static "
-                                  "or quasi-static postures (the case's N_t instants over the task)")
-        self.options.declare("first_step_mm", types=(int, float), default=1.0,
-                             desc="length of SLSQP's first step (objective scaling, objective_ref)")
 
     @property
     def aggregation(self):
@@ -297,14 +290,12 @@ class ArmDesignGroup(om.Group):
     @property
     def settings(self) -> dict:
         """The aggregation settings in force (rho included)."""
-        rho = self.options["ks_rho"]
+        rho = self.options["rho"]
         return settings_with_rho(self.options["aggregation_options"], None if rho is None else float(rho))
 
     def setup(self):
         opts = self.options
         case = opts["case"]
-        if not (np.isfinite(opts["fd_step"]) and opts["fd_step"] > 0):
-            raise ValueError(f"fd_step: expected a positive finite step, got {opts['fd_step']!r}")
         agg, settings = self.aggregation, self.settings
         design = self.add_subsystem("design", om.IndepVarComp())
         what = ("outer dimensions, then wall thicknesses, of the design segments" if case.wall_free

@@ -36,7 +36,8 @@ import openmdao.api as om
 from ..case import Case
 from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError
-from ..model.postures import POSTURE_METHODS
+from .options import FD_FORMS, FD_STEP_CALCS  # noqa: F401  (re-exported: their home is options.py)
+from .options import declare as declare_options
 
 # what the model raises at a design it cannot simulate (programming errors are not caught): the
 # integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory
@@ -44,8 +45,6 @@ from ..model.postures import POSTURE_METHODS
 # on the final design by run_problem, not on SLSQP's trial designs, whose large deviations already violate
 # the deviation constraint and so steer the optimiser back: their values are kept, as in 0.1)
 MODEL_FAILURES = (SimulationError, ModelLimitError, ArithmeticError, np.linalg.LinAlgError, MemoryError)
-FD_FORMS = ("forward", "backward", "central")
-FD_STEP_CALCS = ("abs", "rel", "rel_avg", "rel_element", "rel_legacy")
 
 
 def exact_derivatives_refusal(case: Case, method: str = "dynamic") -> str:
@@ -65,16 +64,9 @@ class ArmSimulation(om.ExplicitComponent):
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case (arm, task, simulation options)")
-        self.options.declare("fd_step", types=float, default=1e-6,
-                             desc="finite-difference step (relative to each diameter with 'rel_element')")
-        self.options.declare("fd_form", values=FD_FORMS, default="forward", desc="finite-difference form")
-        self.options.declare("fd_step_calc", values=FD_STEP_CALCS, default="rel_element",
-                             desc="how the finite-difference step is scaled")
-        self.options.declare("method", values=("dynamic",) + POSTURE_METHODS, default="dynamic",
-                             desc="'dynamic': the coupled simulation (the paper); or the conventional static "
-                                  "(or quasi-static) postures at the case's N_t instants (model.postures)")
-        self.options.declare("on_failure", values=("penalty", "raise"), default="penalty",
-                             desc="what a failed simulation does (see the module docstring)")
+        # fd_step, fd_form, fd_step_calc, method, on_failure: the design problem's options, declared once
+        # (om_flexarm.components.options); the group hands them down (SIMULATION_OPTIONS)
+        declare_options(self.options, ("fd_step", "fd_form", "fd_step_calc", "method", "on_failure"))
         self.options.declare("derivatives", values=("fd", "exact"), default="fd",
                              desc="'fd': finite-difference partials; 'exact': exact partials of the computed "
                                   "histories (dynamic cases; the fixed-step integrators, rk4 for spatial cases)")

@@ -30,34 +30,29 @@ SLSQP iterate (the evaluations with derivatives are the iterates, the others lin
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 
 import openmdao.api as om
 
 from ..case import Case
-from ..components.aggregations import DEFAULT_AGGREGATION, aggregation as aggregation_entry, settings_with_rho
-from ..components.arm_design_group import DERIVATIVES, METHODS, ArmDesignGroup
+from ..components import options as opts
+from ..components.aggregations import aggregation as aggregation_entry, aggregation_settings
+from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import exact_derivatives_refusal
+from ..components.options import DEFAULT_POSTURES, OPTIONS
 from ..model.budget import BudgetError
-from .move_limit import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT, MoveLimitedSLSQP, _confirm, _fraction
+from .move_limit import MoveLimitedSLSQP
 from .progress import ProgressReporter
 from .recording import create_recording
 
 # glob patterns: the single-task paths and those of every task of a multi-task design (tasks.<name>.)
 DRIVER_INCLUDES = ["*recovery.max_deviation", "*recovery.max_abs_stress", "*simulation.failed"]
-DEFAULT_POSTURES = 21     # instants of the posture methods over the task
 
 
 def posture_case(case: Case, n_postures: int) -> Case:
     """``case`` sampled at ``n_postures`` instants over its task (no settling time): the postures' grid."""
     sim = dataclasses.replace(case.simulation, n_time_points=n_postures, settle_time_s=0.0)
     return dataclasses.replace(case, simulation=sim)
-
-
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
 
 
 class DenseGridError(BudgetError):
@@ -70,21 +65,29 @@ class DenseGridError(BudgetError):
         super().__init__(f"aggregation_options['dense_spacing_s'] = {spacing_s:g} s: {self.detail}")
 
 
-def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: float | None = None,
-                  derivatives: str = "fd-partials", recorder: str | Path | None = None, *,
-                  fd_step: float = 1e-6, fd_form: str = "forward", fd_step_calc: str = "rel_element",
-                  tol: float = 1e-6, maxiter: int = 100, first_step_mm: float = 1.0, on_failure: str = "penalty",
-                  progress: bool = False, aggregation_options: dict | None = None, name: str | None = None,
-                  overwrite: bool = False, method: str = "dynamic", n_postures: int | None = None,
-                  move_limit: float | None = DEFAULT_MOVE_LIMIT,
-                  confirm_restarts: int | None = None) -> om.Problem:
+def build_problem(case: Case, aggregation: str | None = None, rho: float | None = None,
+                  derivatives: str | None = None, recorder: str | Path | None = None, *,
+                  fd_step: float | None = None, fd_form: str | None = None, fd_step_calc: str | None = None,
+                  tol: float | None = None, maxiter: int | None = None, first_step_mm: float | None = None,
+                  on_failure: str | None = None, progress: bool = False, aggregation_options: dict | None = None,
+                  name: str | None = None, overwrite: bool = False, method: str | None = None,
+                  n_postures: int | None = None, move_limit: float | str | None = opts.DEFAULT_MOVE_LIMIT,
+                  confirm_restarts: int | None = None, dense_spacing_s: float | None = None,
+                  ks_rho: float | None = None) -> om.Problem:
     """The set-up design problem of ``case``; run it with :func:`om_flexarm.run_problem`.
 
+    The design problem's options (``aggregation`` ... ``dense_spacing_s``) are declared once, in
+    :data:`om_flexarm.components.options.OPTIONS` (type, default, choices or bounds, unit, help); ``om-flexarm
+    optimize`` takes each as the flag of the same name (``--fd-step``) and a sweep file's ``[optimization]``
+    table as the key of the same name.  None (the default of every keyword but ``move_limit``) is the option's
+    default.  ``ks_rho``: the old name of ``rho`` (kept working; prefer ``rho``).
+
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
-    --help`` lists them; default ``'ks-adaptive'``).  ``ks_rho``: the KS factor c (rho) of ks, ks-lower and
+    --help`` lists them; default ``'ks-adaptive'``).  ``rho``: the KS factor c (rho) of ks, ks-lower and
     ie, the first rho of ks-adaptive (default: ``aggregation_options['rho']``, else 50); it is one setting
-    with two ways in: ``ks_rho=30`` and ``aggregation_options={"rho": 30}`` give the same run, and both
-    with two values are refused.  ``recorder``: a .sql file path to record to (default None: no
+    with two ways in: ``rho=30`` and ``aggregation_options={"rho": 30}`` give the same run, and both
+    with two values are refused; so is ``dense_spacing_s`` and ``aggregation_options['dense_spacing_s']``.
+    ``recorder``: a .sql file path to record to (default None: no
     recording); relative paths are taken from the current directory, not from OpenMDAO's
     ``{problem_name}_out`` folder; an existing file is refused
     (:class:`om_flexarm.problem.recording.RecorderExistsError`) unless ``overwrite=True``.
@@ -99,41 +102,50 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
     (default 1 ms; :meth:`~om_flexarm.components.Aggregation.chain_case`).
     ``move_limit``: SLSQP's every step moves each diameter by at most this fraction of its current value
     (default 0.2), and ``confirm_restarts`` (default 3) restarts of SLSQP from its end confirm its success
-    (:mod:`om_flexarm.problem.move_limit`, docs/convergence.md); ``move_limit=None`` is plain SLSQP, the
-    optimiser before the move limit (one run, no limit, no restarts: ``confirm_restarts`` above 0 is refused
-    with it, as it would be ignored).
+    (:mod:`om_flexarm.problem.move_limit`, docs/convergence.md); ``move_limit=None`` (or ``'off'``) is plain
+    SLSQP, the optimiser before the move limit (one run, no limit, no restarts: ``confirm_restarts`` above 0
+    is refused with it, as it would be ignored).
     Every argument is checked before anything is built; a bad one raises a one-line ValueError naming it.
     A case whose simulation at the initial design exceeds the work or memory budget is refused
     (:class:`om_flexarm.BudgetError`, :mod:`om_flexarm.model.budget`).
     """
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
-    aggregation_entry(aggregation)
-    if derivatives not in DERIVATIVES:
-        raise ValueError(f"derivatives: expected one of {', '.join(DERIVATIVES)}, got {derivatives!r}")
-    if ks_rho is not None:
-        _positive("ks_rho", ks_rho)
-    _positive("fd_step", fd_step)
-    _positive("tol", tol)
-    _positive("first_step_mm", first_step_mm)
-    if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
-        raise ValueError(f"maxiter: expected an integer >= 1, got {maxiter!r}")
-    if move_limit is not None:
-        _fraction(move_limit)
-    if confirm_restarts is not None:
-        _confirm(confirm_restarts)
-        if move_limit is None and confirm_restarts:
-            raise ValueError(f"confirm_restarts: the confirming restarts belong to the move-limited SLSQP; with "
-                             f"move_limit None (plain SLSQP) expected 0 or none, got {confirm_restarts!r}")
-    confirm_restarts = DEFAULT_CONFIRM if confirm_restarts is None else confirm_restarts
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    if method == "dynamic" and n_postures is not None:
-        raise ValueError(f"n_postures: the number of postures of the posture methods (method 'static-postures' "
-                         f"or 'quasi-static-postures'); with method 'dynamic' expected none, got {n_postures!r}")
-    n_postures = DEFAULT_POSTURES if n_postures is None else n_postures
-    settings = settings_with_rho(aggregation_options, ks_rho)
-    if derivatives == "exact" and exact_derivatives_refusal(case, method):
+    rho_label = "rho"
+    if ks_rho is not None:             # the old name
+        if rho is not None and float(rho) != float(ks_rho):
+            raise ValueError(f"ks_rho = {ks_rho!r} and rho = {rho!r}: the KS factor given twice with two values "
+                             f"(ks_rho is the old name of rho); pass rho")
+        rho, rho_label = ks_rho, "ks_rho"
+    given = dict(aggregation=aggregation, rho=rho, dense_spacing_s=dense_spacing_s, derivatives=derivatives,
+                 method=method, n_postures=n_postures, tol=tol, maxiter=maxiter, move_limit=move_limit,
+                 confirm_restarts=confirm_restarts, first_step_mm=first_step_mm, on_failure=on_failure,
+                 fd_step=fd_step, fd_form=fd_form, fd_step_calc=fd_step_calc)
+    assert set(given) == set(OPTIONS)         # every declared option is a keyword (tests/test_options.py)
+    defaults = opts.defaults()
+    values = {}
+    for key, value in given.items():
+        label = rho_label if key == "rho" else key
+        if value is None and key != "move_limit":
+            value = defaults[key]
+        values[key] = opts.check(key, value, label)
+    opts.check_together(values)
+    values = opts.resolve(values)
+    # rho and dense_spacing_s are also aggregation settings: one setting, two ways in, two values refused
+    options = dict(aggregation_options or {})
+    for key in opts.AGGREGATION_SETTINGS:
+        if values[key] is None:
+            continue
+        given_too = options.get(key)
+        if given_too is not None and (isinstance(given_too, bool) or not isinstance(given_too, (int, float))
+                                      or float(given_too) != values[key]):
+            label = rho_label if key == "rho" else key
+            raise ValueError(f"{label} = {opts.shown(values[key])} and aggregation_options[{key!r}] = "
+                             f"{opts.shown(given_too)}: the setting given twice with two values; pass one of them")
+        options[key] = values[key]
+    settings = aggregation_settings(options)
+    aggregation, method = values["aggregation"], values["method"]
+    if values["derivatives"] == "exact" and exact_derivatives_refusal(case, method):
         raise ValueError(exact_derivatives_refusal(case, method))
     # the work and memory of one simulation of every task at the initial design, before anything is built (on
     # the grid the chain runs on: the dense grid of critical points, Aggregation.chain_case)
@@ -147,17 +159,15 @@ def build_problem(case: Case, aggregation: str = DEFAULT_AGGREGATION, ks_rho: fl
                 raise
             raise DenseGridError(settings["dense_spacing_s"], float(chain.n_output_points)) from None
     if method != "dynamic":
-        if isinstance(n_postures, bool) or not isinstance(n_postures, int) or n_postures < 2:
-            raise ValueError(f"n_postures: expected an integer >= 2, got {n_postures!r}")
-        case = posture_case(case, n_postures)
-    model = ArmDesignGroup(case=case, aggregation=aggregation, ks_rho=float(settings["rho"]),
+        case = posture_case(case, values["n_postures"])
+    model = ArmDesignGroup(case=case, rho=float(settings["rho"]),
                            aggregation_options={k: v for k, v in settings.items() if k != "rho"},
-                           derivatives=derivatives, fd_step=float(fd_step), fd_form=fd_form,
-                           fd_step_calc=fd_step_calc, on_failure=on_failure, first_step_mm=float(first_step_mm),
-                           method=method)
+                           **{k: values[k] for k in opts.GROUP_OPTIONS if k != "rho"})
     prob = om.Problem(model, name=name, reports=False)
-    optimizer = "SLSQP" if move_limit is None else MoveLimitedSLSQP(move_limit, confirm_restarts)
-    prob.driver = om.ScipyOptimizeDriver(optimizer=optimizer, tol=float(tol), maxiter=maxiter, disp=False)
+    move_limit = values["move_limit"]
+    optimizer = "SLSQP" if move_limit is None else MoveLimitedSLSQP(move_limit, values["confirm_restarts"])
+    prob.driver = om.ScipyOptimizeDriver(optimizer=optimizer, tol=values["tol"], maxiter=values["maxiter"],
+                                         disp=False)
     # constraint values with a zero gradient are expected (unused critical-point slots, unstressed points);
     # OpenMDAO's DerivativesWarning would list their indices; the progress lines note them once instead
     prob.driver.options["singular_jac_behavior"] = "ignore"

@@ -111,9 +111,7 @@ def run_point(task: dict) -> dict:
             else:
                 opt = task["optimization"]
                 record = Path(tmp) / "run.sql"
-                prob = fa.build_problem(case, opt["aggregation"], ks_rho=opt["rho"], derivatives=opt["derivatives"],
-                                        recorder=record, overwrite=True, tol=opt["tol"], maxiter=opt["maxiter"],
-                                        first_step_mm=opt["first_step_mm"], on_failure=opt["on_failure"])
+                prob = fa.build_problem(case, recorder=record, overwrite=True, **opt)   # the sweep's options
                 with contextlib.redirect_stdout(io.StringIO()):     # OpenMDAO's 'Optimization FAILED' banner
                     result = fa.run_problem(prob)
                 out = result.to_dict()

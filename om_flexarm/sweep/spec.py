@@ -26,6 +26,11 @@ A sweep file names a case, the case keys to vary (the dotted ``--set`` paths), a
     rho = 50.0
     maxiter = 100
 
+The ``[optimization]`` keys are the design problem's options, declared once
+(:data:`om_flexarm.components.options.OPTIONS`): the same names as :func:`om_flexarm.build_problem`'s keywords
+and ``om-flexarm optimize``'s flags (``fd_step``, ``--fd-step``), the same defaults, choices and bounds, and
+the same one-line error for a bad value (``optimization.tol: expected a positive finite number, got -1``);
+``move_limit = "off"`` is plain SLSQP (TOML has no None).
 Every mistake is one :class:`SweepError` line naming the file and the key.  The sweep file and its case
 file are read as case files are (:func:`om_flexarm.case.loading.read_case_text`: a regular file of at most
 1 MiB, UTF-8; a FIFO or a device is refused without reading it).  A sweep has at most :data:`MAX_POINTS`
@@ -44,12 +49,15 @@ from pathlib import Path
 import om_flexarm as fa
 from om_flexarm.case.loading import _toml, read_case_text
 from om_flexarm.case.schema import short_repr
+from om_flexarm.components.options import OPTIONS, OptionError, check_together
 
 METHODS = ("grid", "list", "lhs")
 DESIGN_KEY = "design"       # multistart key meaning the whole design vector (every link's diameters)
 MAX_POINTS = 10_000       # points of one sweep (varied points x multistart designs): a larger study is refused
-OPTIMIZATION_DEFAULTS = {"aggregation": "ks-adaptive", "rho": 50.0, "derivatives": "fd-partials",
-                         "tol": 1e-6, "maxiter": 100, "first_step_mm": 1.0, "on_failure": "penalty"}
+# the options a sweep's settings always hold (given or at their default; their values are hashed into the point
+# ids, so these stay the ones of earlier versions and the ids of a sweep file that gives no other key stay the
+# same); every other option of OPTIONS is held only where the file gives it
+RECORDED = ("aggregation", "rho", "derivatives", "tol", "maxiter", "first_step_mm", "on_failure")
 
 
 class SweepError(fa.CaseError):
@@ -289,24 +297,24 @@ def load_sweep(path) -> SweepSpec:
     opt = data.get("optimization", {})
     if not isinstance(opt, dict):
         _fail(source, "optimization", f"expected a table, got {opt!r}")
-    _known(opt, tuple(OPTIMIZATION_DEFAULTS), source, "optimization.")
-    settings = dict(OPTIMIZATION_DEFAULTS, **opt)
-    for k in ("aggregation", "derivatives", "on_failure"):
-        if not isinstance(settings[k], str):
-            _fail(source, f"optimization.{k}", f"expected a string, got {settings[k]!r}")
-    for k in ("rho", "tol", "first_step_mm"):
-        if not _number(settings[k]) or settings[k] <= 0:
-            _fail(source, f"optimization.{k}", f"expected a positive number, got {settings[k]!r}")
-        settings[k] = float(settings[k])
-    if not _int(settings["maxiter"]) or settings["maxiter"] < 1:
-        _fail(source, "optimization.maxiter", f"expected an integer >= 1, got {settings['maxiter']!r}")
+    _known(opt, tuple(OPTIONS), source, "optimization.")
+    settings = {}
+    for key in OPTIONS:          # each key checked as build_problem checks it (one declaration, one wording)
+        if key in opt or key in RECORDED:
+            try:
+                settings[key] = OPTIONS[key].check(opt.get(key, OPTIONS[key].default), f"optimization.{key}")
+            except OptionError as exc:
+                raise SweepError(f"{source}: {exc}") from None
+    try:
+        check_together(settings, lambda k: f"optimization.{k}", off='"off"')
+    except OptionError as exc:
+        raise SweepError(f"{source}: {exc}") from None
     try:        # the package's own checks of the settings, on the base case (no recording, nothing run)
-        fa.build_problem(case, settings["aggregation"], ks_rho=settings["rho"], derivatives=settings["derivatives"],
-                         recorder=None, tol=settings["tol"], maxiter=settings["maxiter"],
-                         first_step_mm=settings["first_step_mm"], on_failure=settings["on_failure"]).cleanup()
+        fa.build_problem(case, recorder=None, **settings).cleanup()
     except (ValueError, TypeError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        key = next((k for k in ("aggregation", "derivatives", "on_failure") if k in msg), "")
+        key = next((k for k in settings if msg.startswith(f"{k}: ")), None) or \
+            next((k for k in ("aggregation", "derivatives", "on_failure") if k in msg), "")
         if key and msg.startswith(f"{key}: "):
             msg = msg[len(key) + 2:]
         _fail(source, f"optimization.{key}" if key else "optimization", msg)
