@@ -193,7 +193,7 @@ class TaskChain(om.Group):
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the single-task case of this task (Case.for_task)")
-        self.options.declare("aggregation", values=tuple(AGGREGATIONS), desc="equivalent constraints")
+        declare_options(self.options, ("aggregation",))
         self.options.declare("settings", types=dict, desc="aggregation settings (aggregation_settings)")
         self.options.declare("simulation_options", types=dict,
                              desc="the simulation's options (SIMULATION_OPTIONS)")

@@ -280,13 +280,18 @@ def from_args(args, names) -> dict:
 
 
 # ----------------------------------------------------------------------------------------- the group
+def _check_valid(name, value) -> None:
+    """OpenMDAO's ``check_valid`` of an option declared here (a module-level function: recorders pickle it)."""
+    OPTIONS[name].check(value)
+
+
 def declare(options, names) -> None:
     """``options.declare`` of each option of ``names`` (an OpenMDAO OptionsDictionary): the same default, the
     choices as ``values``, the type, the help as ``desc``, and the same check (:meth:`Option.check`)."""
     for name in names:
         o = OPTIONS[name]
         kwargs = dict(default=None if o.unset else o.default, desc=o.help, allow_none=o.unset,
-                      check_valid=lambda n, v, o=o: o.check(v))
+                      check_valid=_check_valid)
         if o.choices:
             kwargs["values"] = o.choices
         else:

@@ -73,7 +73,8 @@ def read_run(path, label: str | None = None) -> dict:
     case, root = recorded_case(path)
     driver = _driver_cases(reader, path)
     if label is None:
-        label = run_label(root["aggregation"], root["ks_rho"])
+        # the group's option rho (ks_rho in recordings made before the options were declared once)
+        label = run_label(root["aggregation"], root["rho"] if "rho" in root else root["ks_rho"])
 
     def series(name, units):
         return np.array([np.ravel(c.get_val(name, units=units)) for c in driver]).reshape(len(driver), -1)

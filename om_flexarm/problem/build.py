@@ -65,22 +65,26 @@ class DenseGridError(BudgetError):
         super().__init__(f"aggregation_options['dense_spacing_s'] = {spacing_s:g} s: {self.detail}")
 
 
-def build_problem(case: Case, aggregation: str | None = None, rho: float | None = None,
-                  derivatives: str | None = None, recorder: str | Path | None = None, *,
-                  fd_step: float | None = None, fd_form: str | None = None, fd_step_calc: str | None = None,
-                  tol: float | None = None, maxiter: int | None = None, first_step_mm: float | None = None,
-                  on_failure: str | None = None, progress: bool = False, aggregation_options: dict | None = None,
-                  name: str | None = None, overwrite: bool = False, method: str | None = None,
-                  n_postures: int | None = None, move_limit: float | str | None = opts.DEFAULT_MOVE_LIMIT,
-                  confirm_restarts: int | None = None, dense_spacing_s: float | None = None,
-                  ks_rho: float | None = None) -> om.Problem:
+_D = opts.defaults()      # every keyword's default below is the option's declared one (components/options.py)
+
+
+def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float | None = _D["rho"],
+                  derivatives: str = _D["derivatives"], recorder: str | Path | None = None, *,
+                  fd_step: float = _D["fd_step"], fd_form: str = _D["fd_form"],
+                  fd_step_calc: str = _D["fd_step_calc"], tol: float = _D["tol"], maxiter: int = _D["maxiter"],
+                  first_step_mm: float = _D["first_step_mm"], on_failure: str = _D["on_failure"],
+                  progress: bool = False, aggregation_options: dict | None = None, name: str | None = None,
+                  overwrite: bool = False, method: str = _D["method"], n_postures: int | None = _D["n_postures"],
+                  move_limit: float | str | None = _D["move_limit"],
+                  confirm_restarts: int | None = _D["confirm_restarts"],
+                  dense_spacing_s: float | None = _D["dense_spacing_s"], ks_rho: float | None = None) -> om.Problem:
     """The set-up design problem of ``case``; run it with :func:`om_flexarm.run_problem`.
 
     The design problem's options (``aggregation`` ... ``dense_spacing_s``) are declared once, in
     :data:`om_flexarm.components.options.OPTIONS` (type, default, choices or bounds, unit, help); ``om-flexarm
     optimize`` takes each as the flag of the same name (``--fd-step``) and a sweep file's ``[optimization]``
-    table as the key of the same name.  None (the default of every keyword but ``move_limit``) is the option's
-    default.  ``ks_rho``: the old name of ``rho`` (kept working; prefer ``rho``).
+    table as the key of the same name; each keyword's default is the declared one (None: given another way or
+    following from the others, below).  ``ks_rho``: the old name of ``rho`` (kept working; prefer ``rho``).
 
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
     --help`` lists them; default ``'ks-adaptive'``).  ``rho``: the KS factor c (rho) of ks, ks-lower and
@@ -122,12 +126,9 @@ def build_problem(case: Case, aggregation: str | None = None, rho: float | None 
                  confirm_restarts=confirm_restarts, first_step_mm=first_step_mm, on_failure=on_failure,
                  fd_step=fd_step, fd_form=fd_form, fd_step_calc=fd_step_calc)
     assert set(given) == set(OPTIONS)         # every declared option is a keyword (tests/test_options.py)
-    defaults = opts.defaults()
     values = {}
     for key, value in given.items():
         label = rho_label if key == "rho" else key
-        if value is None and key != "move_limit":
-            value = defaults[key]
         values[key] = opts.check(key, value, label)
     opts.check_together(values)
     values = opts.resolve(values)

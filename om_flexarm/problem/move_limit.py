@@ -44,8 +44,8 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-DEFAULT_MOVE_LIMIT = 0.2
-DEFAULT_CONFIRM = 3          # restarts confirming SLSQP's success
+from ..components.options import DEFAULT_CONFIRM, DEFAULT_MOVE_LIMIT  # noqa: F401  (declared there, once)
+
 STATIONARY = 1e-4            # ... a restart changing the objective by at most this fraction confirms it
 CONFIRM_ITERATIONS = 5       # iterations a confirming restart may take beyond an exhausted maxiter
 CRAWL_WINDOW = 10            # a crawl: over this many iterations ...
