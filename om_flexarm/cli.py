@@ -7,7 +7,6 @@ import io
 import json
 import math
 import os
-import re
 import signal
 import sqlite3
 import sys

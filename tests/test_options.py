@@ -221,3 +221,12 @@ def test_a_setting_given_two_ways_with_two_values_is_refused(case):
     prob = fa.build_problem(case, "critical-points", dense_spacing_s=5e-4,
                             aggregation_options={"dense_spacing_s": 5e-4})
     assert prob.model.settings["dense_spacing_s"] == 5e-4
+
+
+def test_a_sweep_file_of_the_old_keys_keeps_its_point_ids(tmp_path):
+    """The settings a sweep always holds (hashed into its point ids) are those of the sweep before the options
+    were declared once, at the same values: the points of an earlier results folder are found again."""
+    spec = load_sweep(_sweep(tmp_path / "old.toml", {"aggregation": "ks-adaptive", "maxiter": 100}))
+    assert spec.optimization == {"aggregation": "ks-adaptive", "rho": 50.0, "derivatives": "fd-partials",
+                                 "tol": 1e-6, "maxiter": 100, "first_step_mm": 1.0, "on_failure": "penalty"}
+    assert all(isinstance(spec.optimization[k], float) for k in ("rho", "tol", "first_step_mm"))

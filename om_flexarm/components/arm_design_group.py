@@ -28,7 +28,7 @@ import openmdao.api as om
 
 from ..case import Case
 from ..constraints.histories import settle_start
-from .aggregations import AGGREGATIONS, aggregation, aggregation_settings, settings_with_rho
+from .aggregations import aggregation, aggregation_settings, settings_with_rho
 from .arm_simulation import ArmSimulation
 from .buckling_stress import BucklingStress
 from .constraint_histories import ConstraintHistories

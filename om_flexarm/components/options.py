@@ -274,11 +274,6 @@ def flag_typed(args, name: str) -> str:
     return (getattr(args, "flags_typed", None) or {}).get(name) or OPTIONS[name].flag
 
 
-def from_args(args, names) -> dict:
-    """The options ``names`` of parsed command-line ``args``, as build_problem keywords."""
-    return {n: getattr(args, n) for n in names}
-
-
 # ----------------------------------------------------------------------------------------- the group
 def _check_valid(name, value) -> None:
     """OpenMDAO's ``check_valid`` of an option declared here (a module-level function: recorders pickle it)."""

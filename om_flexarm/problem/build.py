@@ -39,7 +39,7 @@ from ..components import options as opts
 from ..components.aggregations import aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import exact_derivatives_refusal
-from ..components.options import DEFAULT_POSTURES, OPTIONS
+from ..components.options import DEFAULT_POSTURES, OPTIONS  # noqa: F401  (DEFAULT_POSTURES: re-exported)
 from ..model.budget import BudgetError
 from .move_limit import MoveLimitedSLSQP
 from .progress import ProgressReporter
