@@ -54,8 +54,8 @@ _POSITIVE = ("rho", "dense_spacing_s", "integral_tol", "adaptive_tol", "adaptive
 
 
 def settings_with_rho(options: dict | None, rho: float | None) -> dict:
-    """:func:`aggregation_settings` of ``options`` with the KS factor ``rho`` given on its own (``ks_rho`` of
-    :func:`om_flexarm.build_problem` and :class:`~om_flexarm.components.ArmDesignGroup`): one setting with two
+    """:func:`aggregation_settings` of ``options`` with the KS factor ``rho`` given on its own (the option ``rho``
+    of :class:`~om_flexarm.components.ArmDesignGroup`, :mod:`om_flexarm.components.options`): one setting with two
     ways in.  Either way gives the same run; given both ways with two values it is refused (a ValueError naming
     both), never one silently dropped."""
     settings = aggregation_settings(options)
@@ -63,7 +63,7 @@ def settings_with_rho(options: dict | None, rho: float | None) -> dict:
         return settings
     given = (options or {}).get("rho")
     if given is not None and float(given) != float(rho):
-        raise ValueError(f"ks_rho = {rho!r} and aggregation_options['rho'] = {given!r}: the KS factor given twice "
+        raise ValueError(f"rho = {rho!r} and aggregation_options['rho'] = {given!r}: the KS factor given twice "
                          f"with two values; pass one of them")
     return aggregation_settings(options, rho=rho)
 
