@@ -230,3 +230,8 @@ def test_a_sweep_file_of_the_old_keys_keeps_its_point_ids(tmp_path):
     assert spec.optimization == {"aggregation": "ks-adaptive", "rho": 50.0, "derivatives": "fd-partials",
                                  "tol": 1e-6, "maxiter": 100, "first_step_mm": 1.0, "on_failure": "penalty"}
     assert all(isinstance(spec.optimization[k], float) for k in ("rho", "tol", "first_step_mm"))
+
+
+def test_the_docs_show_the_declaration():
+    from om_flexarm.components.options import options_markdown
+    assert options_markdown() in (ROOT / "docs" / "architecture.md").read_text()

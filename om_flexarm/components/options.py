@@ -183,8 +183,8 @@ OPTIONS: dict[str, Option] = {o.name: o for o in (
     Option("first_step_mm", "positive", 1.0, unit="mm", metavar="MM",
            help="length of SLSQP's first step in mm (the objective's scaling; default 1)"),
     Option("on_failure", "choice", "penalty", choices=ON_FAILURE,
-           help="what a simulation that fails at a design does: penalty (default: the constraints report it "
-                "violated, the optimiser steps back) or raise (the run stops; om_flexarm.components.arm_simulation)"),
+           help="what a simulation that fails at a design does: penalty (default: every constraint violated by a "
+                "penalty, so that SLSQP's line search backs off) or raise (om.AnalysisError: the run stops)"),
     Option("fd_step", "positive", 1e-6, help="finite-difference step (relative to each diameter with "
                                              "fd_step_calc rel_element; default 1e-6)"),
     Option("fd_form", "choice", "forward", choices=FD_FORMS, help="finite-difference form (default forward)"),
@@ -292,3 +292,26 @@ def declare(options, names) -> None:
         else:
             kwargs["types"] = o.python_type()
         options.declare(name, **kwargs)
+
+
+# ----------------------------------------------------------------------------------------- the docs
+def _bounds(o: Option) -> str:
+    if o.kind == "choice":
+        return ", ".join(f"`{c}`" for c in o.choices)
+    if o.kind == "integer":
+        return f"{o.lower} .. {o.upper}"
+    return "> 0, finite" + (", or `off` (None)" if o.kind == "fraction" else "")
+
+
+def options_markdown() -> str:
+    """The table of :data:`OPTIONS` in docs/architecture.md (tests/test_options.py checks that it is there)."""
+    rows = ["| option (keyword, sweep key, group option) | flag | default | choices / bounds | unit | group | help |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for o in OPTIONS.values():
+        flags = f"`{o.flag}`" + "".join(f" (`{f}`)" for f in o.old_flags)
+        default = f"`{o.default}`" if isinstance(o.default, str) else f"{o.default:g}"
+        if o.unset:
+            default += " (unset until given)"
+        rows.append(f"| `{o.name}` | {flags} | {default} | {_bounds(o)} | {o.unit} | {'yes' if o.group else ''} | "
+                    f"{o.help.replace('|', '/')} |")
+    return "\n".join(rows)
