@@ -212,7 +212,7 @@ class ArmDesignGroup(om.Group):
     def __init__(self, **kwargs):
         if "ks_rho" in kwargs:          # the old name of the option rho (kept working; prefer rho)
             old, rho = kwargs.pop("ks_rho"), kwargs.get("rho")
-            if old is not None and rho is not None and float(old) != float(rho):
+            if old is not None and rho is not None and old != rho:
                 raise ValueError(f"ks_rho = {old!r} and rho = {rho!r}: the KS factor given twice with two values "
                                  f"(ks_rho is the old name of rho); pass rho")
             kwargs["rho"] = old if rho is None else rho

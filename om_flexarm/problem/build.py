@@ -39,7 +39,7 @@ from ..components import options as opts
 from ..components.aggregations import aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import exact_derivatives_refusal
-from ..components.options import DEFAULT_POSTURES, OPTIONS  # noqa: F401  (DEFAULT_POSTURES: re-exported)
+from ..components.options import DEFAULT_POSTURES  # noqa: F401  (re-exported)
 from ..model.budget import BudgetError
 from .move_limit import MoveLimitedSLSQP
 from .progress import ProgressReporter
@@ -117,7 +117,7 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
     rho_label = "rho"
     if ks_rho is not None:             # the old name
-        if rho is not None and float(rho) != float(ks_rho):
+        if rho is not None and rho != ks_rho:
             raise ValueError(f"ks_rho = {ks_rho!r} and rho = {rho!r}: the KS factor given twice with two values "
                              f"(ks_rho is the old name of rho); pass rho")
         rho, rho_label = ks_rho, "ks_rho"
@@ -125,7 +125,6 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
                  method=method, n_postures=n_postures, tol=tol, maxiter=maxiter, move_limit=move_limit,
                  confirm_restarts=confirm_restarts, first_step_mm=first_step_mm, on_failure=on_failure,
                  fd_step=fd_step, fd_form=fd_form, fd_step_calc=fd_step_calc)
-    assert set(given) == set(OPTIONS)         # every declared option is a keyword (tests/test_options.py)
     values = {}
     for key, value in given.items():
         label = rho_label if key == "rho" else key
