@@ -59,7 +59,7 @@ class OptionError(ValueError):
 class Option:
     """One option of the design problem.
 
-    ``kind``: ``'choice'`` (one of ``choices``), ``'positive'`` (a positive finite number), ``'integer'`` (from
+    ``form``: ``'choice'`` (one of ``choices``), ``'positive'`` (a positive finite number), ``'integer'`` (from
     ``lower`` to ``upper``) or ``'fraction'`` (a positive number, or ``'off'``: None).  ``default``: the value in
     force when the option is not given.  ``unset``: the option is None until given (build_problem then takes the
     default, or the value given another way: ``aggregation_options`` for ``rho`` and ``dense_spacing_s``; the
@@ -67,7 +67,7 @@ class Option:
     it as an option too.  ``old_flags``: earlier spellings of the flag that stay working."""
 
     name: str
-    kind: str
+    form: str
     default: object
     help: str
     choices: tuple = ()
@@ -89,29 +89,29 @@ class Option:
 
     @property
     def expectation(self) -> str:
-        if self.kind == "choice":
+        if self.form == "choice":
             return f"expected one of {', '.join(self.choices)}"
-        if self.kind == "positive":
+        if self.form == "positive":
             return "expected a positive finite number" + (f" (in {self.unit})" if self.unit else "")
-        if self.kind == "integer":
+        if self.form == "integer":
             return f"expected an integer from {self.lower} to {self.upper}"
         return f"expected a positive fraction (e.g. {DEFAULT_MOVE_LIMIT}) or {OFF}"
 
     def python_type(self):
-        return {"choice": str, "positive": (int, float), "integer": int, "fraction": (int, float)}[self.kind]
+        return {"choice": str, "positive": (int, float), "integer": int, "fraction": (int, float)}[self.form]
 
     def check(self, value, label: str | None = None):
         """``value`` checked and normalised (floats for numbers, None for 'off'); else one OptionError line."""
         label = label or self.name
-        if value is None and (self.unset or self.kind == "fraction"):
+        if value is None and (self.unset or self.form == "fraction"):
             return None
-        if self.kind == "fraction" and isinstance(value, str) and value.strip().lower() == OFF:
+        if self.form == "fraction" and isinstance(value, str) and value.strip().lower() == OFF:
             return None
         ok = False
-        if self.kind == "choice":
+        if self.form == "choice":
             ok = isinstance(value, str) and value in self.choices
         elif _is_number(value):
-            if self.kind in ("positive", "fraction"):
+            if self.form in ("positive", "fraction"):
                 ok = math.isfinite(value) and value > 0
                 value = float(value) if ok else value
             else:
@@ -123,11 +123,11 @@ class Option:
     def parse(self, text: str, label: str | None = None):
         """The value of a command-line flag's ``text``, checked (:meth:`check`)."""
         stripped = text.strip()
-        if self.kind == "choice":
+        if self.form == "choice":
             return self.check(text, label)
-        if self.kind == "fraction" and stripped.lower() == OFF:
+        if self.form == "fraction" and stripped.lower() == OFF:
             return None
-        if self.kind == "integer":
+        if self.form == "integer":
             if not INTEGER.fullmatch(stripped):
                 raise OptionError(f"{label or self.name}: {self.expectation}, got {short_repr(text)}")
             return self.check(int(stripped), label)
@@ -296,11 +296,11 @@ def declare(options, names) -> None:
 
 # ----------------------------------------------------------------------------------------- the docs
 def _bounds(o: Option) -> str:
-    if o.kind == "choice":
+    if o.form == "choice":
         return ", ".join(f"`{c}`" for c in o.choices)
-    if o.kind == "integer":
+    if o.form == "integer":
         return f"{o.lower} .. {o.upper}"
-    return "> 0, finite" + (", or `off` (None)" if o.kind == "fraction" else "")
+    return "> 0, finite" + (", or `off` (None)" if o.form == "fraction" else "")
 
 
 def options_markdown() -> str:
