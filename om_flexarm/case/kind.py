@@ -125,7 +125,8 @@ class SpatialCaseResponse(SpatialResponse):
                 "max_abs_torque_Nm": [float(v) for v in np.max(np.abs(self.torques_Nm), axis=0)],
                 "frequencies_hz": [[float(f) for f in link] for link in self.frequencies_hz],
                 "coordinates_per_link": [len(link) for link in self.frequencies_hz],
-                "n_time_points": int(len(self.t_s)), "rhs_evaluations": self.rhs_evaluations, "wall_s": self.wall_s}
+                "n_time_points": int(len(self.t_s)), "rhs_evaluations": self.rhs_evaluations, "wall_s": self.wall_s,
+                **({} if self.joints is None else self.joints.summary())}
 
 
 def _design(case, diameters_m):
@@ -279,6 +280,8 @@ class SpatialKind(ModelKind):
                                      case.output_options, response=response, dynamics=dynamics)[1]
 
     def exact_derivatives_refusal(self, case) -> str:
+        if case.joints or case.simulation.driving == "closed-loop":
+            return PLANAR.exact_derivatives_refusal(case)        # the joint drives' partials: finite differences
         if case.wall_free:
             return f"{case.source}: design.wall: derivatives 'exact' need the fixed wall ratio ('ratio'), got 'free'"
         return super().exact_derivatives_refusal(case)

@@ -254,6 +254,8 @@ SCHEMA: dict[str, tuple[Key, ...]] = {
 _SHARED_LINK_KEYS = ("length_m", "n_elements", "youngs_modulus_Pa", "density_kg_m3", "tip_mass_kg", "axial_modes",
                      "modes_include_attached", "basis")
 _VECTOR = dict(length=3, lo=-1e4, hi=1e4)
+# the joint's drive train (Spong's flexible joint, the rotor; om_flexarm.model.joints): the same keys in both kinds
+JOINT_DRIVE_KEYS = ("joint_stiffness_Nm_rad", "joint_damping_Nms_rad", "rotor_inertia_kg_m2", "gear_ratio")
 SCHEMA["spatial links"] = tuple(k for k in SCHEMA["links"] if k.name in _SHARED_LINK_KEYS[:4]) + (
     Key("poisson_ratio", "float", "", 0.3, "Poisson's ratio nu (shear modulus G = E / 2 (1 + nu))", lo=-1.0,
         hi=0.5, lo_open=True, hi_open=True),
@@ -308,7 +310,7 @@ SCHEMA["spatial links"] = tuple(k for k in SCHEMA["links"] if k.name in _SHARED_
         "tip-frame axes", **_VECTOR),
 ) + tuple(k for k in SCHEMA["links"] if k.name == "material") + (
     Key("rigid", "bool", "", False, "true: the link is a rigid body (the keys of the next table), not a beam"),
-)
+) + tuple(k for k in SCHEMA["links"] if k.name in JOINT_DRIVE_KEYS)     # the drive train, as planar (docs/joints.md)
 SCHEMA["spatial rigid links"] = (
     Key("rigid", "bool", "", True, "true: a rigid link (no modes, no design variables, no stress points; a "
         "yaw-and-shoulder base, a spherical wrist, an actuator housing); its mass is no part of the weight"),
@@ -320,7 +322,7 @@ SCHEMA["spatial rigid links"] = (
     Key("inertia_kg_m2", "matrix", "kg m^2", [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
         "inertia tensor of the body about its centre of mass, in the link's axes (3x3, symmetric, positive "
         "semi-definite)", lo=-1e6, hi=1e6),
-) + tuple(k for k in SCHEMA["spatial links"] if k.name.startswith("joint_"))
+) + tuple(k for k in SCHEMA["spatial links"] if k.name.startswith("joint_") or k.name in JOINT_DRIVE_KEYS)
 SCHEMA["spatial model"] = tuple(k for k in SCHEMA["model"] if k.name == "kind") + (
     Key("gravity_m_s2", "floats", "m/s^2", [0.0, 0.0, -9.81], "gravity, a global 3-vector", length=3, lo=-1e3,
         hi=1e3),

@@ -17,6 +17,11 @@ Rigid links (``rigid = true``, keys ``SCHEMA["spatial rigid links"]``): a rigid 
 inertia tensor in the link's axes) of any length, zero included, between two joints; no modes, no design
 variables, no stress points, no nodes but its joint's (6 zero nodal displacements in the nodal recovery).
 
+Joint drives and control, as in a planar case (docs/joints.md): the [[links]] keys ``joint_stiffness_Nm_rad``,
+``joint_damping_Nms_rad``, ``rotor_inertia_kg_m2``, ``gear_ratio`` (a rigid link's too), ``[simulation] driving``
+(``prescribed``, ``torque``, ``closed-loop``) and ``[control]``, checked by the planar rules (one line naming
+the key); input shaping stays planar (``trajectory.shaping`` is refused).
+
 Trajectories: the joint-space kinds (``joint_cycloidal``, ``joint_waypoints``) for any number of joints; the
 Cartesian kinds only for a planar chain (two links, joint axes along the base z, no joint offsets or offset
 rotations, no end-effector offset), whose plane is the base frame's x-y plane.
@@ -35,11 +40,12 @@ from ..model.spatial.nodal import NodalLink, NodalRecovery
 from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube, SectionArrays
 from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, SimulationOptions
 from ..model.trajectory import UnreachablePathError
+from ..model.joints import Joint
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, TrajectoryCase, _check_trajectory,
-                   _tasks, check_fatigue_materials, material_allowable, settle_simulation, with_drives,
+                   _control, _tasks, check_fatigue_materials, material_allowable, settle_simulation, with_drives,
                    with_materials)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
-from .schema import SCHEMA, CaseError, check_table, short_repr
+from .schema import JOINT_DRIVE_KEYS, SCHEMA, CaseError, check_table, short_repr
 
 SPATIAL_INTEGRATORS = FIXED_STEP + SCIPY_METHODS
 # the spatial core's defaults where they differ from the schema's (planar) ones: esdirk4 at 0.5 ms, the step at
@@ -88,6 +94,16 @@ class SpatialLinkCase:
     mass_kg: float = 0.0
     center_of_mass_m: tuple = (0.0, 0.0, 0.0)
     inertia_kg_m2: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    joint_stiffness_Nm_rad: float = 0.0   # the drive train of the joint at the link's base, as the planar LinkCase
+    joint_damping_Nms_rad: float = 0.0
+    rotor_inertia_kg_m2: float = 0.0
+    gear_ratio: float = 1.0
+
+    @property
+    def joint(self) -> Joint:
+        """The drive train of the joint at this link's base (:class:`om_flexarm.model.joints.Joint`)."""
+        return Joint(self.joint_stiffness_Nm_rad, self.joint_damping_Nms_rad, self.rotor_inertia_kg_m2,
+                     self.gear_ratio)
 
     @property
     def shear_modulus_Pa(self) -> float:
@@ -328,7 +344,8 @@ class SpatialCase(Case):
         return sa.Arm(tuple(links), tuple(joints), base_position_m=np.array(m.base_position_m),
                       base_rotation=m.base_rotation, gravity_m_s2=np.array(m.gravity_m_s2),
                       geometric_stiffening=m.geometric_stiffening, rayleigh_alpha_1_s=m.rayleigh_alpha_1_s,
-                      rayleigh_beta_s=m.rayleigh_beta_s, end_effector_offset_m=np.array(m.end_effector_offset_m))
+                      rayleigh_beta_s=m.rayleigh_beta_s, end_effector_offset_m=np.array(m.end_effector_offset_m),
+                      joint_drives=self.joints)
 
     @property
     def spatial_options(self) -> SimulationOptions:
@@ -463,7 +480,8 @@ def _rigid_link(raw: dict, where: str, source: str) -> SpatialLinkCase:
         bending_z_modes=0, bending_y_modes=0, axial_modes=0, torsion_modes=0, modes_include_attached=False,
         tip_mass_kg=0.0, tip_inertia_kg_m2=zero3, tip_offset_m=(0.0, 0.0, 0.0), rigid=True,
         mass_kg=values["mass_kg"], center_of_mass_m=values["center_of_mass_m"],
-        inertia_kg_m2=tuple(tuple(float(v) for v in row) for row in values["inertia_kg_m2"]))
+        inertia_kg_m2=tuple(tuple(float(v) for v in row) for row in values["inertia_kg_m2"]),
+        **{key: values[key] for key in JOINT_DRIVE_KEYS})
 
 
 def _is_rigid(raw) -> bool:
@@ -587,9 +605,7 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
             where = "trajectory" if k == 0 else f"tasks.{k}"
             raise CaseError(f"{source}: {where}.shaping: expected 'none' in a spatial case (input shaping is in "
                             f"the planar core only), got {task_tr.shaping!r}")
-    if sim["driving"] == "closed-loop" or "control" in data:      # the planar core only, for now (issue 24)
-        raise CaseError(f"{source}: simulation.driving: expected 'prescribed' or 'torque' without [control] in a "
-                        f"spatial case (closed-loop driving is in the planar core only), got {sim['driving']!r}")
+    sim["control"] = _control(data, sim, tuple(links), actuators, source)     # the planar keys and checks
     if sim["integrator"] not in SPATIAL_INTEGRATORS:
         raise CaseError(f"{source}: simulation.integrator: expected one of {', '.join(SPATIAL_INTEGRATORS)} for a "
                         f"spatial case, got {sim['integrator']!r}")

@@ -94,12 +94,21 @@ class Controller:
 FREE = Controller((), ())     # no feedback: the torque-driven drive (open loop)
 
 
+def drive_trains(arm) -> tuple:
+    """The joints' drive trains (:class:`Joint`, from the base) of an arm of either kind: the planar
+    ``Arm.joints``, the spatial ``Arm.joint_drives`` (its ``joints`` are the joints' geometry); () for rigid
+    joints without rotors."""
+    if hasattr(arm, "joint_drives"):
+        return tuple(arm.joint_drives)
+    return tuple(getattr(arm, "joints", ()))
+
+
 def uses_joint_model(arm, options) -> bool:
     """Whether ``arm`` under ``options`` needs the joint-drive integration (flexible joints, closed-loop control,
     or torque driving with a rotor inertia); otherwise today's prescribed and torque paths run unchanged."""
     if options.driving == "closed-loop":
         return True
-    joints = getattr(arm, "joints", ())
+    joints = drive_trains(arm)
     if any(j.flexible for j in joints):
         return True
     return options.driving == "torque" and any(j.reflected_inertia_kg_m2 > 0 for j in joints)
@@ -107,7 +116,7 @@ def uses_joint_model(arm, options) -> bool:
 
 def joint_arrays(arm, n_links: int):
     """(stiffness, damping, reflected inertia) per joint; zeros for an arm without joint data."""
-    joints = getattr(arm, "joints", ()) or (Joint(),) * n_links
+    joints = drive_trains(arm) or (Joint(),) * n_links
     return (np.array([j.stiffness_Nm_rad for j in joints], dtype=float),
             np.array([j.damping_Nms_rad for j in joints], dtype=float),
             np.array([j.reflected_inertia_kg_m2 for j in joints], dtype=float))

@@ -183,7 +183,9 @@ class Arm:
     ``geometric_stiffening`` adds the centrifugal axial-force stiffness of each link's own rotation
     (rate components normal to the link axis).  Rayleigh damping ``alpha M + beta K`` acts on the modal
     coordinates, ``M`` the beam's modal mass (translation and polar inertia) plus the tip mass point (not
-    its rotary inertia), which in a plane is the planar model's choice.
+    its rotary inertia), which in a plane is the planar model's choice.  ``joint_drives``: the drive train of
+    every joint (:class:`om_flexarm.model.joints.Joint`: Spong's flexible joint and the rotor, as the planar
+    ``Arm.joints``; docs/joints.md); (): rigid joints without rotors.
     """
 
     links: tuple
@@ -195,9 +197,14 @@ class Arm:
     rayleigh_alpha_1_s: float = 0.0
     rayleigh_beta_s: float = 0.0
     end_effector_offset_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    joint_drives: tuple = ()     # one om_flexarm.model.joints.Joint per joint from the base; (): rigid, no rotors
 
     def __post_init__(self):
         object.__setattr__(self, "links", tuple(self.links))
+        object.__setattr__(self, "joint_drives", tuple(self.joint_drives))
+        if self.joint_drives and len(self.joint_drives) != len(self.links):
+            raise ValueError(f"arm joint_drives: expected one drive train per joint ({len(self.links)}) or none, "
+                             f"got {len(self.joint_drives)}")
         object.__setattr__(self, "joints", tuple(self.joints))
         if len(self.links) == 0 or len(self.links) != len(self.joints):
             raise ValueError(f"arm joints: expected one joint per link, got {len(self.joints)} joints for "

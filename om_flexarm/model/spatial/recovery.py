@@ -43,6 +43,8 @@ class SpatialResponse:
     nodal_displacements: tuple = ()   # per link (n_t, n_nodes, 6): [u, v, w, rx, ry, rz] in link axes
     rhs_evaluations: int = 0
     wall_s: float = 0.0
+    joints: object = None               # the drives' histories (om_flexarm.model.joints.JointHistories): flexible
+                                        # joints or closed-loop driving; None otherwise
 
     @property
     def max_deviation_m(self) -> float:

@@ -6,7 +6,11 @@ Driving, as the planar model:
   ``M_ff eta_ddot = f_f - M_fr theta_ddot`` and the joint torques ``tau = M_rr theta_ddot + M_rf eta_ddot
   - f_r`` are recovered;
 * ``torque``: given joint torques (by default the rigid arm's inverse-dynamics torques along ``motion``,
-  open loop); the state is ``[theta, eta, theta_dot, eta_dot]``.
+  open loop); the state is ``[theta, eta, theta_dot, eta_dot]``;
+* ``closed-loop``, and flexible joints with any driving (``Arm.joint_drives``): the joint drives of
+  :mod:`om_flexarm.model.joints` (Spong's flexible joints, the rotors, the controller), the planar model's
+  equations on the spatial ones (:mod:`om_flexarm.model.spatial.kernel_joints`), by the compiled fixed-step
+  integrators only (:func:`_simulate_joints`); the response's ``joints`` holds the drives' histories.
 
 Integrators: the fixed-step ones of the planar model, compiled once for both kinds
 (:mod:`om_flexarm.model.integrators`), with a fixed number of equal steps per output interval, the fewest with
@@ -25,13 +29,15 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
-from .. import compiling, integrators
+from .. import compiling, integrators, joints
 from ..budget import checked_spatial_dynamics
 # one SimulationOptions, one SimulationError and one step-by-step integrate for both kinds (the planar module's)
-from ..integration import (DIRK_METHODS, drive_times, FIXED_STEP, SCIPY_METHODS, TRAPEZOIDAL_ITERATIONS, SimulationError,
-                           SimulationOptions, _stiffness_and_damping, integrate, reference_rates)
+from ..integration import (DIRK_METHODS, drive_times, FIXED_STEP, JOINT_DIRK_ITERATIONS, SCIPY_METHODS,
+                           TRAPEZOIDAL_ITERATIONS, SimulationError, SimulationOptions, _stiffness_and_damping,
+                           integrate, reference_rates)
 from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
+from . import kernel_joints as _kernel_joints
 from .arm import Arm
 from .dynamics import SpatialDynamics
 from .recovery import SpatialResponse, recover
@@ -68,6 +74,9 @@ def fixed_substeps(t_grid, options: SimulationOptions, dyn=None, motion=None) ->
     sub = max(1, math.ceil(interval / options.max_step_s - 1e-9))
     if dyn is not None and options.integrator == "rk4":
         sub = max(sub, math.ceil(interval * highest_frequency(dyn, motion) / RK4_STABILITY))
+        if joints.uses_joint_model(dyn.arm, options):      # the joint springs and the controller's gains
+            sub = max(sub, math.ceil(interval * joints.highest_joint_frequency(dyn, motion, options)
+                                     / RK4_STABILITY))
     return sub
 
 
@@ -98,7 +107,16 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     compiled = options.kernel == "compiled" and _kernel.available()
     if options.integrator in FIXED_STEP[1:] and not compiled:
         raise SimulationError(f"simulation.integrator: {options.integrator!r} needs numba (the compiled kernel)")
-    if compiled and options.integrator in FIXED_STEP:
+    histories = None
+    if joints.uses_joint_model(dyn.arm, options):
+        if not (compiled and options.integrator in FIXED_STEP):
+            raise SimulationError(f"simulation.integrator: flexible joints and closed-loop driving need a compiled "
+                                  f"fixed-step integrator ({', '.join(FIXED_STEP)}, kernel 'compiled'), got "
+                                  f"{options.integrator!r} with kernel {options.kernel!r}")
+        theta, theta_dot, eta, eta_dot, histories, calls[0] = _simulate_joints(
+            dyn, motion, t_grid, options, theta0, eta0, etad0, torques)
+        tau = histories.drive_torque_Nm
+    elif compiled and options.integrator in FIXED_STEP:
         theta, theta_dot, eta, eta_dot, tau, calls[0] = _simulate_compiled(
             dyn, motion, t_grid, options, theta0, theta_dot0, eta0, etad0, torques)
     elif options.driving == "prescribed":
@@ -130,8 +148,13 @@ def simulate(arm: Arm | SpatialDynamics, motion, options: SimulationOptions = Si
     if not (np.all(np.isfinite(eta)) and np.all(np.isfinite(theta))):
         raise SimulationError("the integrated response is not finite")
     reference_theta = np.broadcast_to(np.asarray(motion.joint_motion(t_grid)[0], dtype=float), theta.shape)
-    return recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
-                   rhs_evaluations=calls[0], wall_s=clock.elapsed())
+    rotor = joints.joint_arrays(dyn.arm, nr)[2]
+    if histories is None and options.driving == "prescribed" and np.any(rotor > 0):
+        tau = tau + rotor * np.asarray(motion.joint_motion(t_grid)[2], dtype=float)   # rigid joints: B theta''
+    response = recover(dyn, t_grid, theta, theta_dot, eta, eta_dot, tau, reference_theta, options.deviation,
+                       rhs_evaluations=calls[0], wall_s=clock.elapsed())
+    response.joints = histories
+    return response
 
 
 def _rate_functions(dyn: SpatialDynamics, compiled: bool):
@@ -247,3 +270,104 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
         raise SimulationError(f"{method} integration failed: the response is not finite (step too large, or the "
                               "motion diverged)")
     return theta, theta_dot, eta, eta_dot, tau, calls
+
+
+# ---------------------------------------------------------------- the joint drives (om_flexarm.model.joints)
+def driven_arm(dyn: SpatialDynamics, options: SimulationOptions, model=None):
+    """The compiled :class:`~om_flexarm.model.spatial.kernel_joints.SpatialDrivenArm` of ``dyn`` under
+    ``options`` (``model``: its packed invariants, if already made)."""
+    nr = dyn.n_links
+    k, c, B = joints.joint_arrays(dyn.arm, nr)
+    ctrl = joints.controller_of(options, nr)
+    kp, kd = joints.gains(ctrl, nr)
+    return _kernel_joints.SpatialDrivenArm(_kernel.pack(dyn) if model is None else model, k, c, B, kp, kd,
+                                           ctrl.peaks(nr), bool(np.any(k > 0)), options.driving != "prescribed",
+                                           ctrl.feedback == "link", joints.integral_gains(ctrl, nr), ctrl.integral)
+
+
+JOINT_STATIC_ITERATIONS = 30     # fixed-point steps of the link side at rest on the springs (as the planar model)
+
+
+def joint_static_state(dyn: SpatialDynamics, model, theta_m, eta0, options: SimulationOptions):
+    """The link side (theta, eta) at rest on flexible joints whose motor side is at ``theta_m``: under gravity
+    ``theta = theta_m + g(theta, eta) / k`` with the modal equilibrium (the planar model's fixed point,
+    :func:`om_flexarm.model.kernel_joints.static_state`, on the spatial equations); without gravity, with
+    ``initial_state = "undeformed"`` or rigid joints, ``(theta_m, eta0)``."""
+    theta, eta = np.array(theta_m, dtype=float), np.array(eta0, dtype=float)
+    k = joints.joint_arrays(dyn.arm, dyn.n_links)[0]
+    if not np.any(dyn.gravity != 0.0) or options.initial_state != "static" or not np.all(k > 0):
+        return theta, eta
+    return _kernel_joints.static_state(model, theta, eta, k, np.ascontiguousarray(dyn.K), JOINT_STATIC_ITERATIONS)
+
+
+def _simulate_joints(dyn: SpatialDynamics, motion, t_grid, options, theta0, eta0, etad0, torques):
+    """The joint-drive model integrated by the compiled rk4, trapezoidal or esdirk4 method on the spatial
+    equations, the reference and the feedforward sampled where the integrator needs them (:func:`drive_times`),
+    as the planar :func:`om_flexarm.model.integration._simulate_joints`.  The feedforward of ``closed-loop`` is
+    the rigid arm's inverse dynamics along the reference plus ``B theta_ref''`` (``control.feedforward =
+    "none"``: zero); of ``torque``, ``torques(t)`` or that same feedforward.  Returns ``(theta, theta_dot, eta,
+    eta_dot, histories, rhs_calls)``."""
+    sub = fixed_substeps(t_grid, options, dyn, motion)
+    packed = _kernel.pack(dyn)
+    model = driven_arm(dyn, options, packed)
+    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    motor_free = model.flexible and model.closed
+    n_out = len(t_grid)
+    total = sub * (n_out - 1)
+    t0, t1 = float(t_grid[0]), float(t_grid[-1])
+    h = (t1 - t0) / total
+    method = options.integrator
+    if method in DIRK_METHODS:
+        tab = integrators.TABLEAUX[DIRK_METHODS[method][0]]
+        per = sub * len(integrators.drive_nodes(tab))
+    else:
+        per = 2 * sub // (2 if method == "trapezoidal" else 1)
+    t_drive = drive_times(method, t0, t1, sub, n_out)
+    TH, THD, THDD = (_owned(np.broadcast_to(a, (len(t_drive), nr))) for a in motion.joint_motion(t_drive))
+    if not model.closed:
+        TAU = np.zeros((1, nr))
+    elif torques is not None:
+        TAU = _owned(np.broadcast_to(np.asarray(torques(t_drive), dtype=float), (len(t_drive), nr)))
+    elif options.driving == "closed-loop" and options.control.feedforward == "none":
+        TAU = np.zeros((len(t_drive), nr))
+    else:
+        TAU = _kernel.rigid_torque_series(packed, _kernel.workspace(packed, n), TH, THD, THDD) + model.B * THDD
+    stiffness, damping = joints.linear_stiffness(dyn, options)
+    theta_l, eta_l = (joint_static_state(dyn, packed, theta0, eta0, options) if model.flexible
+                      else (np.asarray(theta0, dtype=float), np.asarray(eta0, dtype=float)))
+    motor0 = np.asarray(theta0, dtype=float) if motor_free else np.zeros(0)
+    motor_rate0 = THD[0] if motor_free else np.zeros(0)
+    integral0 = np.zeros(nr if model.integral else 0)          # the integral coordinates (PID)
+    x0 = np.concatenate([theta_l, eta_l, motor0, integral0, THD[0], etad0, motor_rate0, integral0])
+    drive = integrators.Drive(TH, THD, THDD, TAU)
+    with np.errstate(all="ignore"):
+        if method == "rk4":
+            states = _kernel_joints.rk4(model, drive, x0, h, sub, n_out)
+            calls = 4 * total
+        elif method == "trapezoidal":
+            states = _kernel_joints.trapezoidal(model, drive, x0, h, sub, n_out, stiffness, damping,
+                                                TRAPEZOIDAL_ITERATIONS)
+            calls = (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
+        else:
+            states = _kernel_joints.dirk(model, drive, x0, h, sub, n_out, stiffness, damping, tab.A, tab.b,
+                                         JOINT_DIRK_ITERATIONS)
+            calls = (tab.implicit_stages * JOINT_DIRK_ITERATIONS + int(tab.explicit_first)) * total
+    if not np.all(np.isfinite(states)):
+        raise SimulationError(f"{method} integration failed: the response is not finite (step too large, or the "
+                              "motion diverged)")
+    grid = slice(None, None, per)
+    ref, ref_dot, ref_ddot = TH[grid], THD[grid], THDD[grid]
+    ff = TAU[grid] if model.closed else np.zeros((n_out, nr))
+    m = states.shape[1] // 2
+    theta, eta, theta_dot, eta_dot = states[:, :nr], states[:, nr:n], states[:, m:m + nr], states[:, m + nr:m + n]
+    if motor_free:
+        motor, motor_dot = states[:, n:n + nr], states[:, m + n:m + n + nr]
+    elif model.flexible:
+        motor, motor_dot = ref, ref_dot
+    else:
+        motor, motor_dot = theta, theta_dot
+    iz = n + (nr if motor_free else 0)
+    integral = states[:, m + iz:m + iz + nr] if model.integral else 0.0
+    histories = joints.drive_histories(dyn, options, theta, theta_dot, motor, motor_dot, ref, ref_dot, ref_ddot, ff,
+                                       integral)
+    return theta, theta_dot, eta, eta_dot, histories, calls
