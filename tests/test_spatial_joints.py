@@ -237,3 +237,24 @@ def test_exact_derivatives_are_refused_for_spatial_joint_drives():
     case = fa.load_case(SPATIAL_PAPER, ["links.*.joint_stiffness_Nm_rad=1e4"])
     assert "finite differences" in exact_derivatives_refusal(case)
     assert exact_derivatives_refusal(fa.load_case(SPATIAL_PAPER)) == ""
+    from om_flexarm.model.spatial.sensitivity import simulate_with_sensitivities
+    with pytest.raises(ValueError, match="exact derivatives need rigid joints"):
+        simulate_with_sensitivities(case.arm(), case.make_trajectory(), case.section_tangents(),
+                                    dataclasses.replace(case.output_options, integrator="rk4"))
+
+
+def test_check_totals_with_the_gains_as_design_variables_in_a_spatial_case():
+    """[design] gains = "free" in the spatial kind: the gains beside the diameters, the simulation's partials by
+    finite differences, OpenMDAO's totals against central differences of the whole model (a one-element mesh)."""
+    from openmdao.utils.assert_utils import assert_check_totals
+    small = ["simulation.n_time_points=11", "simulation.max_step_s=5e-4", "links.*.n_elements=1",
+             "links.*.outer_diameters_m=[0.05]", "links.*.bending_z_modes=1", "links.*.axial_modes=0",
+             "design.gains='free'"]
+    case = fa.load_case(SPATIAL_PAPER, DRIVES + small)
+    assert case.gain_labels == ("kp1", "kp2", "kd1", "kd2")
+    prob = fa.build_problem(case, "ks", fd_form="central")
+    prob.final_setup()
+    assert {"design.D", "design.kp", "design.kd"} <= set(prob.model.get_design_vars())
+    prob.run_model()
+    data = prob.check_totals(method="fd", form="central", step=1e-5, step_calc="rel_element", out_stream=None)
+    assert_check_totals(data, atol=1e-6, rtol=2e-3)

@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import integrators
 from ..integration import DIRK_METHODS, FIXED_STEP, TRAPEZOIDAL_ITERATIONS, drive_times
+from ..joints import uses_joint_model
 from ..modes import Modes, basis_derivatives
 from ..sensitivity import COMPLEX_STEP, Sensitivities
 from . import fem
@@ -215,6 +216,10 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
                          f"{options.kernel!r}")
     if method not in ("lanes", "complex"):
         raise ValueError(f"method: expected 'lanes' or 'complex', got {method!r}")
+    if uses_joint_model(arm, options) or arm.joint_drives:
+        raise ValueError("links.*.joint_stiffness_Nm_rad: exact derivatives need rigid joints without rotors and "
+                         "driving 'prescribed' or 'torque' (the joint drives' are finite differences: "
+                         "derivatives 'fd')")
     for j, tangent in enumerate(tangents):
         if len(tangent) != arm.n_links:
             raise ValueError(f"tangents[{j}]: expected one SectionArrays per link ({arm.n_links}), got {len(tangent)}")
