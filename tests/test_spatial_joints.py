@@ -212,6 +212,24 @@ def test_the_spatial_case_reports_the_drives(spatial_closed_loop):
     assert plain.arm().joint_drives == () and plain.simulation.control is None
 
 
+def test_rotor_inertia_on_rigid_spatial_joints_adds_its_torque(scara, scara_prescribed):
+    """Rigid joints, prescribed motion: a rotor adds N^2 J_rotor theta'' to the joint torque, nothing to the motion."""
+    arm, motion, options = scara
+    r = simulate(dataclasses.replace(arm, joint_drives=(Joint(0.0, 0.0, 1e-4, 100.0),) * 2), motion, options)
+    assert r.joints is None
+    _, _, thdd = motion.joint_motion(r.t_s)
+    np.testing.assert_allclose(r.torques_Nm - scara_prescribed.torques_Nm, 1.0 * thdd, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(r.deviation_m, scara_prescribed.deviation_m)
+
+
+def test_rigid_links_take_the_joint_keys():
+    """The six-axis example's rigid links (a base, a wrist) carry drive trains as its flexible links do."""
+    case = fa.load_case(CASES / "six_axis_pick.toml", ["links.*.joint_stiffness_Nm_rad=2e4", "links.*.gear_ratio=80"])
+    assert any(link.rigid for link in case.links)
+    drives = case.arm().joint_drives
+    assert len(drives) == len(case.links) and all(j.flexible and j.gear_ratio == 80.0 for j in drives)
+
+
 @pytest.mark.parametrize("overrides, message", [
     (["links.1.joint_stiffness_Nm_rad=1e4"], "links.2.joint_stiffness_Nm_rad: expected a stiffness > 0 on every link"),
     (["links.*.joint_damping_Nms_rad=2"], "links.1.joint_damping_Nms_rad: expected 0 on a rigid joint"),
