@@ -72,11 +72,14 @@ def test_esdirk4_with_free_joints_matches_rk4():
 
 def test_one_integrator_serves_both_kinds():
     """The same compiled rk4 takes the planar and the spatial invariants (resolved by their type), and the planar
-    arm with its joint drives (om_flexarm.model.kernel_joints, issue 24)."""
+    arm with its joint drives (om_flexarm.model.kernel_joints, issue 24) and the spatial one's
+    (om_flexarm.model.spatial.kernel_joints)."""
     from om_flexarm.model import kernel as planar
     from om_flexarm.model.kernel_joints import DrivenArm
+    from om_flexarm.model.spatial.kernel_joints import SpatialDrivenArm
     assert integrators.rk4.py_func.__module__ == "om_flexarm.model.integrators"
-    assert set(integrators._EQUATIONS) == {planar.ArmInvariants, kernel.SpatialInvariants, DrivenArm}
+    assert set(integrators._EQUATIONS) == {planar.ArmInvariants, kernel.SpatialInvariants, DrivenArm,
+                                           SpatialDrivenArm}
 
 
 def test_a_spatial_case_without_an_integrator_gets_esdirk4_at_its_validated_step(tmp_path):
