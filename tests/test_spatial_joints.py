@@ -81,6 +81,19 @@ def test_closed_loop_with_rising_gains_tends_to_the_prescribed_motion(scara, sca
     assert tracking[2] < 1e-3 * tracking[0]
 
 
+@pytest.mark.parametrize("integrator", ["esdirk4", pytest.param("trapezoidal", marks=pytest.mark.slow)])
+def test_integrators_agree_on_a_flexible_spatial_closed_loop(scara, integrator):
+    """rk4, esdirk4 and the trapezoidal rule (slow: its spatial joint-drive kernel compiles for this test alone) run
+    the spatial joint-drive model and agree."""
+    arm, motion, options = scara
+    arm = dataclasses.replace(arm, joint_drives=(Joint(HARMONIC_DRIVE, 1.0, 1e-4, 50.0),) * 2)
+    loop = dataclasses.replace(options, driving="closed-loop", control=Controller((2e3, 1e3), (50.0, 20.0)))
+    ref = simulate(arm, motion, dataclasses.replace(loop, integrator="rk4", max_step_s=1e-4))
+    r = simulate(arm, motion, dataclasses.replace(loop, integrator=integrator))
+    assert r.max_deviation_m == pytest.approx(ref.max_deviation_m, rel=1e-4)
+    np.testing.assert_allclose(r.joints.motor_theta_rad, ref.joints.motor_theta_rad, rtol=0, atol=1e-6)
+
+
 # ---------------------------------------------------------------- 2. one rigid body on a flexible joint, tilted axis
 K_JOINT, J_ROTOR, GEAR = 1000.0, 1e-4, 50.0
 AXIS = np.array([1.0, -2.0, 2.0]) / 3.0                          # a unit axis, tilted from every base axis
