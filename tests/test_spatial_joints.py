@@ -10,7 +10,8 @@ number:
    states against the roots of the characteristic polynomial, to 1e-3;
 3. a planar two-link arm on flexible joints under PD + feedforward through the spatial core against the planar
    core (another discretisation of the links, another kernel): link and motor angles to 1e-8;
-4. saturation at the peak torque; the case keys in a spatial case.
+4. saturation at the peak torque (the drive delivers the peak, the torque constraint is active); the case keys in
+   a spatial case (one-line refusals as planar); assert_check_totals with the gains as design variables.
 """
 import dataclasses
 import tomllib
