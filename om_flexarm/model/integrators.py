@@ -33,6 +33,7 @@ published ones, named with their source; ``tests/test_kernel_implicit.py`` check
 from __future__ import annotations
 
 import os
+import types
 from typing import NamedTuple
 
 import numpy as np
@@ -100,36 +101,36 @@ def joint_torques(model, work, drive, x, a, out):
     return _EQUATIONS[type(model)]["joint_torques"](model, work, drive, x, a, out)
 
 
+def _body(fn, stub):
+    """The implementation of an overload of ``stub`` below: the registered function ``fn``'s own Python code,
+    compiled in the overload's place, so that the integrator calls the kind's equations one compiled level
+    closer (each level re-optimises and re-emits the machine code of everything it links, the equations of
+    motion included: a wrapper that only called ``fn`` cost as much to compile as ``fn`` itself).  numba
+    wants the stub's parameter names: the code's are renamed to them (``arm`` -> ``model``)."""
+    if fn is None:
+        return None
+    py = fn.py_func
+    code = py.__code__
+    names = stub.__code__.co_varnames[:stub.__code__.co_argcount]
+    if code.co_varnames[:code.co_argcount] != names:
+        code = code.replace(co_varnames=names + code.co_varnames[code.co_argcount:])
+        py = types.FunctionType(code, py.__globals__, py.__name__, py.__defaults__, py.__closure__)
+        py.__qualname__ = fn.py_func.__qualname__
+    return py
+
+
 if HAVE_NUMBA:
     @overload(rates, jit_options={"cache": True})
     def _rates(model, work, drive, prescribed, x, a, out):
-        fn = _equation(model, "rates")
-        if fn is None:
-            return None
-
-        def impl(model, work, drive, prescribed, x, a, out):
-            fn(model, work, drive, prescribed, x, a, out)
-        return impl
+        return _body(_equation(model, "rates"), rates)
 
     @overload(forces, jit_options={"cache": True})
     def _forces(model, work, drive, prescribed, x, a, out):
-        fn = _equation(model, "forces")
-        if fn is None:
-            return None
-
-        def impl(model, work, drive, prescribed, x, a, out):
-            fn(model, work, drive, prescribed, x, a, out)
-        return impl
+        return _body(_equation(model, "forces"), forces)
 
     @overload(joint_torques, jit_options={"cache": True})
     def _joint_torques(model, work, drive, x, a, out):
-        fn = _equation(model, "joint_torques")
-        if fn is None:
-            return None
-
-        def impl(model, work, drive, x, a, out):
-            return fn(model, work, drive, x, a, out)
-        return impl
+        return _body(_equation(model, "joint_torques"), joint_torques)
 
 
 # ---------------------------------------------------------------- linear algebra

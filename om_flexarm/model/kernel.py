@@ -342,7 +342,7 @@ def eom(arm, theta, eta, theta_dot, eta_dot, work):
             M[r_, c] = M[c, r_]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def prescribed_rates(arm, work, x, theta, theta_dot, theta_ddot, out):
     """d/dt [eta, eta_dot] for prescribed joints, into ``out`` (the modal accelerations are its second half)."""
     N = arm.length_m.shape[0]
@@ -362,7 +362,7 @@ def prescribed_rates(arm, work, x, theta, theta_dot, theta_ddot, out):
     chol_solve(M, rhs, N, N + nm, ws, out[nm:])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def prescribed_joint_torques(arm, work, x, theta, theta_dot, theta_ddot, out):
     """Joint torques that enforce the prescribed motion at state x (``out`` receives the state rates)."""
     N = arm.length_m.shape[0]
@@ -382,7 +382,7 @@ def prescribed_joint_torques(arm, work, x, theta, theta_dot, theta_ddot, out):
     return tau
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def torque_rates(arm, work, x, tau, out):
     """d/dt [theta, eta, theta_dot, eta_dot] for given joint torques."""
     N = arm.length_m.shape[0]

@@ -585,7 +585,7 @@ def _solver_scratch(ws, n, mm, m):
     return L, ws[o:o + m], ws[o + n:o + n + m], ws[o + 2 * n:o + 2 * n + m]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
     """d/dt [eta, eta_dot] of ``model`` for prescribed joint motion (into ``out``); returns the joint torques."""
     N = model.n_modes.shape[0]
@@ -614,7 +614,7 @@ def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
     return tau
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def torque_rates(model, work, x, tau, out):
     """d/dt [theta, eta, theta_dot, eta_dot] of ``model`` for applied joint torques ``tau`` (into ``out``)."""
     N = model.n_modes.shape[0]
@@ -702,12 +702,21 @@ def rigid_torque_series(model, work, TH, THD, THDD):
     return out
 
 
-@njit(cache=True)
 def prescribed_torque_series(model, work, states, TH, THD, THDD):
-    """The joint torques along a prescribed-motion solution ``states`` (one drive row per state)."""
+    """The joint torques along a prescribed-motion solution ``states`` (one drive row per state).
+
+    A Python loop over the compiled :func:`prescribed_rates` (through its entry point, without numba's type
+    dispatch): a compiled loop around it would compile (link, re-optimise and re-emit) the equations of
+    motion once more, about 6 s of a first run, for a loop of one call per output point."""
     N = model.n_modes.shape[0]
-    out = np.zeros((states.shape[0], N), dtype=work.f.dtype)
-    rate = np.zeros(states.shape[1], dtype=work.f.dtype)
+    dt = work.f.dtype
+    states = np.ascontiguousarray(states, dtype=dt)
+    TH, THD, THDD = (np.ascontiguousarray(a, dtype=float) for a in (TH, THD, THDD))
+    out = np.zeros((states.shape[0], N), dtype=dt)
+    rate = np.zeros(states.shape[1], dtype=dt)
+    if states.shape[0] == 0:
+        return out
+    rates = compiling.entry(prescribed_rates, model, work, states[0], TH[0], THD[0], THDD[0], rate)
     for s in range(states.shape[0]):
-        out[s] = prescribed_rates(model, work, states[s], TH[s], THD[s], THDD[s], rate)
+        out[s] = rates(model, work, states[s], TH[s], THD[s], THDD[s], rate)
     return out
