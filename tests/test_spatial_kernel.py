@@ -67,3 +67,21 @@ def test_compiled_and_numpy_simulations_agree():
         b = simulate(arm, motion, SimulationOptions(n_time_points=5, driving=driving, max_step_s=1e-4, kernel="numpy"))
         assert np.max(np.abs(a.deviation_m - b.deviation_m)) <= 1e-9 * np.max(b.deviation_m)
         assert np.allclose(a.torques_Nm, b.torques_Nm, rtol=1e-9, atol=1e-9 * np.abs(b.torques_Nm).max())
+
+
+def test_the_torque_series_is_the_prescribed_torques_at_every_state():
+    """The joint torques along a prescribed-motion solution (a Python loop over the compiled prescribed rates,
+    so that no compiled loop links the equations of motion once more) against the numpy reference's inverse
+    dynamics at each state."""
+    dyn = SpatialDynamics(spatial_arm())
+    model = kernel.pack(dyn)
+    work = kernel.workspace(model, dyn.n)
+    rng = np.random.default_rng(11)
+    n_s, nm = 4, dyn.n_modes
+    states = np.concatenate([1e-2 * rng.normal(size=(n_s, nm)), rng.normal(size=(n_s, nm))], axis=1)
+    TH, THD, THDD = (rng.normal(size=(n_s, 3)) for _ in range(3))
+    tau = kernel.prescribed_torque_series(model, work, states, TH, THD, THDD)
+    assert tau.shape == (n_s, 3)
+    for s in range(n_s):
+        _, tau0 = dyn.accelerations_prescribed(TH[s], THD[s], THDD[s], states[s, :nm], states[s, nm:])
+        assert np.allclose(tau[s], tau0, rtol=1e-10, atol=1e-10 * np.abs(tau0).max())
