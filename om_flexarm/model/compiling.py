@@ -7,7 +7,7 @@ real compilation (a cache miss, never a cache hit) with its ``numba:compile`` ev
 and under its global compiler lock; :func:`watch` listens to it, and for the kernels of om_flexarm
 
 * the first compilation of each kind (planar, spatial) in a process writes one line on stderr, before it
-  starts (``compiling the spatial kernels once for this installation (about 45 s)``): a cold start is
+  starts (``compiling the spatial kernels once for this installation (about 35 s)``): a cold start is
   then not a silent one;
 * the time of the outermost compilations is summed per thread (:func:`seconds`), so that a simulation can
   report its own time without the compilation's (:class:`Stopwatch`).  numba writes the compiled code to its
@@ -27,10 +27,10 @@ import time
 
 PACKAGE = "om_flexarm."
 SPATIAL = "om_flexarm.model.spatial"
-# the cold compilation of each kind's kernels, CPU seconds rounded up, for the README's main command (planar:
-# 34 s of compilations, 42 s for the process) and the first SCARA simulation (spatial: 41 s, 47 s for the
-# process), measured on the shared 2-core machine at a load of 3-4 (benchmarks/core_notes.md)
-ESTIMATE_S = {"planar": 40, "spatial": 45}
+# the cold compilation of each kind's kernels, CPU seconds rounded up: the README's main command took 30 s of
+# CPU with a fresh cache (24 s more than with a warm one) and the first SCARA simulation 36 s, measured on the
+# shared 2-core machine at a load of 3 (benchmarks/core_notes.md)
+ESTIMATE_S = {"planar": 30, "spatial": 35}
 
 _state = threading.local()       # per thread: compile seconds so far
 _announced: set = set()          # kinds already announced in this process
