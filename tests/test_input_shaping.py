@@ -8,7 +8,9 @@ independent number:
    c / (2 sqrt(k J)), the motor side prescribed) and under a PD loop (the roots of the characteristic polynomial);
 3. on that one-mode system: ZV removes the residual vibration (below 1e-3 of the unshaped one), and ZVD is robust
    (at +-10 % frequency error its residual is below ZV's); the cycle-time penalty is the shaper's length;
-4. the case key: simulate's report, the tuning to the simulated design, the spatial refusal.
+4. the case key: simulate's report, the tuning to the simulated design;
+5. the spatial kind: its own linearisation tunes the shaper (a joint about a tilted axis: the closed form), and
+   the paper's arm through the spatial core is shaped as through the planar one.
 """
 import dataclasses
 import json
@@ -187,11 +189,65 @@ def test_simulate_reports_the_shaper_and_tunes_it_to_the_design_simulated(capsys
     assert "shaping       ZVD" in capsys.readouterr().out
 
 
-def test_shaping_is_refused_in_a_spatial_case():
-    with pytest.raises(CaseError) as err:
-        fa.load_case(ROOT / "cases" / "two_link_deploy_spatial.toml", ['trajectory.shaping="zv"'])
-    assert "trajectory.shaping: expected 'none' in a spatial case" in str(err.value)
-    assert "\n" not in str(err.value)
+# ------------------------------------------------------------ 5. the spatial kind
+AXIS = np.array([1.0, -2.0, 2.0]) / 3.0          # a unit joint axis tilted from every axis of the link
+
+
+def spatial_one_mode_case(shaping="none"):
+    """:func:`one_mode_case`'s stiff tube and joint drive as a spatial case, its joint about the tilted
+    :data:`AXIS`, no gravity."""
+    doc = {"name": "one_mode_spatial", "model": {"kind": "spatial", "gravity_m_s2": [0.0, 0.0, 0.0]},
+           "links": [{"length_m": L, "n_elements": 1, "youngs_modulus_Pa": 1e13, "density_kg_m3": RHO,
+                      "wall_ratio": WALL, "outer_diameters_m": [D], "tip_mass_kg": TIP_MASS, "bending_z_modes": 1,
+                      "bending_y_modes": 1, "axial_modes": 0, "torsion_modes": 1, "basis": "clamped-free",
+                      "joint_axis": AXIS.tolist(), "joint_stiffness_Nm_rad": K_JOINT,
+                      "joint_damping_Nms_rad": C_SPATIAL, "rotor_inertia_kg_m2": 1e-4, "gear_ratio": 50.0}],
+           "trajectory": {"kind": "joint_cycloidal", "duration_s": T_MOVE, "initial_joint_angles_deg": [0.0],
+                          "final_joint_angles_deg": [20.0], "shaping": shaping},
+           "simulation": {"driving": "prescribed", "integrator": "rk4", "max_step_s": 2e-4, "n_time_points": 101,
+                          "settle_time_s": 0.6, "initial_state": "undeformed"},
+           "constraints": {"local_buckling": False}, "design": {"upper_m": 0.2}}
+    return case_from_dict(doc, "<one mode, spatial>")
+
+
+def axis_inertia():
+    """The stiff tube and its tip mass about the tilted axis through the joint: the transverse part
+    (rho A L^3 / 3 + m L^2) (1 - a_x^2) and the tube's polar inertia rho I_p L a_x^2 (the beam model keeps the
+    sections' polar inertia, not the rotary inertia of bending)."""
+    d = D * (1 - 2 * WALL)
+    polar = RHO * np.pi / 32 * (D ** 4 - d ** 4) * L
+    return link_inertia() * (1 - AXIS[0] ** 2) + polar * AXIS[0] ** 2
+
+
+C_SPATIAL = 2 * ZETA * np.sqrt(K_JOINT * axis_inertia())
+
+
+def test_a_spatial_case_is_shaped_for_the_spatial_cores_mode():
+    """The spatial core's linearisation tunes the shaper: the joint mode about the tilted axis is sqrt(k / J_a),
+    c / (2 sqrt(k J_a)) (J_a the closed form above), and ZV removes the residual vibration there."""
+    case = spatial_one_mode_case()
+    omega, zeta = first_mode(case.kind.model(case.arm()), case.simulation, np.radians([20.0]))
+    w_ref = np.sqrt(K_JOINT / axis_inertia())
+    assert omega == pytest.approx(w_ref, rel=1e-4) and zeta == pytest.approx(ZETA, rel=1e-4)
+    assert abs(w_ref / OMEGA - 1) > 1e-2                    # the tilt does change the mode
+    unshaped_r = residual(case.simulate(), T_MOVE)
+    shaped = spatial_one_mode_case("zv")
+    assert shaped.make_trajectory().shaper.duration_s == pytest.approx(np.pi / (omega * np.sqrt(1 - zeta ** 2)))
+    assert unshaped_r > 1e-3
+    assert residual(shaped.simulate(), shaped.duration_s) < 1e-3 * unshaped_r
+
+
+def test_the_paper_arm_is_shaped_alike_through_either_core():
+    """The paper's arm on compliant drives under PD + feedforward: the spatial case (cases/two_link_deploy_spatial
+    .toml, the same arm in a plane) gets the planar case's shaper, from another core's linearisation."""
+    keys = ["simulation.n_time_points=31", "simulation.driving='closed-loop'", "control.kp_Nm_rad=[2e4, 5e3]",
+            "control.kd_Nms_rad=[4e2, 1e2]", "links.*.joint_stiffness_Nm_rad=3e4", "links.*.rotor_inertia_kg_m2=2e-4",
+            "links.*.gear_ratio=100", 'trajectory.shaping="zvd"']
+    planar = fa.load_case(PAPER, keys).make_trajectory().shaper
+    spatial = fa.load_case(ROOT / "cases" / "two_link_deploy_spatial.toml", keys).make_trajectory().shaper
+    np.testing.assert_allclose(spatial.times_s, planar.times_s, rtol=1e-9)
+    np.testing.assert_allclose(spatial.amplitudes, planar.amplitudes, rtol=1e-9)
+    assert planar.duration_s > 0.05                         # a drive mode of a few Hz, not a link mode
 
 
 def test_shaping_is_refused_with_sized_drives():

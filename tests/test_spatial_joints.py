@@ -256,7 +256,6 @@ def test_rigid_links_take_the_joint_keys():
     (["links.*.joint_stiffness_Nm_rad=1e4", "simulation.integrator='LSODA'"],
      "simulation.integrator: expected a compiled fixed-step integrator"),
     (["links.*.joint_stiffness_Nm_rad=-1"], "links.1.joint_stiffness_Nm_rad: expected a number with 0 <= value"),
-    (["trajectory.shaping='zv'"], "trajectory.shaping: expected 'none' in a spatial case"),
 ])
 def test_bad_joint_and_control_keys_in_a_spatial_case_are_one_line(overrides, message):
     with pytest.raises(CaseError) as err:

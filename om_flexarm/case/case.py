@@ -24,7 +24,6 @@ from ..model.joints import Controller, Joint
 from ..model.materials import MATERIALS, material
 from ..model.sections import Tube
 from ..model.sensitivity import SectionTangent
-from ..model.dynamics import ArmDynamics
 from ..model.linear_modes import first_mode
 from ..model.trajectory import (CartesianLineCycloidal, JointCycloidal, ShapedTrajectory, UnreachablePathError,
                                 forward_kinematics, shaper)
@@ -482,7 +481,7 @@ def shaped_trajectory(base, kind: str, case: "Case") -> ShapedTrajectory:
     if hit is not None and hit.base is base:
         return hit
     theta_final = np.asarray(base.joint_motion(float(base.duration_s))[0], dtype=float)
-    omega, zeta = first_mode(ArmDynamics(case.arm()), case.simulation, theta_final)
+    omega, zeta = first_mode(case.kind.model(case.arm()), case.simulation, theta_final)
     shaped = ShapedTrajectory(base, shaper(kind, omega, zeta))
     _SHAPED[key] = shaped
     while len(_SHAPED) > SHAPED_ENTRIES:

@@ -20,7 +20,7 @@ variables, no stress points, no nodes but its joint's (6 zero nodal displacement
 Joint drives and control, as in a planar case (docs/joints.md): the [[links]] keys ``joint_stiffness_Nm_rad``,
 ``joint_damping_Nms_rad``, ``rotor_inertia_kg_m2``, ``gear_ratio`` (a rigid link's too), ``[simulation] driving``
 (``prescribed``, ``torque``, ``closed-loop``) and ``[control]``, checked by the planar rules (one line naming
-the key); input shaping stays planar (``trajectory.shaping`` is refused).
+the key); input shaping (``trajectory.shaping``) tuned to the spatial core's linearisation at the final pose.
 
 Trajectories: the joint-space kinds (``joint_cycloidal``, ``joint_waypoints``) for any number of joints; the
 Cartesian kinds only for a planar chain (two links, joint axes along the base z, no joint offsets or offset
@@ -600,11 +600,6 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
         defaults["max_step_s"] = step
     sim.update({key: value for key, value in defaults.items() if key not in given})
     sim["settle_time_s"] = settle_simulation(sim["settle_time_s"], sections["constraints"], source)
-    for k, task_tr in enumerate([tr] + [t.trajectory for t in tasks]):
-        if task_tr.shaping != "none":        # the shaper's mode is the planar linearisation's (docs/settling.md)
-            where = "trajectory" if k == 0 else f"tasks.{k}"
-            raise CaseError(f"{source}: {where}.shaping: expected 'none' in a spatial case (input shaping is in "
-                            f"the planar core only), got {task_tr.shaping!r}")
     sim["control"] = _control(data, sim, tuple(links), actuators, source)     # the planar keys and checks
     if sim["integrator"] not in SPATIAL_INTEGRATORS:
         raise CaseError(f"{source}: simulation.integrator: expected one of {', '.join(SPATIAL_INTEGRATORS)} for a "

@@ -1,6 +1,7 @@
 """The arm's coupled modes linearised at rest in one pose: links, joint springs and the joint controller together.
 
-At rest in the pose ``theta`` (every rate zero) the equations of motion of :mod:`om_flexarm.model.dynamics` and
+At rest in the pose ``theta`` (every rate zero) the equations of motion of :mod:`om_flexarm.model.dynamics` (or of
+the spatial core, :class:`~om_flexarm.model.spatial.dynamics.SpatialDynamics`: the same interface) and
 :mod:`om_flexarm.model.joints`, linearised in the coordinates ``x`` the driving leaves free, read
 
     M x'' + D x' + S x = 0
