@@ -41,7 +41,8 @@ def _design(case):
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_eom_tangent_matches_the_complex_step_eom(repo_root, name, stiffening):
     """M, f and their derivatives along every design direction (and a random direction of the modal state) at a
-    random state against the compiled eom in complex arithmetic on ``invariants + i h d invariants``, 1e-11."""
+    random state against the compiled eom in complex arithmetic on ``invariants + i h d invariants``, 1e-11; so
+    is the residual tangent's ``d(M y_dot - f)`` at random accelerations (the rk4 and esdirk4 rates' lanes)."""
     case = _short_case(repo_root, name, f"model.geometric_stiffening={str(stiffening).lower()}")
     d = _design(case)
     arm = case.arm(d)
@@ -61,12 +62,17 @@ def test_eom_tangent_matches_the_complex_step_eom(repo_root, name, stiffening):
     plain = kernel.workspace(real, n)
     kernel.eom(real, plain, th, eta, thd, etad)
     assert _relative(work.M, plain.M) < 1e-13 and _relative(work.f, plain.f) < 1e-13
+    acc = np.concatenate([rng.normal(size=N), 10.0 * rng.normal(size=nm)])
+    tw.acc[:] = acc
+    kernel_tangent.residual_tangent(real, dmodel, work, tw, th, eta, deta, thd, etad, detad)
     for j, s in enumerate(stepped):
         packed = kernel.pack(s)
         cs = kernel.workspace(packed, n)
         kernel.eom(packed, cs, th, eta + 1j * h * deta[:, j], thd, etad + 1j * h * detad[:, j])
         assert _relative(tw.dM[:, :, j], cs.M.imag / h) < 1e-11
         assert _relative(tw.df[:, j], cs.f.imag / h) < 1e-11
+        # the residual's lanes, formed without dM: d(M y_dot - f) at the fixed accelerations y_dot
+        assert _relative(tw.dr[:, j], (cs.M @ acc - cs.f).imag / h) < 1e-11
 
 
 @pytest.fixture(scope="module", params=EXAMPLES)
@@ -142,3 +148,4 @@ def test_implicit_integrator_lanes_match_the_complex_step_kernel(repo_root, inte
     for j in range(d.size):
         assert _relative(lanes.eta[..., j], cs.eta[..., j]) < 1e-11
         assert _relative(lanes.torques_Nm[..., j], cs.torques_Nm[..., j]) < 1e-11
+

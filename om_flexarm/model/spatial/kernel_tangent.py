@@ -1,16 +1,27 @@
-"""The tangent of the compiled spatial kernel: its equations of motion and the rk4 integrator differentiated along
-P design directions at once (forward mode, numba), as :mod:`om_flexarm.model.kernel_tangent` does for the planar
-kernel.
+"""The tangent of the compiled spatial kernel: its equations of motion differentiated along P design directions
+at once (forward mode, numba), and the integrators of :mod:`om_flexarm.model.kernel_tangent` compiled on them, as
+that module does for the planar kernel.
 
 :func:`eom_tangent` is :func:`om_flexarm.model.spatial.kernel.eom` (eqs. 3-9 in 3-D: the frame recursion of
 rotations and translations from the base to each link, the link body's ``Mz`` and forces, the deformed tip frame
 and the tip body) with every quantity ``v`` accompanied by its derivatives ``dv[..., p]`` along the design
-directions ``p = 0..P-1`` (the lane axis last, so that the lane loops are contiguous).  The directions enter
-through the derivatives of the invariants (``dmodel``: a :class:`~om_flexarm.model.spatial.kernel.SpatialInvariants`
-whose float fields carry a trailing lane axis, :func:`lanes`) and of the modal state.  The joint motion is
-prescribed, so the joint angles and rates, the joint axes and offsets, the tip bodies and gravity have no
-derivative; everything that the modes carry has.  :func:`rk4_tangent` differentiates the rk4 integrator of
-:mod:`om_flexarm.model.integrators` stage by stage, so its output is the exact derivative of the discrete scheme,
+directions ``p = 0..P-1`` (the lane axis last, so that the lane loops are contiguous): the mass matrix's lanes
+``dM`` and the forces' ``df``.  The directions enter through the derivatives of the invariants (``dmodel``: a
+:class:`~om_flexarm.model.spatial.kernel.SpatialInvariants` whose float fields carry a trailing lane axis,
+:func:`lanes`) and of the modal state.  The joint motion is prescribed, so the joint angles and rates, the joint
+axes and offsets, the tip bodies and gravity have no derivative; everything that the modes carry has.
+
+Where the accelerations are solved before the lanes are needed (the rates of rk4's stages and of esdirk4's
+explicit stage, the joint torques), :func:`residual_tangent` differentiates the residual ``M(q) y_dot - f(q, v)``
+at the solved ``y_dot`` instead: the same pass with each body's share ``T^T (Mz T y_dot - force)`` differentiated
+directly, so no lane of the n x n mass matrix is formed (O(n) lane operations per body where dM takes O(n^2)),
+and the real equations are :func:`~om_flexarm.model.spatial.kernel.eom`'s.  The trapezoidal rule's and
+esdirk4's Newton iterations read the mass matrix's lanes (their iteration matrix ``M + a D + a^2 K``) and take
+:func:`eom_tangent`.
+
+The integrator tangents are the planar ones' code (:func:`_on_spatial_equations`): :func:`rk4_tangent`,
+:func:`trapezoidal_tangent` and :func:`dirk_tangent` differentiate rk4, the trapezoidal rule and esdirk4 stage by
+stage and Newton iteration by Newton iteration, so their output is the exact derivative of the discrete scheme,
 and the joint torques with it.  Every lane shares one evaluation of the real quantities: cheaper than one
 complex-step run per direction (:mod:`om_flexarm.model.spatial.sensitivity`, ``method='complex'``, which the
 tests hold these to).
@@ -21,15 +32,19 @@ mirrored.  Prescribed joint motion only; torque driving takes the complex-step p
 """
 from __future__ import annotations
 
+import hashlib
+import sys
 import types
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from .. import kernel_tangent as _planar
+from . import kernel as _kernel_module
 from ..integrators import chol_solve
 from ..kernel_tangent import ldl_solve_lanes
-from .kernel import SpatialInvariants, _rotation, njit, workspace
+from .kernel import SpatialInvariants, _rotation, eom, njit, workspace
 
 # rows of TangentWork.vec / dvec (3-vectors) and of TangentWork.ds (scalar lanes)
 _G, _C3, _D3, _E3, _V, _OM, _AV, _AO, _S, _SNQD, _XNQ, _XNQD, _WXW, _JOM, _P, _PD = range(16)
@@ -85,6 +100,12 @@ class TangentWork(NamedTuple):
     rhs: np.ndarray      # (n,)
     col: np.ndarray      # (n, P)
     sol: np.ndarray      # (n, P)
+    acc: np.ndarray      # (n,): the generalised accelerations y_dot of :func:`residual_tangent`
+    dr: np.ndarray       # (n, P): the lanes of the residual M y_dot - f at fixed y_dot
+    alpha: np.ndarray    # (nz,): a body's accelerations T y_dot
+    dalpha: np.ndarray   # (6, P)
+    z: np.ndarray        # (nz,): a body's residual Mz T y_dot - force
+    dz: np.ndarray       # (nz, P)
 
 
 @njit(cache=True)
@@ -105,7 +126,8 @@ def tangent_work(model, n, P):
                        np.zeros((nz, n)), np.zeros((nz, n, P)), np.zeros(nz), np.zeros((nz, P)), np.zeros(nz),
                        np.zeros((nz, P)), np.zeros((_NV, 3)), np.zeros((_NV, 3, P)), np.zeros((_NS, P)),
                        np.zeros(n + 2, dtype=np.int64), np.zeros((3, P)), np.zeros(P), np.zeros(n * n),
-                       np.zeros(n), np.zeros((n, P)), np.zeros((n, P)))
+                       np.zeros(n), np.zeros((n, P)), np.zeros((n, P)), np.zeros(n), np.zeros((n, P)),
+                       np.zeros(nz), np.zeros((6, P)), np.zeros(nz), np.zeros((nz, P)))
 
 
 # ---------------------------------------------------------------- frame operations and their lanes
@@ -342,12 +364,62 @@ def _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, of
                     dM[i, j, p] += dG[r, j, p]
 
 
+@njit(cache=True, inline="always")
+def _residual_t(tw, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, act, na, has_dz):
+    """dr += d(T^T (Mz T y_dot - force)) at fixed ``y_dot = tw.acc`` for ``T = [Fv; Fo; E]`` over the columns
+    ``act[:na]`` (E as in :func:`_accumulate_t`): the body's share of the residual's lanes without its mass
+    matrix, ``dT^T z + T^T (dMz T y_dot + Mz dT y_dot - dforce)``, ``z = Mz T y_dot - force``; ``dMz`` is read
+    if ``has_dz``."""
+    acc, dr, alpha, dalpha, z, dz = tw.acc, tw.dr, tw.alpha, tw.dalpha, tw.z, tw.dz
+    P = dr.shape[1]
+    for a in range(6):
+        alpha[a] = 0.0
+        for p in range(P):
+            dalpha[a, p] = 0.0
+    for jj in range(na):
+        j = act[jj]
+        c = acc[j]
+        for a in range(3):
+            alpha[a] += Fv[a, j] * c
+            alpha[3 + a] += Fo[a, j] * c
+            for p in range(P):
+                dalpha[a, p] += dFv[a, j, p] * c
+                dalpha[3 + a, p] += dFo[a, j, p] * c
+    for i in range(mk):
+        alpha[6 + i] = acc[off + i]
+    for a in range(nz):
+        s = -force[a]
+        for b in range(nz):
+            s += Mz[a, b] * alpha[b]
+        z[a] = s
+        z0, z1, z2, z3, z4, z5 = Mz[a, 0], Mz[a, 1], Mz[a, 2], Mz[a, 3], Mz[a, 4], Mz[a, 5]
+        for p in range(P):
+            dz[a, p] = (z0 * dalpha[0, p] + z1 * dalpha[1, p] + z2 * dalpha[2, p] + z3 * dalpha[3, p]
+                        + z4 * dalpha[4, p] + z5 * dalpha[5, p] - dforce[a, p])
+        if has_dz:
+            for b in range(nz):
+                al = alpha[b]
+                for p in range(P):
+                    dz[a, p] += dMz[a, b, p] * al
+    e0, e1, e2, e3, e4, e5 = z[0], z[1], z[2], z[3], z[4], z[5]
+    for ii in range(na):
+        i = act[ii]
+        t0, t1, t2, t3, t4, t5 = Fv[0, i], Fv[1, i], Fv[2, i], Fo[0, i], Fo[1, i], Fo[2, i]
+        for p in range(P):
+            dr[i, p] += (dFv[0, i, p] * e0 + dFv[1, i, p] * e1 + dFv[2, i, p] * e2 + dFo[0, i, p] * e3
+                         + dFo[1, i, p] * e4 + dFo[2, i, p] * e5
+                         + t0 * dz[0, p] + t1 * dz[1, p] + t2 * dz[2, p] + t3 * dz[3, p] + t4 * dz[4, p]
+                         + t5 * dz[5, p])
+        if off <= i < off + mk:
+            r = 6 + i - off
+            for p in range(P):
+                dr[i, p] += dz[r, p]
+
+
 # ---------------------------------------------------------------- the equations of motion and their lanes
 @njit(cache=True)
-def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
-    """:func:`~om_flexarm.model.spatial.kernel.eom` of ``model`` into ``work`` (M, f) and its derivatives along
-    the lanes into ``tw.dM`` (n, n, P), ``tw.df`` (n, P): ``dmodel`` the invariants' lanes (:func:`lanes`),
-    ``deta``, ``detad`` (n_modes, P) the modal state's; the joint motion is prescribed (no lanes)."""
+def _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, residual):
+    """:func:`eom_tangent`, or with ``residual`` :func:`residual_tangent` (``work`` untouched then)."""
     n_modes, eta_start, has_tip_body = model.n_modes, model.eta_start, model.has_tip_body
     has_offset, has_offset_rotation, tip_rotates = model.has_offset, model.has_offset_rotation, model.tip_rotates
     length_m, mass, Ipt_, tip_mass, tip_offset = model.length_m, model.m, model.Ipt, model.tip_mass, model.tip_offset
@@ -368,14 +440,19 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
     N = n_modes.shape[0]
     n = M.shape[0]
     P = df.shape[1]
-    for i in range(n):
-        f[i] = 0.0
-        for p in range(P):
-            df[i, p] = 0.0
-        for j in range(n):
-            M[i, j] = 0.0
+    if residual:
+        for i in range(n):
             for p in range(P):
-                dM[i, j, p] = 0.0
+                tw.dr[i, p] = 0.0
+    else:
+        for i in range(n):
+            f[i] = 0.0
+            for p in range(P):
+                df[i, p] = 0.0
+            for j in range(n):
+                M[i, j] = 0.0
+                for p in range(P):
+                    dM[i, j, p] = 0.0
     for a in range(3):
         for j in range(n + 2):
             Fv[a, j] = 0.0
@@ -694,8 +771,11 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                     dforce[6 + i, p] -= ((dK[k, i, j, p] + ds[_SR, p] * gij + stiff_rate * dKG[k, i, j, p]) * qj
                                          + kij * deta[eo + j, p] + dD[k, i, j, p] * qdj + dij * detad[eo + j, p])
             force[6 + i] += s_
-        _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, tw.G, tw.dG, act, na,
-                      True)
+        if residual:
+            _residual_t(tw, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, act, na, True)
+        else:
+            _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mz, dMz, force, dforce, nz, off, mk, tw.G, tw.dG, act,
+                          na, True)
         # ---------------- tip frame: deformed tip node position and rotations z, y, x
         for a in range(3):
             s_ = 0.0
@@ -809,27 +889,44 @@ def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
                 for p in range(P):
                     dforce[a, p] += mt * dvec[_G, a, p]
                     dforce[3 + a, p] += mt * dvec[_E3, a, p]
-            _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mbk, dMz, force, dforce, 6, off, 0, tw.G, tw.dG, act, na,
-                          False)
-    for i in range(n):
-        for j in range(i):
-            M[i, j] = M[j, i]
-            for p in range(P):
-                dM[i, j, p] = dM[j, i, p]
+            if residual:
+                _residual_t(tw, Fv, Fo, dFv, dFo, Mbk, dMz, force, dforce, 6, off, 0, act, na, False)
+            else:
+                _accumulate_t(M, f, dM, df, Fv, Fo, dFv, dFo, Mbk, dMz, force, dforce, 6, off, 0, tw.G, tw.dG, act,
+                              na, False)
+    if not residual:
+        for i in range(n):
+            for j in range(i):
+                M[i, j] = M[j, i]
+                for p in range(P):
+                    dM[i, j, p] = dM[j, i, p]
+
+
+@njit(cache=True)
+def eom_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
+    """:func:`~om_flexarm.model.spatial.kernel.eom` of ``model`` into ``work`` (M, f) and its derivatives along
+    the lanes into ``tw.dM`` (n, n, P), ``tw.df`` (n, P): ``dmodel`` the invariants' lanes (:func:`lanes`),
+    ``deta``, ``detad`` (n_modes, P) the modal state's; the joint motion is prescribed (no lanes)."""
+    _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, False)
+
+
+@njit(cache=True)
+def residual_tangent(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad):
+    """The lanes of the residual ``r = M(q) y_dot - f(q, v)`` of the equations of motion at fixed generalised
+    accelerations ``y_dot = tw.acc`` into ``tw.dr`` (n, P): ``dM y_dot - df`` without forming dM, each body's
+    share ``T^T (Mz T y_dot - force)`` differentiated directly (one pass, about n times fewer lane operations
+    than :func:`eom_tangent`'s dM); arguments as :func:`eom_tangent`'s (``work`` is not written)."""
+    _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, True)
 
 
 # ---------------------------------------------------------------- prescribed joint motion: rates and torques
-@njit(cache=True)
-def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
-    """:func:`~om_flexarm.model.spatial.kernel.prescribed_rates` (the state rates ``[eta_dot, eta_ddot]`` into
-    ``out``) and its lanes into ``dout`` (ns, P): ``M_ff eta_ddot = f_f - M_fr theta_ddot`` by LDL^T, every
-    lane a right-hand side of the same factor."""
+@njit(cache=True, inline="always")
+def _modal_solve(model, work, tw, x, theta_ddot, out):
+    """The real rates ``[eta_dot, eta_ddot]`` into ``out`` from ``M_ff eta_ddot = f_f - M_fr theta_ddot`` (work's
+    M, f) by LDL^T (the factor left in ``tw.wsL`` for the lanes), and ``tw.acc = [theta_ddot, eta_ddot]``."""
     N = model.n_modes.shape[0]
     nm = x.shape[0] // 2
-    P = dx.shape[1]
-    eom_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
-    M, f, dM, df = work.M, work.f, tw.dM, tw.df
-    rhs, col, sol = tw.rhs, tw.col, tw.sol
+    M, f, rhs, acc = work.M, work.f, tw.rhs, tw.acc
     for i in range(nm):
         s = f[N + i]
         for j in range(N):
@@ -837,17 +934,23 @@ def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, t
         rhs[i] = s
         out[i] = x[nm + i]
     chol_solve(M, rhs, N, N + nm, tw.wsL, out[nm:])
+    for j in range(N):
+        acc[j] = theta_ddot[j]
+    for i in range(nm):
+        acc[N + i] = out[nm + i]
+
+
+@njit(cache=True, inline="always")
+def _modal_lanes(model, tw, dx, dout):
+    """``d eta_ddot = -M_ff^-1 dr_f`` (the lanes of the residual in ``tw.dr``, the factor in ``tw.wsL``) and
+    ``d eta_dot`` into ``dout`` (ns, P)."""
+    N = model.n_modes.shape[0]
+    nm = dx.shape[0] // 2
+    P = dx.shape[1]
+    col, sol, dr = tw.col, tw.sol, tw.dr
     for i in range(nm):
         for p in range(P):
-            col[i, p] = df[N + i, p]
-        for j in range(N):
-            t = theta_ddot[j]
-            for p in range(P):
-                col[i, p] -= dM[N + i, j, p] * t
-        for j in range(nm):
-            t = out[nm + j]
-            for p in range(P):
-                col[i, p] -= dM[N + i, N + j, p] * t
+            col[i, p] = -dr[N + i, p]
     ldl_solve_lanes(tw.wsL, nm, col, sol)
     for i in range(nm):
         for p in range(P):
@@ -856,13 +959,51 @@ def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, t
 
 
 @njit(cache=True)
+def prescribed_rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
+    """:func:`~om_flexarm.model.spatial.kernel.prescribed_rates` (the state rates ``[eta_dot, eta_ddot]`` into
+    ``out``) and its lanes into ``dout`` (ns, P).  The real equations are :func:`~om_flexarm.model.spatial.kernel.
+    eom`'s; the lanes differentiate the residual ``M y_dot - f`` at the solved accelerations
+    (:func:`residual_tangent`), ``M_ff d eta_ddot = -dr_f``, every lane a right-hand side of the one LDL^T factor.
+    ``work`` holds M and f, ``tw.dr`` the residual's lanes after the call (no dM: see
+    :func:`prescribed_rates_tangent_full`)."""
+    nm = x.shape[0] // 2
+    eom(model, work, theta, x[:nm], theta_dot, x[nm:])
+    _modal_solve(model, work, tw, x, theta_ddot, out)
+    residual_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
+    _modal_lanes(model, tw, dx, dout)
+
+
+@njit(cache=True)
+def prescribed_rates_tangent_full(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
+    """:func:`prescribed_rates_tangent` through :func:`eom_tangent`: the mass matrix's lanes ``tw.dM`` are left
+    too (the trapezoidal rule's Newton iteration reads them), the residual's lanes formed from them
+    (``dr = dM y_dot - df``)."""
+    N = model.n_modes.shape[0]
+    nm = x.shape[0] // 2
+    P = dx.shape[1]
+    n = N + nm
+    eom_tangent(model, dmodel, work, tw, theta, x[:nm], dx[:nm], theta_dot, x[nm:], dx[nm:])
+    _modal_solve(model, work, tw, x, theta_ddot, out)
+    dM, df, dr, acc = tw.dM, tw.df, tw.dr, tw.acc
+    for i in range(n):
+        for p in range(P):
+            dr[i, p] = -df[i, p]
+        for j in range(n):
+            t = acc[j]
+            for p in range(P):
+                dr[i, p] += dM[i, j, p] * t
+    _modal_lanes(model, tw, dx, dout)
+
+
+@njit(cache=True)
 def _record_torques(model, work, tw, theta_ddot, rates, drates, tau, dtau):
-    """The joint torques ``M_joint,: [theta_ddot, eta_ddot] - f_joint`` and their lanes into ``tau`` (N),
-    ``dtau`` (N, P), from the evaluation :func:`prescribed_rates_tangent` just left in ``work`` and ``tw``."""
+    """The joint torques ``M_joint,: [theta_ddot, eta_ddot] - f_joint`` and their lanes ``dr_joint + M_joint,f
+    d eta_ddot`` into ``tau`` (N), ``dtau`` (N, P), from the evaluation :func:`prescribed_rates_tangent` (or
+    ``_full``) just left in ``work`` and ``tw``."""
     N = model.n_modes.shape[0]
     nm = rates.shape[0] // 2
     P = drates.shape[1]
-    M, f, dM, df = work.M, work.f, tw.dM, tw.df
+    M, f, dr = work.M, work.f, tw.dr
     for j in range(N):
         s = -f[j]
         for c in range(N):
@@ -871,76 +1012,11 @@ def _record_torques(model, work, tw, theta_ddot, rates, drates, tau, dtau):
             s += M[j, N + i] * rates[nm + i]
         tau[j] = s
         for p in range(P):
-            dtau[j, p] = -df[j, p]
-        for c in range(N):
-            t = theta_ddot[c]
-            for p in range(P):
-                dtau[j, p] += dM[j, c, p] * t
+            dtau[j, p] = dr[j, p]
         for i in range(nm):
-            t = rates[nm + i]
             mi = M[j, N + i]
             for p in range(P):
-                dtau[j, p] += dM[j, N + i, p] * t + mi * drates[nm + i, p]
-
-
-@njit(cache=True)
-def rk4_tangent(model, dmodel, drive, x0, dx0, h, sub, n_out):
-    """:func:`~om_flexarm.model.integrators.rk4` (prescribed joints, ``drive`` sampled at every half step) and
-    its lanes: (states (n_out, ns), their derivatives (n_out, ns, P), joint torques (n_out, N), theirs
-    (n_out, N, P)); the torques come from the first stage of each output interval, evaluated at the output
-    state."""
-    ns = x0.shape[0]
-    P = dx0.shape[1]
-    N = model.n_modes.shape[0]
-    n = N + ns // 2
-    work = workspace(model, n)
-    tw = tangent_work(model, n, P)
-    out = np.zeros((n_out, ns))
-    dout = np.zeros((n_out, ns, P))
-    x = x0.copy()
-    dx = dx0.copy()
-    out[0] = x
-    dout[0] = dx
-    k = np.zeros((4, ns))
-    dk = np.zeros((4, ns, P))
-    xs = np.zeros(ns)
-    dxs = np.zeros((ns, P))
-    tau = np.zeros((n_out, N))
-    dtau = np.zeros((n_out, N, P))
-    step = 0
-    for i in range(1, n_out):
-        for j in range(sub):
-            a = 2 * step
-            for st in range(4):
-                if st == 0:
-                    for c in range(ns):
-                        xs[c] = x[c]
-                        for p in range(P):
-                            dxs[c, p] = dx[c, p]
-                    b = a
-                else:
-                    frac = 0.5 if st < 3 else 1.0
-                    for c in range(ns):
-                        xs[c] = x[c] + frac * h * k[st - 1, c]
-                        for p in range(P):
-                            dxs[c, p] = dx[c, p] + frac * h * dk[st - 1, c, p]
-                    b = a + 1 if st < 3 else a + 2
-                prescribed_rates_tangent(model, dmodel, work, tw, xs, dxs, drive.theta[b], drive.theta_dot[b],
-                                         drive.theta_ddot[b], k[st], dk[st])
-                if st == 0 and j == 0:
-                    _record_torques(model, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[i - 1], dtau[i - 1])
-            for c in range(ns):
-                x[c] += h / 6.0 * (k[0, c] + 2.0 * k[1, c] + 2.0 * k[2, c] + k[3, c])
-                for p in range(P):
-                    dx[c, p] += h / 6.0 * (dk[0, c, p] + 2.0 * dk[1, c, p] + 2.0 * dk[2, c, p] + dk[3, c, p])
-            step += 1
-        out[i] = x
-        dout[i] = dx
-    a = 2 * step
-    prescribed_rates_tangent(model, dmodel, work, tw, x, dx, drive.theta[a], drive.theta_dot[a],
-                             drive.theta_ddot[a], k[0], dk[0])
-    _record_torques(model, work, tw, drive.theta_ddot[a], k[0], dk[0], tau[n_out - 1], dtau[n_out - 1])
-    return out, dout, tau, dtau
+                dtau[j, p] += mi * drates[nm + i, p]
 
 
 @njit(cache=True)
@@ -974,28 +1050,45 @@ def _rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot,
 
 
 @njit(cache=True)
+def _rates_tangent_full(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
+    """:func:`prescribed_rates_tangent_full` with the planar signature."""
+    prescribed_rates_tangent_full(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout)
+
+
+@njit(cache=True)
 def _n_speeds(model, prescribed, ns):
     """The generalised speeds n of a state of ``ns`` entries."""
     return model.n_modes.shape[0] + ns // 2 if prescribed else ns // 2
 
 
-def _on_spatial_equations(planar, name):
+# numba caches the rebound integrators under the planar module's file, whose stamp does not see a change of the
+# spatial equations: their cache names carry a digest of the spatial sources (a stale entry would be loaded with
+# another TangentWork layout)
+_SOURCES = hashlib.sha1(b"".join(Path(m.__file__).read_bytes() for m in (_kernel_module, sys.modules[__name__]))
+                        ).hexdigest()[:10]
+
+
+def _on_spatial_equations(planar, name, rates=_rates_tangent):
     """The planar tangent integrator ``planar`` (:mod:`om_flexarm.model.kernel_tangent`, written against the
     functions below by name) compiled on the spatial equations: the same Python code, its global names of the
     kind's functions bound to this module's, so that the integrator tangent is written once for both kinds.
-    ``name``: the compiled function's own name (its numba cache entry)."""
+    ``name``: the compiled function's own name (its numba cache entry); ``rates``: the rates tangent it calls
+    (:func:`_rates_tangent_full` where the integrator reads the mass matrix's lanes after it)."""
     fn = planar.py_func
     names = dict(fn.__globals__)
     names.update(workspace=workspace, tangent_workspace=tangent_work, _n_speeds=_n_speeds,
-                 prescribed_rates_tangent=_rates_tangent, _record_torques=_record_torques,
+                 prescribed_rates_tangent=rates, _rates_tangent_inline=rates, _record_torques=_record_torques,
                  prescribed_forces_tangent=prescribed_forces_tangent)
     rebound = types.FunctionType(fn.__code__, names, fn.__name__, fn.__defaults__, fn.__closure__)
-    rebound.__qualname__ = name
+    rebound.__qualname__ = f"{name}_{_SOURCES}"
     rebound.__doc__ = fn.__doc__
     return njit(cache=True)(rebound)
 
 
-trapezoidal_tangent = _on_spatial_equations(_planar.trapezoidal_tangent, "spatial_trapezoidal_tangent")
+rk4_tangent = _on_spatial_equations(_planar.rk4_tangent, "spatial_rk4_tangent")
+# the trapezoidal rule's Newton iteration reads the mass matrix's lanes that its rates evaluation leaves
+trapezoidal_tangent = _on_spatial_equations(_planar.trapezoidal_tangent, "spatial_trapezoidal_tangent",
+                                            _rates_tangent_full)
 dirk_tangent = _on_spatial_equations(_planar.dirk_tangent, "spatial_dirk_tangent")
 
 

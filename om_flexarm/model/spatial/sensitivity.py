@@ -13,11 +13,12 @@ it is performed:
 * the invariants of eq. 8 in 3-D by complex arithmetic (they are polynomials in the above);
 * the static initial deflection by the implicit derivative of its equilibrium (its Jacobian and load term from
   the tangent equations of motion);
-* the fixed-step rk4 integration and the joint torques: by default (``method='lanes'``, prescribed joint motion)
-  every direction is a lane of the hand-differentiated kernel (:mod:`om_flexarm.model.spatial.kernel_tangent`)
-  beside one real integration; with ``method='complex'`` (and for torque driving) the compiled kernel runs once
-  per direction in complex arithmetic.  Either way the exact tangent of the discrete scheme; the two agree to
-  round-off (tests/test_spatial_tangent.py).
+* the fixed-step integration (rk4, the trapezoidal rule, esdirk4) and the joint torques: by default
+  (``method='lanes'``, prescribed joint motion) every direction is a lane of the hand-differentiated kernel
+  (:mod:`om_flexarm.model.spatial.kernel_tangent`: the residual ``M y_dot - f`` differentiated at the solved
+  accelerations) beside one real integration; with ``method='complex'`` (and for torque driving) the compiled
+  kernel runs once per direction in complex arithmetic.  Either way the exact tangent of the discrete scheme;
+  the two agree to round-off (tests/test_spatial_tangent.py).
 
 The invariants' derivatives are the imaginary parts of the complex-step invariants (one complex assembly per
 direction; exact, since the assembly has no real-only operation), packed as the lanes of one
