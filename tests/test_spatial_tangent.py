@@ -149,3 +149,26 @@ def test_implicit_integrator_lanes_match_the_complex_step_kernel(repo_root, inte
         assert _relative(lanes.eta[..., j], cs.eta[..., j]) < 1e-11
         assert _relative(lanes.torques_Nm[..., j], cs.torques_Nm[..., j]) < 1e-11
 
+
+def _assert_exact_totals(case):
+    from openmdao.utils.assert_utils import assert_check_totals
+    prob = fa.build_problem(case, "ks", derivatives="exact")
+    prob.setup()
+    prob.run_model()
+    data = prob.check_totals(method="fd", form="central", step=1e-6, step_calc="rel_element", out_stream=None)
+    assert_check_totals(data, atol=1e-6, rtol=1e-5)
+
+
+@pytest.mark.parametrize("integrator", ["esdirk4", "trapezoidal"])
+def test_implicit_integrator_exact_totals_of_the_scara_problem(repo_root, integrator):
+    """assert_check_totals of the SCARA design problem (KS, a third of the motion, 41 samples) on the implicit
+    integrators at 0.5 ms, which the case layer offers for exact derivatives: the lanes' totals against central
+    differences of the whole model."""
+    full = fa.load_case(repo_root / "cases" / "scara_pick.toml")
+    case = fa.load_case(repo_root / "cases" / "scara_pick.toml",
+                        [*CLAMPED, f"trajectory.duration_s={full.trajectory.duration_s / 3}",
+                         f"simulation.integrator={integrator}", "simulation.max_step_s=5e-4"])
+    assert case.kind.exact_derivatives_refusal(case) == ""
+    _assert_exact_totals(dataclasses.replace(case, simulation=dataclasses.replace(case.simulation,
+                                                                                  n_time_points=41)))
+

@@ -254,7 +254,7 @@ class SpatialKind(ModelKind):
 
     name = "spatial"
     stress_quantity = "von Mises stress"
-    exact_integrators = ("rk4",)
+    exact_integrators = FIXED_STEP      # rk4, trapezoidal, esdirk4: the lanes tangent (model.spatial.kernel_tangent)
 
     def model(self, arm):
         return SpatialDynamics(arm)
