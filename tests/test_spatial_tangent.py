@@ -172,3 +172,15 @@ def test_implicit_integrator_exact_totals_of_the_scara_problem(repo_root, integr
     _assert_exact_totals(dataclasses.replace(case, simulation=dataclasses.replace(case.simulation,
                                                                                   n_time_points=41)))
 
+
+
+@pytest.mark.slow
+def test_six_axis_exact_totals(repo_root):
+    """assert_check_totals of cases/six_axis_pick.toml (its esdirk4 at 2.5 ms, its basis) on a quarter of its
+    motion, 33 samples (slow: 8.5 s here, above the default suite's 5 s a test)."""
+    path = repo_root / "cases" / "six_axis_pick.toml"
+    full = fa.load_case(path)
+    case = fa.load_case(path, [f"trajectory.duration_s={full.trajectory.duration_s / 4}"])
+    assert case.simulation.integrator == "esdirk4"
+    _assert_exact_totals(dataclasses.replace(case, simulation=dataclasses.replace(case.simulation,
+                                                                                  n_time_points=33)))
