@@ -156,3 +156,18 @@ def test_a_compilation_under_the_compiler_lock_is_timed_until_the_lock_is_releas
     compiling.lock_acquired()           # a cache load (no compilation under the lock): no time
     compiling.lock_released()
     assert compiling.seconds() == before + spent
+
+
+def test_without_numba_the_package_imports_and_the_numpy_kernel_simulates():
+    """``OM_FLEXARM_NO_NUMBA=1`` (the development switch that leaves numba out): every module imports, the planar
+    and spatial kernels included (the spatial ones rebind the planar functions' code, which is then plain
+    Python), and the numpy reference kernel simulates the paper's case."""
+    code = ("import om_flexarm as fa, om_flexarm.model.spatial.kernel_tangent, om_flexarm.model.spatial.kernel_joints\n"
+            "c = fa.load_case('cases/two_link_deploy.toml', ['simulation.n_time_points=5',\n"
+            "    \"simulation.kernel='numpy'\", \"simulation.integrator='rk4'\"])\n"
+            "print(c.simulate().max_deviation_m)")
+    env = dict(os.environ, OM_FLEXARM_NO_NUMBA="1")
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1], env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr.strip().splitlines()[-1:]
+    assert 0.0 < float(out.stdout.strip().splitlines()[-1]) < 0.01

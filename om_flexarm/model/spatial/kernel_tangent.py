@@ -1074,7 +1074,7 @@ def _on_spatial_equations(planar, name, rates=_rates_tangent):
     kind's functions bound to this module's, so that the integrator tangent is written once for both kinds.
     ``name``: the compiled function's own name (its numba cache entry); ``rates``: the rates tangent it calls
     (:func:`_rates_tangent_full` where the integrator reads the mass matrix's lanes after it)."""
-    fn = planar.py_func
+    fn = getattr(planar, "py_func", planar)     # without numba: the plain function
     names = dict(fn.__globals__)
     names.update(workspace=workspace, tangent_workspace=tangent_work, _n_speeds=_n_speeds,
                  prescribed_rates_tangent=rates, _rates_tangent_inline=rates, _record_torques=_record_torques,
