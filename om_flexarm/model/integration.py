@@ -588,7 +588,6 @@ def _simulate_joints(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options
     name = options.integrator
     if name in DIRK_METHODS:
         tab = kernel_implicit.TABLEAUX[DIRK_METHODS[name][0]]
-        n_iter = JOINT_DIRK_ITERATIONS
         nodes = kernel_implicit.drive_nodes(tab)
         per = sub * len(nodes)
     else:
@@ -621,19 +620,46 @@ def _simulate_joints(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options
             else:
                 TAU = kernel.rigid_torque_series(rigid, kernel.Drive(TH, THD, THDD, tau=np.zeros((1, nr)))) + B * THDD
             drive = kernel.Drive(TH, THD, THDD, TAU)
-            if name == "rk4":
-                states = kernel_joints.rk4(model, drive, x, h, sub, i1 - i0 + 1)
-            elif name == "trapezoidal":
-                states = kernel_joints.trapezoidal(model, drive, x, h, sub, i1 - i0 + 1, stiffness, damping,
-                                                   TRAPEZOIDAL_ITERATIONS)
-            else:
-                states = kernel_joints.dirk(model, drive, x, h, sub, i1 - i0 + 1, stiffness, damping, tab.A, tab.b,
-                                            n_iter)
+            states = driven_states(kernel_joints, name, model, drive, x, h, sub, i1 - i0 + 1, stiffness, damping)
             out = slice(None, None, per)
             piece = (states, TH[out], THD[out], THDD[out], TAU[out] if ff_needed else np.zeros((i1 - i0 + 1, nr)))
             pieces.append(piece if not pieces else tuple(v[1:] for v in piece))
             x = np.ascontiguousarray(states[-1])
     states, ref, ref_dot, ref_ddot, ff = (np.concatenate([p[i] for p in pieces]) for i in range(5))
+    theta, eta, theta_dot, eta_dot, histories = driven_histories(dyn, options, model, states, ref, ref_dot,
+                                                                 ref_ddot, ff)
+    return theta, eta, theta_dot, eta_dot, histories, driven_calls(name, total)
+
+
+def driven_states(kernels, name: str, model, drive, x0, h: float, sub: int, n_out: int, stiffness, damping):
+    """The states of a joint-drive model (either kind's: ``kernels`` is its compiled module,
+    :mod:`om_flexarm.model.kernel_joints` or :mod:`om_flexarm.model.spatial.kernel_joints`) at ``n_out`` samples
+    from ``x0``, ``sub`` steps ``h`` apart between samples, by the fixed-step method ``name``."""
+    if name == "rk4":
+        return kernels.rk4(model, drive, x0, h, sub, n_out)
+    if name == "trapezoidal":
+        return kernels.trapezoidal(model, drive, x0, h, sub, n_out, stiffness, damping, TRAPEZOIDAL_ITERATIONS)
+    tab = kernel_implicit.TABLEAUX[DIRK_METHODS[name][0]]
+    return kernels.dirk(model, drive, x0, h, sub, n_out, stiffness, damping, tab.A, tab.b, JOINT_DIRK_ITERATIONS)
+
+
+def driven_calls(name: str, total: int) -> int:
+    """The right-hand sides :func:`driven_states` evaluates over ``total`` steps of the method ``name``."""
+    if name == "rk4":
+        return 4 * total
+    if name == "trapezoidal":
+        return (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
+    tab = kernel_implicit.TABLEAUX[DIRK_METHODS[name][0]]
+    return (tab.implicit_stages * JOINT_DIRK_ITERATIONS + int(tab.explicit_first)) * total
+
+
+def driven_histories(dyn, options: SimulationOptions, model, states, ref, ref_dot, ref_ddot, ff):
+    """``(theta, eta, theta_dot, eta_dot, histories)`` of a joint-drive model's ``states`` (either kind's,
+    :func:`driven_states`; the layout of :mod:`om_flexarm.model.kernel_joints`) with the reference and the
+    feedforward at the same samples; ``histories`` a :class:`~om_flexarm.model.joints.JointHistories`."""
+    nr = dyn.n_links
+    n = nr + dyn.n_modes
+    motor_free = model.flexible and model.closed
     m = states.shape[1] // 2
     theta, eta, theta_dot, eta_dot = states[:, :nr], states[:, nr:n], states[:, m:m + nr], states[:, m + nr:m + n]
     if motor_free:
@@ -646,13 +672,7 @@ def _simulate_joints(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options
     integral = states[:, m + iz:m + iz + nr] if model.integral else 0.0
     histories = joints.drive_histories(dyn, options, theta, theta_dot, motor, motor_dot, ref, ref_dot, ref_ddot, ff,
                                        integral)
-    if name == "rk4":
-        calls = 4 * total
-    elif name == "trapezoidal":
-        calls = (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
-    else:
-        calls = (tab.implicit_stages * n_iter + int(tab.explicit_first)) * total
-    return theta, eta, theta_dot, eta_dot, histories, calls
+    return theta, eta, theta_dot, eta_dot, histories
 
 
 _MOTION_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()

@@ -32,9 +32,9 @@ from scipy.linalg import eigh
 from .. import compiling, integrators, joints
 from ..budget import checked_spatial_dynamics
 # one SimulationOptions, one SimulationError and one step-by-step integrate for both kinds (the planar module's)
-from ..integration import (DIRK_METHODS, drive_times, FIXED_STEP, JOINT_DIRK_ITERATIONS, SCIPY_METHODS,
-                           TRAPEZOIDAL_ITERATIONS, SimulationError, SimulationOptions, _stiffness_and_damping,
-                           integrate, reference_rates)
+from ..integration import (DIRK_METHODS, drive_times, driven_calls, driven_histories, driven_states, FIXED_STEP,
+                           SCIPY_METHODS, TRAPEZOIDAL_ITERATIONS, SimulationError, SimulationOptions,
+                           _stiffness_and_damping, integrate, reference_rates)
 from ..trajectory import JointCycloidal, JointFunctions
 from . import kernel as _kernel
 from . import kernel_joints as _kernel_joints
@@ -310,7 +310,7 @@ def _simulate_joints(dyn: SpatialDynamics, motion, t_grid, options, theta0, eta0
     sub = fixed_substeps(t_grid, options, dyn, motion)
     packed = _kernel.pack(dyn)
     model = driven_arm(dyn, options, packed)
-    nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
+    nr, n = dyn.n_links, dyn.n
     motor_free = model.flexible and model.closed
     n_out = len(t_grid)
     total = sub * (n_out - 1)
@@ -341,33 +341,12 @@ def _simulate_joints(dyn: SpatialDynamics, motion, t_grid, options, theta0, eta0
     x0 = np.concatenate([theta_l, eta_l, motor0, integral0, THD[0], etad0, motor_rate0, integral0])
     drive = integrators.Drive(TH, THD, THDD, TAU)
     with np.errstate(all="ignore"):
-        if method == "rk4":
-            states = _kernel_joints.rk4(model, drive, x0, h, sub, n_out)
-            calls = 4 * total
-        elif method == "trapezoidal":
-            states = _kernel_joints.trapezoidal(model, drive, x0, h, sub, n_out, stiffness, damping,
-                                                TRAPEZOIDAL_ITERATIONS)
-            calls = (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
-        else:
-            states = _kernel_joints.dirk(model, drive, x0, h, sub, n_out, stiffness, damping, tab.A, tab.b,
-                                         JOINT_DIRK_ITERATIONS)
-            calls = (tab.implicit_stages * JOINT_DIRK_ITERATIONS + int(tab.explicit_first)) * total
+        states = driven_states(_kernel_joints, method, model, drive, x0, h, sub, n_out, stiffness, damping)
     if not np.all(np.isfinite(states)):
         raise SimulationError(f"{method} integration failed: the response is not finite (step too large, or the "
                               "motion diverged)")
     grid = slice(None, None, per)
-    ref, ref_dot, ref_ddot = TH[grid], THD[grid], THDD[grid]
     ff = TAU[grid] if model.closed else np.zeros((n_out, nr))
-    m = states.shape[1] // 2
-    theta, eta, theta_dot, eta_dot = states[:, :nr], states[:, nr:n], states[:, m:m + nr], states[:, m + nr:m + n]
-    if motor_free:
-        motor, motor_dot = states[:, n:n + nr], states[:, m + n:m + n + nr]
-    elif model.flexible:
-        motor, motor_dot = ref, ref_dot
-    else:
-        motor, motor_dot = theta, theta_dot
-    iz = n + (nr if motor_free else 0)
-    integral = states[:, m + iz:m + iz + nr] if model.integral else 0.0
-    histories = joints.drive_histories(dyn, options, theta, theta_dot, motor, motor_dot, ref, ref_dot, ref_ddot, ff,
-                                       integral)
-    return theta, theta_dot, eta, eta_dot, histories, calls
+    theta, eta, theta_dot, eta_dot, histories = driven_histories(dyn, options, model, states, TH[grid], THD[grid],
+                                                                 THDD[grid], ff)
+    return theta, theta_dot, eta, eta_dot, histories, driven_calls(method, total)
