@@ -33,6 +33,12 @@ from .kind import PLANAR, HasKind, ModelKind
 from .schema import SCHEMA, CaseError, check_table, short_repr
 
 
+def joint_of(link) -> Joint:
+    """The drive train of the joint at the base of ``link`` (a planar or spatial link table, its keys
+    ``joint_stiffness_Nm_rad``, ``joint_damping_Nms_rad``, ``rotor_inertia_kg_m2``, ``gear_ratio``)."""
+    return Joint(link.joint_stiffness_Nm_rad, link.joint_damping_Nms_rad, link.rotor_inertia_kg_m2, link.gear_ratio)
+
+
 @dataclass(frozen=True)
 class LinkCase:
     length_m: float
@@ -56,8 +62,7 @@ class LinkCase:
     @property
     def joint(self) -> Joint:
         """The drive train of the joint at this link's base."""
-        return Joint(self.joint_stiffness_Nm_rad, self.joint_damping_Nms_rad, self.rotor_inertia_kg_m2,
-                     self.gear_ratio)
+        return joint_of(self)
 
 
 # case-file keys of a [[links]] table whose quantity is named otherwise in the model (Link, LinkInvariants)

@@ -42,8 +42,8 @@ from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, Simula
 from ..model.trajectory import UnreachablePathError
 from ..model.joints import Joint
 from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, TrajectoryCase, _check_trajectory,
-                   _control, _tasks, check_fatigue_materials, material_allowable, settle_simulation, with_drives,
-                   with_materials)
+                   _control, _tasks, check_fatigue_materials, joint_of, material_allowable, settle_simulation,
+                   with_drives, with_materials)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
 from .schema import JOINT_DRIVE_KEYS, SCHEMA, CaseError, check_table, short_repr
 
@@ -102,8 +102,7 @@ class SpatialLinkCase:
     @property
     def joint(self) -> Joint:
         """The drive train of the joint at this link's base (:class:`om_flexarm.model.joints.Joint`)."""
-        return Joint(self.joint_stiffness_Nm_rad, self.joint_damping_Nms_rad, self.rotor_inertia_kg_m2,
-                     self.gear_ratio)
+        return joint_of(self)
 
     @property
     def shear_modulus_Pa(self) -> float:
