@@ -323,3 +323,39 @@ def test_drives_fixed_at_todays_tip_masses_leave_todays_optimum_unchanged(tmp_pa
     assert b.iterations == a.iterations and b.model_evaluations == a.model_evaluations
     assert b.weight_N == pytest.approx(a.weight_N, rel=1e-12)
     np.testing.assert_allclose(b.diameters_mm, a.diameters_mm, rtol=1e-10)
+
+
+def test_a_catalog_units_torsional_stiffness_makes_its_joint_flexible(tmp_path):
+    """A unit whose datasheet gives a torsional stiffness (issue 24: "their stiffness and inertia come from the
+    catalog"): the joint it drives is flexible at that stiffness, the same response as the link's own
+    ``joint_stiffness_Nm_rad`` with a catalog that gives none; a stiffness on the link wins over the unit's."""
+    k = 3.0e4
+    rigid = _catalog(tmp_path)
+    stiff = tmp_path / "stiff.toml"
+    stiff.write_text(rigid.read_text().replace("source = \"test\"", f"torsional_stiffness_Nm_rad = {k}\nsource = \"test\""))
+    short = ["simulation.n_time_points=31", 'drives.mode="fixed"', 'drives.units=["B", "A"]']
+    from_catalog = fa.load_case(CASE, short + [f'drives.catalog="{stiff}"'])
+    from_links = fa.load_case(CASE, short + [f'drives.catalog="{rigid}"', f"links.*.joint_stiffness_Nm_rad={k}"])
+    plain = fa.load_case(CASE, short + [f'drives.catalog="{rigid}"'])
+    assert [j.stiffness_Nm_rad for j in from_catalog.arm().joints] == [k, k]
+    assert plain.arm().joints == ()
+    a, b, c = from_catalog.simulate(), from_links.simulate(), plain.simulate()
+    np.testing.assert_array_equal(a.deviation_m, b.deviation_m)
+    np.testing.assert_array_equal(a.torques_Nm, b.torques_Nm)
+    assert a.max_deviation_m > 1.05 * c.max_deviation_m         # the drives' compliance shows in the deviation
+    softer = fa.load_case(CASE, short + [f'drives.catalog="{stiff}"', f"links.*.joint_stiffness_Nm_rad={k / 2}"])
+    assert [j.stiffness_Nm_rad for j in softer.arm().joints] == [k / 2, k / 2]
+
+
+def test_a_catalog_that_stiffens_some_joints_only_is_refused_in_one_line(tmp_path):
+    """Flexible and rigid joints are not mixed (as with the links' own key): a unit with a stiffness beside one
+    without is a one-line error naming the joint and the key that would settle it."""
+    text = _catalog(tmp_path).read_text()
+    first = text.index('source = "test"')
+    path = tmp_path / "half.toml"
+    path.write_text(text[:first] + 'torsional_stiffness_Nm_rad = 3e4\n' + text[first:])     # unit A only
+    with pytest.raises(CaseError) as err:
+        fa.load_case(CASE, ['drives.mode="fixed"', 'drives.units=["A", "B"]', f'drives.catalog="{path}"'])
+    message = str(err.value)
+    assert "drives: expected a torsional stiffness for every joint or for none" in message
+    assert "joint 2 (B; give links.2.joint_stiffness_Nm_rad)" in message and "\n" not in message

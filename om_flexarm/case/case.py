@@ -367,8 +367,19 @@ class Case(HasKind):
     @property
     def joints(self) -> tuple:
         """The joints' drive trains (:class:`~om_flexarm.model.joints.Joint`, from the base); () when every joint is
-        rigid without a rotor (today's model, unchanged)."""
+        rigid without a rotor (today's model, unchanged).  With [drives], a catalog unit whose torsional stiffness is
+        given makes its joint flexible at that stiffness where the link names none (``joint_stiffness_Nm_rad``);
+        its rotor inertia stays in the drive's torque (``tau + J theta_ddot``), not in the model."""
         joints = tuple(link.joint for link in self.links)
+        if self.drives is not None:
+            props = self.drives.properties()
+            joints = tuple(replace(j, stiffness_Nm_rad=p.torsional_stiffness_Nm_rad)
+                           if not j.flexible and p.torsional_stiffness_Nm_rad > 0 else j for j, p in zip(joints, props))
+            if any(j.flexible for j in joints) and not all(j.flexible for j in joints):
+                k = next(i for i, j in enumerate(joints) if not j.flexible)
+                raise CaseError(f"{self.source}: drives: expected a torsional stiffness for every joint or for none "
+                                f"(flexible and rigid joints are not mixed), got none for joint {k + 1} "
+                                f"({props[k].name}; give links.{k + 1}.joint_stiffness_Nm_rad)")
         return () if all(not j.flexible and j.reflected_inertia_kg_m2 == 0 for j in joints) else joints
 
     def section_tangents(self, diameters_m=None) -> list:
@@ -711,7 +722,9 @@ def with_drives(case: Case, data: dict, source: str) -> Case:
     if case.simulation.driving != "prescribed":
         raise CaseError(f"{source}: simulation.driving: expected 'prescribed' with [drives] (the drive limits are "
                         f"on the prescribed motion's torques and speeds), got {case.simulation.driving!r}")
-    return replace(case, drives=drives_from_table(data["drives"], len(case.links), source))
+    case = replace(case, drives=drives_from_table(data["drives"], len(case.links), source))
+    case.joints                      # the catalog's stiffnesses: every joint flexible or none (a CaseError)
+    return case
 
 
 def settle_simulation(simulated_s: float, constraints: dict, source: str) -> float:

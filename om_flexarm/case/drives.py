@@ -193,14 +193,16 @@ class DriveProperties:
     mass_kg: float
     rotor_inertia_kg_m2: float
     sized: bool                    # True: the law's (a continuous design variable), False: a catalog unit
+    torsional_stiffness_Nm_rad: float = 0.0     # a catalog unit's, when its datasheet gives it (0: rigid)
 
     @classmethod
     def of_unit(cls, unit: DriveUnit) -> "DriveProperties":
         return cls(unit.name, unit.rated_torque_Nm, unit.peak_torque_Nm, unit.max_speed_rad_s, unit.mass_kg,
-                   unit.rotor_inertia_kg_m2, False)
+                   unit.rotor_inertia_kg_m2, False, unit.torsional_stiffness_Nm_rad)
 
     @classmethod
     def of_law(cls, law: DriveLaw, T: float) -> "DriveProperties":
+        """The law's drive at rated torque ``T``: rigid (no catalog gives a stiffness to fit a law to)."""
         return cls(f"law({T:.4g} N m)", float(T), *(float(law(q, T)) for q in
                                                     ("peak_torque_Nm", "max_speed_rad_s", "mass_kg",
                                                      "rotor_inertia_kg_m2")), True)

@@ -395,7 +395,8 @@ SCHEMA["drive catalog units"] = (
     Key("rotor_inertia_kg_m2", "float", "kg m^2", REQUIRED, "rotor inertia reflected to the output (J_rotor "
         "N^2)", lo=0, lo_open=True, hi=1e5),
     Key("torsional_stiffness_Nm_rad", "float", "N m/rad", 0.0, "torsional stiffness at the output (0: not "
-        "given in the datasheet; reported, not modelled: the joints are rigid)", lo=0, hi=1e12),
+        "given in the datasheet, a rigid joint; given: the joint this unit drives is flexible at it, unless its link "
+        "names joint_stiffness_Nm_rad; docs/joints.md)", lo=0, hi=1e12),
     Key("source", "str", "", REQUIRED, "where every number of this row comes from (datasheet, page, "
         "revision; and which numbers are uncertain)"),
 )
