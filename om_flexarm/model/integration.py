@@ -377,6 +377,14 @@ def drive_times(method: str, t0: float, t1: float, sub: int, n_out: int, i0: int
     return _sample_times(t0, t1, 2 * total + 1, 2 * sub * i0, 2 * sub * i1 + 1)[::stride]
 
 
+def drive_stride(method: str, sub: int) -> int:
+    """How many of :func:`drive_times`' samples one output interval of ``sub`` steps of ``method`` takes (the
+    stride from one output time's sample to the next)."""
+    if method in DIRK_METHODS:
+        return sub * len(kernel_implicit.drive_nodes(kernel_implicit.TABLEAUX[DIRK_METHODS[method][0]]))
+    return 2 * sub // (2 if method == "trapezoidal" else 1)
+
+
 def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions,
                        torques=None, sub: int | None = None, arm: kernel.ArmInvariants | None = None,
                        stepped=None, lanes=None):
@@ -395,8 +403,7 @@ def _simulate_compiled(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, optio
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     h = (t_grid[-1] - t_grid[0]) / total
-    stride = 2 if options.integrator == "trapezoidal" else 1         # the trapezoidal rule needs whole steps only
-    per = 2 * sub // stride                                           # drive samples per output interval
+    per = drive_stride(options.integrator, sub)                       # drive samples per output interval
     chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
     arm = kernel.pack(model) if arm is None else arm
     nr, nm = dyn.n_links, dyn.n_modes
@@ -489,13 +496,12 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
     name, n_prescribed, n_free = DIRK_METHODS[options.integrator]
     n_iter = n_prescribed if prescribed else n_free
     tab = kernel_implicit.TABLEAUX[name]
-    nodes = kernel_implicit.drive_nodes(tab)
     sub = fixed_substeps(t_grid, options, dyn, trajectory) if sub is None else sub
     n_out = len(t_grid)
     total = sub * (n_out - 1)
     t0, t1 = float(t_grid[0]), float(t_grid[-1])
     h = (t1 - t0) / total
-    per = sub * len(nodes)                                            # drive samples per output interval
+    per = drive_stride(options.integrator, sub)                       # drive samples per output interval
     chunk = max(1, DRIVE_CHUNK_SAMPLES // per)                        # output intervals per chunk
     model = dyn if stepped is None else stepped
     arm = kernel.pack(model) if arm is None else arm
@@ -586,13 +592,7 @@ def _simulate_joints(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options
     t0, t1 = float(t_grid[0]), float(t_grid[-1])
     h = (t1 - t0) / total
     name = options.integrator
-    if name in DIRK_METHODS:
-        tab = kernel_implicit.TABLEAUX[DIRK_METHODS[name][0]]
-        nodes = kernel_implicit.drive_nodes(tab)
-        per = sub * len(nodes)
-    else:
-        stride = 2 if name == "trapezoidal" else 1
-        per = 2 * sub // stride
+    per = drive_stride(name, sub)
     chunk = max(1, DRIVE_CHUNK_SAMPLES // per)
     stiffness, damping = joints.linear_stiffness(dyn, options)
     theta_l, eta_l = (joint_static_state(dyn, theta0, eta0, options, model.arm) if model.flexible

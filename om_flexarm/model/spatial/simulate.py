@@ -32,7 +32,7 @@ from scipy.linalg import eigh
 from .. import compiling, integrators, joints
 from ..budget import checked_spatial_dynamics
 # one SimulationOptions, one SimulationError and one step-by-step integrate for both kinds (the planar module's)
-from ..integration import (DIRK_METHODS, drive_times, driven_calls, driven_histories, driven_states, FIXED_STEP,
+from ..integration import (DIRK_METHODS, drive_stride, drive_times, driven_calls, driven_histories, driven_states, FIXED_STEP,
                            SCIPY_METHODS, TRAPEZOIDAL_ITERATIONS, SimulationError, SimulationOptions,
                            _stiffness_and_damping, integrate, reference_rates)
 from ..trajectory import JointCycloidal, JointFunctions
@@ -215,10 +215,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
     if method in DIRK_METHODS:
         name, n_prescribed, n_free = DIRK_METHODS[method]
         tab = integrators.TABLEAUX[name]
-        nodes = integrators.drive_nodes(tab)
-        per = sub * len(nodes)
-    else:
-        per = 2 * sub // (2 if method == "trapezoidal" else 1)
+    per = drive_stride(method, sub)
     t_drive = drive_times(method, t0, t1, sub, n_out)
     # writable C-contiguous copies: the compiled kernels then see one array type everywhere (a read-only view or
     # a strided slice would be another type, and numba would compile the equations once more for it)
@@ -317,11 +314,7 @@ def _simulate_joints(dyn: SpatialDynamics, motion, t_grid, options, theta0, eta0
     t0, t1 = float(t_grid[0]), float(t_grid[-1])
     h = (t1 - t0) / total
     method = options.integrator
-    if method in DIRK_METHODS:
-        tab = integrators.TABLEAUX[DIRK_METHODS[method][0]]
-        per = sub * len(integrators.drive_nodes(tab))
-    else:
-        per = 2 * sub // (2 if method == "trapezoidal" else 1)
+    per = drive_stride(method, sub)
     t_drive = drive_times(method, t0, t1, sub, n_out)
     TH, THD, THDD = (_owned(np.broadcast_to(a, (len(t_drive), nr))) for a in motion.joint_motion(t_drive))
     if not model.closed:
