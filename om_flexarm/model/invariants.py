@@ -85,14 +85,16 @@ def link_matrices(link: Link):
     return mesh, K, M, q
 
 
-def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, x):
-    """Axial force P(x) = int_x^L rho A s ds + m_tip L per unit squared angular rate (N s^2)."""
+def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, x, tip_x_m=None):
+    """Axial force P(x) = int_x^L rho A s ds + m_tip x_tip per unit squared angular rate (N s^2), the tip mass at
+    the abscissa ``tip_x_m`` (None: the link's tip, L); one definition for the planar and the spatial link."""
     nodes = mesh.node_x
     mu = np.asarray(mass_per_length)       # real, or complex under a complex step (model.sensitivity)
     seg = mu * 0.5 * (nodes[1:] ** 2 - nodes[:-1] ** 2)
     beyond = np.concatenate([np.cumsum(seg[::-1])[::-1][1:], [0.0]])   # elements strictly after e
     e = np.minimum((x // mesh.element_length).astype(int), mesh.n_elements - 1)
-    return mu[e] * 0.5 * (nodes[e + 1] ** 2 - x**2) + beyond[e] + tip_mass_kg * mesh.length_m
+    tip_x_m = mesh.length_m if tip_x_m is None else tip_x_m
+    return mu[e] * 0.5 * (nodes[e + 1] ** 2 - x**2) + beyond[e] + tip_mass_kg * tip_x_m
 
 
 def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray):

@@ -32,6 +32,7 @@ import numpy as np
 from . import fem
 from .arm import Link, RigidLink
 from .modes import Modes, link_basis, rigid_body_mass
+from ..invariants import centrifugal_axial_force
 
 
 @dataclass(frozen=True)
@@ -88,16 +89,6 @@ class LinkInvariants:
     def R(self) -> np.ndarray:
         """The paper's R^{ki} summed over the elements and contracted with the modes: int N_ai N_bj dm."""
         return self.NN
-
-
-def centrifugal_axial_force(mesh: fem.LinkMesh, mass_per_length, tip_mass_kg, tip_x_m, x):
-    """Axial force per unit squared normal rate (N s^2): P(x) = int_x^L rho A s ds + m_tip x_tip."""
-    nodes = mesh.node_x
-    mu = np.asarray(mass_per_length)
-    seg = mu * 0.5 * (nodes[1:] ** 2 - nodes[:-1] ** 2)
-    beyond = np.concatenate([np.cumsum(seg[::-1])[::-1][1:], [0.0]])
-    e = np.minimum((x // mesh.element_length).astype(int), mesh.n_elements - 1)
-    return mu[e] * 0.5 * (nodes[e + 1] ** 2 - x**2) + beyond[e] + tip_mass_kg * tip_x_m
 
 
 def stress_recovery(link: Link, mesh: fem.LinkMesh, phi: np.ndarray, sec=None):
@@ -178,7 +169,7 @@ def contracted_invariants(link: Link, link_number: int, mesh: fem.LinkMesh, sec,
     MNN = np.einsum("aiaj->ij", NN)
     Kmod = phi.T @ K @ phi
     if geometric_stiffening:
-        P = centrifugal_axial_force(mesh, rho * sec.A, tip.mass_kg, link.length_m + tip.offset_m[0], q.x)
+        P = centrifugal_axial_force(mesh, rho * sec.A, tip.mass_kg, q.x, tip_x_m=link.length_m + tip.offset_m[0])
         KG = phi.T @ fem.geometric_stiffness(q, P) @ phi
     else:
         KG = np.zeros_like(Kmod)
