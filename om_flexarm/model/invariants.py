@@ -46,13 +46,24 @@ class StressPoint:
         return f"L{self.link}E{self.element}N{self.node}-{self.fibre}"
 
 
-@dataclass(frozen=True)
-class LinkInvariants:
+@dataclass(frozen=True, eq=False)
+class LinkInvariantsBase:
+    """The first fields of a planar and of a spatial link's invariants: the link's length, its reduced basis, its
+    mass ``m = int dm`` and its rigid first and second moments ``sx = int x dm``, ``I0 = int x^2 dm``."""
+
     length_m: float
     modes: Modes
     m: float
     sx: float
     I0: float
+
+    @property
+    def n_modes(self) -> int:
+        return self.modes.phi.shape[1]
+
+
+@dataclass(frozen=True)
+class LinkInvariants(LinkInvariantsBase):
     J_rot: float
     SN: np.ndarray
     g1: np.ndarray
@@ -68,10 +79,6 @@ class LinkInvariants:
     D: np.ndarray
     stress: np.ndarray
     stress_points: tuple[StressPoint, ...]
-
-    @property
-    def n_modes(self) -> int:
-        return self.modes.phi.shape[1]
 
 
 def link_matrices(link: Link):

@@ -32,7 +32,7 @@ import numpy as np
 from . import fem
 from .arm import Link, RigidLink
 from .modes import Modes, link_basis, rigid_body_mass
-from ..invariants import centrifugal_axial_force
+from ..invariants import LinkInvariantsBase, centrifugal_axial_force
 
 
 @dataclass(frozen=True)
@@ -50,12 +50,7 @@ class StressPoint:
 
 
 @dataclass(frozen=True, eq=False)
-class LinkInvariants:
-    length_m: float
-    modes: Modes
-    m: float
-    sx: float
-    I0: float
+class LinkInvariants(LinkInvariantsBase):
     SN: np.ndarray
     XN: np.ndarray
     NN: np.ndarray
@@ -75,10 +70,6 @@ class LinkInvariants:
     tau: np.ndarray              # (n_el * 2, m): torsional shear stress (largest over the section)
     n_ring: int
     stress_points: tuple
-
-    @property
-    def n_modes(self) -> int:
-        return self.modes.phi.shape[1]
 
     @property
     def P(self) -> np.ndarray:
