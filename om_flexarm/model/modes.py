@@ -52,8 +52,16 @@ def clamped_free_modes(K, M, n_bending, n_axial, tip_mass_kg=0.0, tip_rotary_ine
     if n_bending > 2 * n_el or n_axial > n_el:
         raise ValueError(f"modes: {n_el} elements have {2 * n_el} bending and {n_el} axial modes, "
                          f"asked for {n_bending} and {n_axial}")
+    return family_modes(K, M, _families(n_free, n_bending, n_axial))
+
+
+def family_modes(K, M, families) -> Modes:
+    """The lowest modes of a link's uncoupled eigenproblems (the planar and the spatial link's): for each
+    ``(free DOF, count, kind, tip DOF)`` of ``families``, in that order, the ``count`` lowest eigenpairs of ``K``,
+    ``M`` restricted to those DOF, of unit generalised mass, each signed so that its tip DOF is positive."""
+    n_free = K.shape[0]
     shapes, omegas, kinds = [], [], []
-    for dofs, count, kind, tip_dof in _families(n_free, n_bending, n_axial):
+    for dofs, count, kind, tip_dof in families:
         if count == 0:
             continue
         lam, vec = eigh(K[np.ix_(dofs, dofs)], M[np.ix_(dofs, dofs)], subset_by_index=[0, count - 1])

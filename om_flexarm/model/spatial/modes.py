@@ -20,12 +20,10 @@ construction (:func:`om_flexarm.model.modes.add_static_shapes`).
 """
 from __future__ import annotations
 
-
 import numpy as np
-from scipy.linalg import eigh
 
 from .fem import RX, RY, RZ, U, V, W
-from ..modes import Family, Modes, add_static_shapes, check_basis, static_shape_count, unit_loads
+from ..modes import Family, Modes, add_static_shapes, check_basis, family_modes, static_shape_count, unit_loads
 
 FAMILIES = ("bending_z", "bending_y", "axial", "torsion")
 FAMILY_DOFS = {"bending_z": (V, RZ), "bending_y": (W, RY), "axial": (U,), "torsion": (RX,)}
@@ -58,27 +56,14 @@ def clamped_free_modes(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np
     n_free = K.shape[0]
     n_el = n_free // 6
     M = eigenproblem_mass(M, tip_mass_kg, tip_inertia_kg_m2, tip_offset_m, include_attached)
-    shapes, omegas, kinds = [], [], []
+    families = []
     for fam in FAMILIES:
         count = int(counts.get(fam, 0))
-        per_node = FAMILY_DOFS[fam]
-        available = len(per_node) * n_el
+        available = len(FAMILY_DOFS[fam]) * n_el
         if count < 0 or count > available:
             raise ValueError(f"modes: {n_el} elements have {available} {fam} modes, asked for {count}")
-        if count == 0:
-            continue
-        dofs = family_dofs(fam, n_free)
-        lam, vec = eigh(K[np.ix_(dofs, dofs)], M[np.ix_(dofs, dofs)], subset_by_index=[0, count - 1])
-        full = np.zeros((n_free, count))
-        full[dofs] = vec
-        sign = np.sign(full[n_free - 6 + FAMILY_TIP_DOF[fam]])
-        sign[sign == 0] = 1.0
-        shapes.append(full * sign)
-        omegas.append(np.sqrt(np.maximum(lam, 0.0)))
-        kinds.extend([fam] * count)
-    if not shapes:
-        return Modes(np.zeros((n_free, 0)), np.zeros(0), ())
-    return Modes(np.hstack(shapes), np.concatenate(omegas), tuple(kinds))
+        families.append((family_dofs(fam, n_free), count, fam, n_free - 6 + FAMILY_TIP_DOF[fam]))
+    return family_modes(K, M, families)
 
 
 def link_basis(K, M, counts: dict, tip_mass_kg=0.0, tip_inertia_kg_m2=np.zeros((3, 3)), tip_offset_m=np.zeros(3),
