@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .arm import Arm
-from .invariants import LinkInvariants, link_invariants, link_matrices
+from .invariants import link_invariants, link_matrices
 
 J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -39,7 +39,29 @@ def rot(angle):
 class KaneSolutions:
     """The equations of motion ``M y_dot = f + [tau, 0]`` solved three ways, for any model with
     ``mass_and_forces(theta, eta, theta_dot, eta_dot) -> (M, f)``, ``n_links`` and ``n_modes`` (the planar
-    :class:`ArmDynamics` and the spatial ``SpatialDynamics``)."""
+    :class:`ArmDynamics` and the spatial ``SpatialDynamics``), and the layout of their coordinates."""
+
+    def _stack_links(self, links) -> None:
+        """Lay out the coordinates of ``links`` (one invariants object a link, from the base: ``n_modes``, ``K``,
+        ``D``): ``y = [theta, eta_1, eta_2, ...]``, each link's ``eta_slices`` of y, and the block-diagonal modal
+        stiffness ``K`` (eq. 6) and Rayleigh damping ``D`` of the stacked eta."""
+        self.links = links
+        self.n_links = len(links)
+        sizes = [inv.n_modes for inv in links]
+        self.n_modes = int(sum(sizes))
+        self.n = self.n_links + self.n_modes
+        starts = self.n_links + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        self.eta_slices = [slice(int(s), int(s) + m) for s, m in zip(starts, sizes)]
+        self.K = np.zeros((self.n_modes, self.n_modes))      # modal stiffness, block-diagonal (eq. 6)
+        self.D = np.zeros((self.n_modes, self.n_modes))      # modal Rayleigh damping, block-diagonal
+        for inv, sl in zip(links, self.eta_slices):
+            e = self.modal_slice(sl)
+            self.K[e, e] = inv.K
+            self.D[e, e] = inv.D
+
+    def modal_slice(self, sl):
+        """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""
+        return slice(sl.start - self.n_links, sl.stop - self.n_links)
 
     def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
         """Modal accelerations and joint torques for prescribed joint motion."""
@@ -73,24 +95,12 @@ class ArmDynamics(KaneSolutions):
         # each link's mesh, free-DOF K and M and quadrature points (kept for the design derivatives,
         # om_flexarm.model.sensitivity)
         self.link_matrices = [link_matrices(link) for link in arm.links]
-        self.links: list[LinkInvariants] = [
+        self._stack_links([
             link_invariants(link, k + 1, arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s,
                             matrices=matrices)
-            for k, (link, matrices) in enumerate(zip(arm.links, self.link_matrices))]
-        self.n_links = len(self.links)
-        sizes = [inv.n_modes for inv in self.links]
-        self.n_modes = int(sum(sizes))
-        self.n = self.n_links + self.n_modes
-        starts = self.n_links + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        self.eta_slices = [slice(int(s), int(s) + m) for s, m in zip(starts, sizes)]
+            for k, (link, matrices) in enumerate(zip(arm.links, self.link_matrices))])
         self.gravity = np.asarray(arm.gravity_m_s2, dtype=float)
         self.has_gravity = bool(np.any(self.gravity != 0.0))
-        self.K = np.zeros((self.n_modes, self.n_modes))      # modal stiffness, block-diagonal (eq. 6)
-        self.D = np.zeros((self.n_modes, self.n_modes))      # modal Rayleigh damping, block-diagonal
-        for inv, sl in zip(self.links, self.eta_slices):
-            e = slice(sl.start - self.n_links, sl.stop - self.n_links)
-            self.K[e, e] = inv.K
-            self.D[e, e] = inv.D
 
     # ------------------------------------------------------------------ equations of motion
     def mass_and_forces(self, theta, eta, theta_dot, eta_dot):

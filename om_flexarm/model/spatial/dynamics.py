@@ -135,23 +135,11 @@ class SpatialDynamics(KaneSolutions):
 
     def __init__(self, arm: Arm):
         self.arm = arm
-        self.links: list[LinkInvariants] = [
+        self._stack_links([
             link_invariants(link, k + 1, arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s)
-            for k, link in enumerate(arm.links)]
+            for k, link in enumerate(arm.links)])
         self.joints = arm.joints
-        self.n_links = len(self.links)
-        sizes = [inv.n_modes for inv in self.links]
-        self.n_modes = int(sum(sizes))
-        self.n = self.n_links + self.n_modes
-        starts = self.n_links + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        self.eta_slices = [slice(int(s), int(s) + m) for s, m in zip(starts, sizes)]
         self.gravity = np.array(arm.gravity_m_s2, dtype=float)
-        self.K = np.zeros((self.n_modes, self.n_modes))
-        self.D = np.zeros((self.n_modes, self.n_modes))
-        for inv, sl in zip(self.links, self.eta_slices):
-            e = self.modal_slice(sl)
-            self.K[e, e] = inv.K
-            self.D[e, e] = inv.D
         # per-link contractions of R (NN) used by the right-hand side, and constant blocks of Mz
         self._NNe = [cross_contraction(inv.NN) for inv in self.links]
         self._NNr = [np.ascontiguousarray(inv.NN.transpose(1, 3, 0, 2).reshape(inv.n_modes, inv.n_modes, 9))
@@ -178,10 +166,6 @@ class SpatialDynamics(KaneSolutions):
     def has_tip_body(self) -> tuple:
         """Per link, whether its tip body has mass or rotary inertia (its terms are then assembled)."""
         return tuple(self._has_tip_body)
-
-    def modal_slice(self, sl):
-        """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""
-        return slice(sl.start - self.n_links, sl.stop - self.n_links)
 
     # ------------------------------------------------------------------ equations of motion
     def mass_and_forces(self, theta, eta, theta_dot, eta_dot):
