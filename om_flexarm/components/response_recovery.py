@@ -40,6 +40,53 @@ def declare_deviation_partials(comp: om.ExplicitComponent, n_t: int, n_l: int, n
     comp.declare_partials("max_deviation", ["theta", "nodal_displacements"])
 
 
+def add_end_effector_outputs(comp: om.ExplicitComponent, n_t: int, n_dim: int, n_l: int, n_u: int, tip, mode: str):
+    """Add the outputs ``end_effector`` (n_t, n_dim), ``deviation`` (n_t) and ``max_deviation`` of a planar
+    (n_dim = 2) or spatial (3) recovery and declare their sparse partials: the end effector at a time depends on
+    the joint angles ``theta`` (n_t, n_l) and the tip columns ``tip`` of the ``nodal_displacements`` (n_t, n_u)
+    of that time (:func:`declare_deviation_partials` for the deviation)."""
+    comp.add_output("end_effector", shape=(n_t, n_dim), units="m", desc="global end-effector position")
+    comp.add_output("deviation", shape=n_t, units="m", desc="norm of the end effector's deviation from the rigid path")
+    comp.add_output("max_deviation", val=0.0, units="m", desc="maximum of the deviation over the grid")
+    ee_rows = np.arange(n_t * n_dim)
+    comp.declare_partials("end_effector", "theta", rows=np.repeat(ee_rows, n_l),
+                          cols=(np.repeat(np.arange(n_t), n_dim * n_l) * n_l + np.tile(np.arange(n_l), n_dim * n_t)))
+    comp.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
+                          cols=(np.repeat(np.arange(n_t), n_dim * tip.size) * n_u + np.tile(tip, n_dim * n_t)))
+    declare_deviation_partials(comp, n_t, n_l, n_u, tip, mode)
+
+
+def set_deviation_partials(partials, diff, d_theta, d_tip, tip, mode: str, n_l: int, n_u: int):
+    """The partials of ``deviation`` and ``max_deviation`` (declared by :func:`declare_deviation_partials`) from
+    the end effector's offset from the rigid path ``diff`` (n_t, n_dim; both since t = 0 with
+    ``mode='displacement'``) and its Jacobians ``d_theta`` (n_t, n_dim, n_l) and ``d_tip`` (n_t, n_dim, len(tip))
+    with respect to the joint angles and the tip columns ``tip`` of the nodal displacements."""
+    n_t = len(diff)
+    dev = np.sqrt(np.sum(diff**2, axis=1))
+    e = np.divide(diff, dev[:, None], out=np.zeros_like(diff), where=np.abs(dev[:, None]) > 1e-300)
+    g_th = np.einsum("ti,tik->tk", e, d_theta)                  # d dev_t / d theta_t
+    g_u = np.einsum("ti,tik->tk", e, d_tip)
+    vals_th, vals_u = [], []
+    for k in range(n_t):
+        vals_th.append(g_th[k])
+        vals_u.append(g_u[k])
+        if mode == "displacement" and k > 0:
+            vals_th.append(-np.einsum("i,ik->k", e[k], d_theta[0]))
+            vals_u.append(-np.einsum("i,ik->k", e[k], d_tip[0]))
+    partials["deviation", "theta"] = np.concatenate(vals_th)
+    partials["deviation", "nodal_displacements"] = np.concatenate(vals_u)
+
+    k = _argmax_real(dev)
+    row_th, row_u = np.zeros((n_t, n_l), dtype=g_th.dtype), np.zeros((n_t, n_u), dtype=g_u.dtype)
+    row_th[k] = g_th[k]
+    row_u[k, tip] = g_u[k]
+    if mode == "displacement" and k > 0:
+        row_th[0] -= np.einsum("i,ik->k", e[k], d_theta[0])
+        row_u[0, tip] -= np.einsum("i,ik->k", e[k], d_tip[0])
+    partials["max_deviation", "theta"] = row_th.ravel()[None, :]
+    partials["max_deviation", "nodal_displacements"] = row_u.ravel()[None, :]
+
+
 def _argmax_real(a):
     return int(np.argmax(np.real(a)))
 
@@ -74,9 +121,9 @@ class ResponseRecovery(om.ExplicitComponent):
         self.add_input("failed", val=0.0, units=None, desc="1 if the simulation failed")
         self.add_output("stress", shape=(n_t, n_s), units="Pa",
                         desc="bending fibre stress history at every stress point (top/bottom of every node)")
-        self.add_output("end_effector", shape=(n_t, 2), units="m", desc="global end-effector position")
-        self.add_output("deviation", shape=n_t, units="m", desc="end-effector deviation from the rigid path")
-        self.add_output("max_deviation", val=0.0, units="m", desc="maximum of the deviation over the grid")
+        # end effector and deviation: theta of the same time, and the tip columns of U
+        self._tip_columns = tip = self._ee_kinematics.tip.ravel()
+        add_end_effector_outputs(self, n_t, 2, n_l, n_u, tip, self._deviation_mode)
         self.add_output("max_abs_stress", val=0.0, units="Pa", desc="maximum |stress| over time and points")
 
         sr = self._stress_map
@@ -85,15 +132,6 @@ class ResponseRecovery(om.ExplicitComponent):
         self.declare_partials("stress", "nodal_displacements", rows=np.repeat(row.ravel(), 6),
                               cols=(tt[..., None] * n_u + sr.dofs[pp]).ravel())
         self.declare_partials("stress", "c", rows=row.ravel(), cols=sr.element[pp].ravel())
-        # end effector and deviation: theta of the same time, and the tip columns of U
-        tip = self._ee_kinematics.tip.ravel()
-        self._tip_columns = tip
-        ee_rows = np.arange(n_t * 2)
-        self.declare_partials("end_effector", "theta", rows=np.repeat(ee_rows, n_l),
-                              cols=(np.repeat(np.arange(n_t), 2 * n_l) * n_l + np.tile(np.arange(n_l), 2 * n_t)))
-        self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
-                              cols=(np.repeat(np.arange(n_t), 2 * tip.size) * n_u + np.tile(tip, 2 * n_t)))
-        declare_deviation_partials(self, n_t, n_l, n_u, tip, self._deviation_mode)
         self.declare_partials("max_abs_stress", ["nodal_displacements", "c"])
         self.set_check_partial_options(wrt="*", method="cs")
 
@@ -138,30 +176,7 @@ class ResponseRecovery(om.ExplicitComponent):
         diff = self._ee_kinematics.end_effector(theta, U) - self._r_rigid
         if self._deviation_mode == "displacement":
             diff = diff - diff[0]
-        dev = np.sqrt(np.sum(diff**2, axis=1))
-        e = np.divide(diff, dev[:, None], out=np.zeros_like(diff), where=dev[:, None] > 1e-300)
-        g_th = np.einsum("ti,tik->tk", e, d_theta)                  # d dev_t / d theta_t
-        g_u = np.einsum("ti,tik->tk", e, d_tip)
-        vals_th, vals_u = [], []
-        for k in range(n_t):
-            vals_th.append(g_th[k])
-            vals_u.append(g_u[k])
-            if self._deviation_mode == "displacement" and k > 0:
-                vals_th.append(-np.einsum("i,ik->k", e[k], d_theta[0]))
-                vals_u.append(-np.einsum("i,ik->k", e[k], d_tip[0]))
-        partials["deviation", "theta"] = np.concatenate(vals_th)
-        partials["deviation", "nodal_displacements"] = np.concatenate(vals_u)
-
-        k = _argmax_real(dev)
-        row_th = np.zeros((n_t, n_l))
-        row_u = np.zeros((n_t, n_u))
-        row_th[k] = g_th[k]
-        row_u[k, self._tip_columns] = g_u[k]
-        if self._deviation_mode == "displacement" and k > 0:
-            row_th[0] -= np.einsum("i,ik->k", e[k], d_theta[0])
-            row_u[0, self._tip_columns] -= np.einsum("i,ik->k", e[k], d_tip[0])
-        partials["max_deviation", "theta"] = row_th.ravel()[None, :]
-        partials["max_deviation", "nodal_displacements"] = row_u.ravel()[None, :]
+        set_deviation_partials(partials, diff, d_theta, d_tip, self._tip_columns, self._deviation_mode, n_l, n_u)
 
         stress = self._stress_map.stresses(U, c)
         j = _argmax_real(np.abs(np.real(stress)).ravel())

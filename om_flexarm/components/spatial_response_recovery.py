@@ -25,7 +25,7 @@ import numpy as np
 import openmdao.api as om
 
 from ..case import Case
-from .response_recovery import _argmax_real, declare_deviation_partials
+from .response_recovery import _argmax_real, add_end_effector_outputs, set_deviation_partials
 
 
 class SpatialResponseRecovery(om.ExplicitComponent):
@@ -58,9 +58,8 @@ class SpatialResponseRecovery(om.ExplicitComponent):
         self.add_input("failed", val=0.0, units=None, desc="1 if the simulation failed")
         self.add_output("stress", shape=(n_t, n_s), units="Pa",
                         desc="von Mises equivalent stress history at every ring point of every node")
-        self.add_output("end_effector", shape=(n_t, 3), units="m", desc="global end-effector position")
-        self.add_output("deviation", shape=n_t, units="m", desc="norm of the 3-D deviation from the rigid path")
-        self.add_output("max_deviation", val=0.0, units="m", desc="maximum of the deviation over the grid")
+        self._tip = tip = rec.tip_columns.ravel()
+        add_end_effector_outputs(self, n_t, 3, n_l, n_u, tip, self._deviation_mode)
         self.add_output("max_abs_stress", val=0.0, units="Pa", desc="maximum equivalent stress over time and points")
 
         tt, pp = np.meshgrid(np.arange(n_t), np.arange(n_s), indexing="ij")
@@ -70,14 +69,6 @@ class SpatialResponseRecovery(om.ExplicitComponent):
         tq, jj = np.meshgrid(np.arange(n_t), np.arange(len(rec.pair_point)), indexing="ij")
         self.declare_partials("stress", "D", rows=(tq * n_s + rec.pair_point[jj]).ravel(),
                               cols=rec.pair_column[jj].ravel())
-        tip = rec.tip_columns.ravel()
-        self._tip = tip
-        ee_rows = np.arange(n_t * 3)
-        self.declare_partials("end_effector", "theta", rows=np.repeat(ee_rows, n_l),
-                              cols=np.repeat(np.arange(n_t), 3 * n_l) * n_l + np.tile(np.arange(n_l), 3 * n_t))
-        self.declare_partials("end_effector", "nodal_displacements", rows=np.repeat(ee_rows, tip.size),
-                              cols=np.repeat(np.arange(n_t), 3 * tip.size) * n_u + np.tile(tip, 3 * n_t))
-        declare_deviation_partials(self, n_t, n_l, n_u, tip, self._deviation_mode)
         self.declare_partials("max_abs_stress", ["nodal_displacements", "D"])
         if self.options["normal_stress"]:
             self.add_output("normal_stress", shape=(n_t, n_s), units="Pa",
@@ -137,30 +128,8 @@ class SpatialResponseRecovery(om.ExplicitComponent):
         partials["end_effector", "theta"] = d_theta.ravel()
         partials["end_effector", "nodal_displacements"] = d_tip.ravel()
 
-        diff = self._diff(theta, U)
-        dev = np.sqrt(np.sum(diff**2, axis=1))
-        e = np.divide(diff, dev[:, None], out=np.zeros_like(diff), where=np.abs(dev[:, None]) > 1e-300)
-        g_th = np.einsum("ti,tik->tk", e, d_theta)
-        g_u = np.einsum("ti,tik->tk", e, d_tip)
-        vals_th, vals_u = [], []
-        for k in range(n_t):
-            vals_th.append(g_th[k])
-            vals_u.append(g_u[k])
-            if self._deviation_mode == "displacement" and k > 0:
-                vals_th.append(-e[k] @ d_theta[0])
-                vals_u.append(-e[k] @ d_tip[0])
-        partials["deviation", "theta"] = np.concatenate(vals_th)
-        partials["deviation", "nodal_displacements"] = np.concatenate(vals_u)
-
-        k = _argmax_real(dev)
-        row_th, row_u = np.zeros((n_t, n_l), dtype=g_th.dtype), np.zeros((n_t, n_u), dtype=g_u.dtype)
-        row_th[k] = g_th[k]
-        row_u[k, self._tip] = g_u[k]
-        if self._deviation_mode == "displacement" and k > 0:
-            row_th[0] -= e[k] @ d_theta[0]
-            row_u[0, self._tip] -= e[k] @ d_tip[0]
-        partials["max_deviation", "theta"] = row_th.ravel()[None, :]
-        partials["max_deviation", "nodal_displacements"] = row_u.ravel()[None, :]
+        set_deviation_partials(partials, self._diff(theta, U), d_theta, d_tip, self._tip, self._deviation_mode,
+                               n_l, n_u)
 
         stress = rec.stresses(U, D)[2]
         t, p = divmod(_argmax_real(stress.ravel()), n_s)
