@@ -39,8 +39,24 @@ def joint_of(link) -> Joint:
     return Joint(link.joint_stiffness_Nm_rad, link.joint_damping_Nms_rad, link.rotor_inertia_kg_m2, link.gear_ratio)
 
 
+@dataclass(frozen=True, kw_only=True)
+class JointDriveCase:
+    """The drive train of the joint at a link's base, the [[links]] keys :data:`~om_flexarm.case.schema.
+    JOINT_DRIVE_KEYS` of a planar and of a spatial link table (om_flexarm.model.joints: 0 stiffness is rigid)."""
+
+    joint_stiffness_Nm_rad: float = 0.0
+    joint_damping_Nms_rad: float = 0.0
+    rotor_inertia_kg_m2: float = 0.0
+    gear_ratio: float = 1.0
+
+    @property
+    def joint(self) -> Joint:
+        """The drive train of the joint at this link's base (:class:`om_flexarm.model.joints.Joint`)."""
+        return joint_of(self)
+
+
 @dataclass(frozen=True)
-class LinkCase:
+class LinkCase(JointDriveCase):
     length_m: float
     n_elements: int
     youngs_modulus_Pa: float
@@ -54,15 +70,6 @@ class LinkCase:
     modes_include_attached: bool
     material: str = ""            # a name of om_flexarm.model.materials.MATERIALS, "" for the raw numbers
     basis: str = "static-corrected"   # the schema default; or "clamped-free" (om_flexarm.model.modes)
-    joint_stiffness_Nm_rad: float = 0.0   # the joint at the link's base (om_flexarm.model.joints): 0 rigid
-    joint_damping_Nms_rad: float = 0.0
-    rotor_inertia_kg_m2: float = 0.0
-    gear_ratio: float = 1.0
-
-    @property
-    def joint(self) -> Joint:
-        """The drive train of the joint at this link's base."""
-        return joint_of(self)
 
 
 # case-file keys of a [[links]] table whose quantity is named otherwise in the model (Link, LinkInvariants)

@@ -40,9 +40,8 @@ from ..model.spatial.nodal import NodalLink, NodalRecovery
 from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube, SectionArrays
 from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, SimulationOptions
 from ..model.trajectory import UnreachablePathError
-from ..model.joints import Joint
-from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, TrajectoryCase, _check_trajectory,
-                   _control, _tasks, check_fatigue_materials, joint_of, material_allowable, settle_simulation,
+from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, JointDriveCase, TrajectoryCase,
+                   _check_trajectory, _control, _tasks, check_fatigue_materials, material_allowable, settle_simulation,
                    with_drives, with_materials)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
 from .schema import JOINT_DRIVE_KEYS, SCHEMA, CaseError, check_table, short_repr
@@ -58,7 +57,7 @@ SPATIAL_DEFAULT_STEP_S = {"esdirk4": 5e-4, "trapezoidal": None}     # any other 
 
 
 @dataclass(frozen=True)
-class SpatialLinkCase:
+class SpatialLinkCase(JointDriveCase):
     length_m: float
     n_elements: int
     youngs_modulus_Pa: float
@@ -94,15 +93,6 @@ class SpatialLinkCase:
     mass_kg: float = 0.0
     center_of_mass_m: tuple = (0.0, 0.0, 0.0)
     inertia_kg_m2: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    joint_stiffness_Nm_rad: float = 0.0   # the drive train of the joint at the link's base, as the planar LinkCase
-    joint_damping_Nms_rad: float = 0.0
-    rotor_inertia_kg_m2: float = 0.0
-    gear_ratio: float = 1.0
-
-    @property
-    def joint(self) -> Joint:
-        """The drive train of the joint at this link's base (:class:`om_flexarm.model.joints.Joint`)."""
-        return joint_of(self)
 
     @property
     def shear_modulus_Pa(self) -> float:
