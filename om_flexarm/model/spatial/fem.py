@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import fem as planar_fem
-from ..fem import node_selector, scatter     # one assembly and one node gather for both kinds
+from ..fem import hermite, node_selector, scatter     # one assembly, node gather and Hermite basis for both kinds
 from .sections import SectionArrays
 
 DOF_PER_NODE = 6
@@ -35,16 +35,6 @@ _XI, _WG = np.polynomial.legendre.leggauss(N_GAUSS)
 GAUSS_XI = 0.5 * (_XI + 1.0)
 GAUSS_W = 0.5 * _WG
 U, V, W, RX, RY, RZ = range(6)
-
-
-def hermite(xi):
-    """Cubic Hermite functions [H1, H2, H3, H4] (value 1 / slope l at node 1, value / slope at node 2)
-    and their first and second xi-derivatives, each of shape (len(xi), 4)."""
-    xi = np.asarray(xi, dtype=float)[:, None]
-    h = np.hstack([1 - 3 * xi**2 + 2 * xi**3, xi - 2 * xi**2 + xi**3, 3 * xi**2 - 2 * xi**3, -xi**2 + xi**3])
-    dh = np.hstack([-6 * xi + 6 * xi**2, 1 - 4 * xi + 3 * xi**2, 6 * xi - 6 * xi**2, -2 * xi + 3 * xi**2])
-    ddh = np.hstack([-6 + 12 * xi, -4 + 6 * xi, 6 - 12 * xi, -2 + 6 * xi])
-    return h, dh, ddh
 
 
 def shape_functions(xi, l):
