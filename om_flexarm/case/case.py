@@ -598,6 +598,54 @@ def checked_top_and_links(data: dict, links_table: str, source: str):
                  for k, raw in enumerate(raw_links)]
 
 
+def checked_tables(data: dict, names, tasks, source: str, schema_of: dict | None = None) -> dict:
+    """The tables ``names`` of a case document, each checked against its SCHEMA table (``schema_of``: the SCHEMA
+    key of a table whose own name is not it); [trajectory] may be left out when [[tasks]] give the motions."""
+    sections = {}
+    for name in names:
+        if name == "trajectory" and name not in data:
+            if tasks:
+                continue
+            raise CaseError(f"{source}: trajectory: missing table, expected [trajectory] (or [[tasks]])")
+        sections[name] = check_table(data.get(name, {}), SCHEMA[(schema_of or {}).get(name, name)], name, source)
+    return sections
+
+
+def checked_actuators(table: dict, n: int, source: str) -> ActuatorsCase:
+    """[actuators] of an arm of ``n`` joints: each list of torque limits is empty or has one value per joint."""
+    actuators = ActuatorsCase(**table)
+    for key in ("peak_torque_Nm", "rms_torque_Nm"):
+        if getattr(actuators, key) and len(getattr(actuators, key)) != n:
+            raise CaseError(f"{source}: actuators.{key}: expected {n} values (one per joint, 0 for no limit), "
+                            f"got {len(getattr(actuators, key))}")
+    return actuators
+
+
+def checked_design(design_class, table: dict, source: str):
+    """[design] as ``design_class`` (the planar :class:`DesignCase` or the spatial one), its bounds in order."""
+    design = design_class(**table)
+    if design.lower_m > design.upper_m:
+        raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
+                        f"got {design.lower_m:g}")
+    return design
+
+
+def check_compiled_only(sim: dict, source: str) -> None:
+    """An integrator that runs in the compiled kernel only (:data:`COMPILED_ONLY`) needs that kernel."""
+    if sim["integrator"] in COMPILED_ONLY and sim["kernel"] != "compiled":
+        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator {sim['integrator']!r} (it "
+                        f"runs in the compiled kernel only), got {sim['kernel']!r}")
+
+
+def check_initial_diameters(links, design, source: str) -> None:
+    """Every link's initial outer diameters within the design bounds."""
+    for k, link in enumerate(links, start=1):
+        for d in link.outer_diameters_m:
+            if not design.lower_m <= d <= design.upper_m:
+                raise CaseError(f"{source}: links.{k}.outer_diameters_m: expected values within the design bounds "
+                                f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
+
+
 def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
     """Validate a parsed TOML document of a planar arm and build its :class:`Case`
     (:func:`om_flexarm.case.document.case_from_dict` chooses between planar and spatial)."""
@@ -617,44 +665,26 @@ def planar_case_from_dict(data: dict, source: str = "<case>") -> Case:
             raise CaseError(f"{source}: {where}.axial_modes: expected at most {link.n_elements} "
                             f"(1 per element), got {link.n_axial_modes}")
         links.append(link)
-    sections = {}
     tasks = _tasks(data, len(links), source)
-    for name in ("trajectory", "model", "simulation", "constraints", "design", "actuators"):
-        if name == "trajectory" and name not in data:
-            if tasks:
-                continue
-            raise CaseError(f"{source}: trajectory: missing table, expected [trajectory] (or [[tasks]])")
-        sections[name] = check_table(data.get(name, {}), SCHEMA[name], name, source)
+    sections = checked_tables(data, ("trajectory", "model", "simulation", "constraints", "design", "actuators"),
+                              tasks, source)
     tr = TrajectoryCase(**sections["trajectory"]) if "trajectory" in sections else tasks[0].trajectory
     n = len(links)
-    actuators = ActuatorsCase(**sections["actuators"])
-    for key in ("peak_torque_Nm", "rms_torque_Nm"):
-        if getattr(actuators, key) and len(getattr(actuators, key)) != n:
-            raise CaseError(f"{source}: actuators.{key}: expected {n} values (one per joint, 0 for no limit), "
-                            f"got {len(getattr(actuators, key))}")
+    actuators = checked_actuators(sections["actuators"], n, source)
     if "trajectory" in sections:
         _check_trajectory(tr, n, source, "trajectory")
-    design = DesignCase(**sections["design"])
-    if design.lower_m > design.upper_m:
-        raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
-                        f"got {design.lower_m:g}")
+    design = checked_design(DesignCase, sections["design"], source)
     sim = sections["simulation"]
     sim["settle_time_s"] = settle_simulation(sim["settle_time_s"], sections["constraints"], source)
     sim["control"] = _control(data, sim, tuple(links), actuators, source)
-    if sim["integrator"] in COMPILED_ONLY and sim["kernel"] != "compiled":
-        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator {sim['integrator']!r} (it "
-                        f"runs in the compiled kernel only), got {sim['kernel']!r}")
+    check_compiled_only(sim, source)
     case = Case(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                 model=ModelCase(**sections["model"]), simulation=SimulationOptions(**sim),
                 constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source,
                 tasks=tasks, actuators=actuators)
     case = replace(case, duty=DutyCase(**check_table(data.get("duty", {}), SCHEMA["duty"], "duty", source)))
     check_fatigue_materials(case, source)
-    for link, k in zip(links, range(1, n + 1)):
-        for d in link.outer_diameters_m:
-            if not design.lower_m <= d <= design.upper_m:
-                raise CaseError(f"{source}: links.{k}.outer_diameters_m: expected values within the design bounds "
-                                f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
+    check_initial_diameters(links, design, source)
     if sum(link.n_bending_modes + link.n_axial_modes for link in links) == 0:
         raise CaseError(f"{source}: links.*.bending_modes: expected at least one elastic mode in the arm, got none")
     for k in range(len(case.task_list)):

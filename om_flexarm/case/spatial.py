@@ -38,10 +38,11 @@ from ..model.spatial import arm as sa
 from ..model.spatial.dynamics import axis_rotation
 from ..model.spatial.nodal import NodalLink, NodalRecovery
 from ..model.spatial.sections import CircularTube, GivenSection, RectangularTube, SectionArrays
-from ..model.integration import COMPILED_ONLY, FIXED_STEP, SCIPY_METHODS, SimulationOptions
+from ..model.integration import FIXED_STEP, SCIPY_METHODS, SimulationOptions
 from ..model.trajectory import UnreachablePathError
-from .case import (ActuatorsCase, Case, ConstraintsCase, DesignCase, DutyCase, JointDriveCase, TrajectoryCase,
-                   _check_trajectory, _control, _tasks, check_fatigue_materials, material_allowable, settle_simulation,
+from .case import (Case, ConstraintsCase, DesignCase, DutyCase, JointDriveCase, TrajectoryCase, _check_trajectory,
+                   _control, _tasks, check_compiled_only, check_fatigue_materials, check_initial_diameters,
+                   checked_actuators, checked_design, checked_tables, material_allowable, settle_simulation,
                    with_drives, with_materials)
 from .kind import SPATIAL, ModelKind, SpatialCaseResponse  # noqa: F401  (SpatialCaseResponse: importable here)
 from .schema import JOINT_DRIVE_KEYS, SCHEMA, CaseError, check_table, short_repr
@@ -559,26 +560,13 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
                         f"last tip (|offset| <= {reach:g} m, the sum of links.*.length_m), got |offset| = "
                         f"{offset:.6g} m")
     tasks = _tasks(data, n, source)
-    sections = {}
-    for name in ("trajectory", "simulation", "constraints", "design", "actuators"):
-        if name == "trajectory" and name not in data:
-            if tasks:
-                continue
-            raise CaseError(f"{source}: trajectory: missing table, expected [trajectory] (or [[tasks]])")
-        table = "spatial design" if name == "design" else name
-        sections[name] = check_table(data.get(name, {}), SCHEMA[table], name, source)
+    sections = checked_tables(data, ("trajectory", "simulation", "constraints", "design", "actuators"), tasks,
+                              source, {"design": "spatial design"})
     tr = TrajectoryCase(**sections["trajectory"]) if "trajectory" in sections else tasks[0].trajectory
     if "trajectory" in sections:
         _check_trajectory(tr, n, source, "trajectory")
-    actuators = ActuatorsCase(**sections["actuators"])
-    for key in ("peak_torque_Nm", "rms_torque_Nm"):
-        if getattr(actuators, key) and len(getattr(actuators, key)) != n:
-            raise CaseError(f"{source}: actuators.{key}: expected {n} values (one per joint, 0 for no limit), "
-                            f"got {len(getattr(actuators, key))}")
-    design = SpatialDesignCase(**sections["design"])
-    if design.lower_m > design.upper_m:
-        raise CaseError(f"{source}: design.lower_m: expected <= design.upper_m ({design.upper_m:g}), "
-                        f"got {design.lower_m:g}")
+    actuators = checked_actuators(sections["actuators"], n, source)
+    design = checked_design(SpatialDesignCase, sections["design"], source)
     sim = sections["simulation"]
     given = data.get("simulation", {})
     defaults = dict(SPATIAL_SIMULATION_DEFAULTS)
@@ -593,20 +581,14 @@ def spatial_case_from_dict(data: dict, source: str = "<case>") -> SpatialCase:
     if sim["integrator"] not in SPATIAL_INTEGRATORS:
         raise CaseError(f"{source}: simulation.integrator: expected one of {', '.join(SPATIAL_INTEGRATORS)} for a "
                         f"spatial case, got {sim['integrator']!r}")
-    if sim["integrator"] in COMPILED_ONLY and sim["kernel"] != "compiled":
-        raise CaseError(f"{source}: simulation.kernel: expected 'compiled' with integrator {sim['integrator']!r} (it "
-                        f"runs in the compiled kernel only), got {sim['kernel']!r}")
+    check_compiled_only(sim, source)
     case = SpatialCase(name=top["name"], description=top["description"], links=tuple(links), trajectory=tr,
                        model=model, simulation=SimulationOptions(**sim),
                        constraints=ConstraintsCase(**sections["constraints"]), design=design, source=source,
                        tasks=tasks, actuators=actuators)
     case = replace(case, duty=DutyCase(**check_table(data.get("duty", {}), SCHEMA["duty"], "duty", source)))
     check_fatigue_materials(case, source)
-    for k, link in enumerate(links, start=1):
-        for d in link.outer_diameters_m:
-            if not design.lower_m <= d <= design.upper_m:
-                raise CaseError(f"{source}: links.{k}.outer_diameters_m: expected values within the design bounds "
-                                f"[{design.lower_m:g}, {design.upper_m:g}] m, got {d:g}")
+    check_initial_diameters(links, design, source)
     if not any(link.is_designed for link in links):
         raise CaseError(f"{source}: links.*.section: expected at least one designed link ('tube' or 'rectangular'), "
                         f"got only 'given' sections (nothing to design)")
