@@ -91,13 +91,34 @@ def _argmax_real(a):
     return int(np.argmax(np.real(a)))
 
 
-class ResponseRecovery(om.ExplicitComponent):
-    """Fibre stresses at the top and bottom of every node and the end effector's deviation from the rigid path."""
+class RecoveryBase(om.ExplicitComponent):
+    """The options of the planar and the spatial recovery and what both give when the simulation failed
+    (``failed = 1``): the stresses and the deviation at ``penalty_factor`` times their allowables, the end effector
+    on the rigid path (``_r_rigid``, set by the subclass) and every partial zero."""
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case (links, task, constraints)")
         self.options.declare("penalty_factor", types=float, default=10.0,
                              desc="outputs of a failed simulation, in allowables")
+
+    def _failed(self, inputs) -> bool:
+        return bool(np.real(inputs["failed"]) > 0.5)
+
+    def _failed_outputs(self, outputs):
+        c = self.options["case"].constraints
+        k = self.options["penalty_factor"]
+        outputs["stress"] = k * c.allowable_stress_Pa
+        outputs["deviation"] = k * c.max_deviation_m
+        outputs["end_effector"] = self._r_rigid
+
+    @staticmethod
+    def _failed_partials(partials):
+        for key in partials:
+            partials[key] = 0.0
+
+
+class ResponseRecovery(RecoveryBase):
+    """Fibre stresses at the top and bottom of every node and the end effector's deviation from the rigid path."""
 
     def setup(self):
         case = self.options["case"]
@@ -136,16 +157,9 @@ class ResponseRecovery(om.ExplicitComponent):
         self.set_check_partial_options(wrt="*", method="cs")
 
     # ------------------------------------------------------------------ values
-    def _failed(self, inputs) -> bool:
-        return bool(np.real(inputs["failed"]) > 0.5)
-
     def compute(self, inputs, outputs):
         if self._failed(inputs):
-            c = self.options["case"].constraints
-            k = self.options["penalty_factor"]
-            outputs["stress"] = k * c.allowable_stress_Pa
-            outputs["deviation"] = k * c.max_deviation_m
-            outputs["end_effector"] = self._r_rigid
+            self._failed_outputs(outputs)
         else:
             U, theta = inputs["nodal_displacements"], inputs["theta"]
             outputs["stress"] = self._stress_map.stresses(U, inputs["c"])
@@ -161,8 +175,7 @@ class ResponseRecovery(om.ExplicitComponent):
     def compute_partials(self, inputs, partials):
         n_t, n_l, n_u, n_s = self._sizes
         if self._failed(inputs):
-            for key in partials:
-                partials[key] = 0.0
+            self._failed_partials(partials)
             return
         U, theta, c = inputs["nodal_displacements"], inputs["theta"], inputs["c"]
         d_u, d_c = self._stress_map.partials(U, c)

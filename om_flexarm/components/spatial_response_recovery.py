@@ -22,19 +22,15 @@ partials, as the planar component.
 from __future__ import annotations
 
 import numpy as np
-import openmdao.api as om
 
-from ..case import Case
-from .response_recovery import _argmax_real, add_end_effector_outputs, set_deviation_partials
+from .response_recovery import RecoveryBase, _argmax_real, add_end_effector_outputs, set_deviation_partials
 
 
-class SpatialResponseRecovery(om.ExplicitComponent):
+class SpatialResponseRecovery(RecoveryBase):
     """Von Mises stresses at every ring point and the end effector's 3-D deviation from the rigid path."""
 
     def initialize(self):
-        self.options.declare("case", types=Case, desc="the validated spatial case (SpatialCase)")
-        self.options.declare("penalty_factor", types=float, default=10.0,
-                             desc="outputs of a failed simulation, in allowables")
+        super().initialize()
         self.options.declare("normal_stress", types=bool, default=False,
                              desc="also output the normal stress (the buckling and fatigue constraints)")
 
@@ -79,22 +75,15 @@ class SpatialResponseRecovery(om.ExplicitComponent):
                                   cols=rec.pair_column[jj].ravel())
         self.set_check_partial_options(wrt="*", method="cs")
 
-    def _failed(self, inputs) -> bool:
-        return bool(np.real(inputs["failed"]) > 0.5)
-
     def _diff(self, theta, U):
         diff = self._rec.end_effector(theta, U) - self._r_rigid
         return diff - diff[0] if self._deviation_mode == "displacement" else diff
 
     def compute(self, inputs, outputs):
         if self._failed(inputs):
-            c = self.options["case"].constraints
-            k = self.options["penalty_factor"]
-            outputs["stress"] = k * c.allowable_stress_Pa
+            self._failed_outputs(outputs)
             if self.options["normal_stress"]:
-                outputs["normal_stress"] = -k * c.allowable_stress_Pa
-            outputs["deviation"] = k * c.max_deviation_m
-            outputs["end_effector"] = self._r_rigid
+                outputs["normal_stress"] = -outputs["stress"]         # penalty_factor allowables in compression
         else:
             U, theta = inputs["nodal_displacements"], inputs["theta"]
             sigma, _, outputs["stress"] = self._rec.stresses(U, inputs["D"])
@@ -110,8 +99,7 @@ class SpatialResponseRecovery(om.ExplicitComponent):
     def compute_partials(self, inputs, partials):
         n_t, n_l, n_u, n_s, n_d = self._sizes
         if self._failed(inputs):
-            for key in partials:
-                partials[key] = 0.0
+            self._failed_partials(partials)
             return
         U, theta, D = inputs["nodal_displacements"], inputs["theta"], inputs["D"]
         rec = self._rec
