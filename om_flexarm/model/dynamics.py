@@ -63,6 +63,25 @@ class KaneSolutions:
         """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""
         return slice(sl.start - self.n_links, sl.stop - self.n_links)
 
+    def static_deflection(self, theta, iterations: int = 8, tol: float = 0.0):
+        """Modal coordinates of static equilibrium under gravity at a pose (zero without gravity): the fixed-point
+        iteration ``K eta = f_gravity(eta)``, ``iterations`` steps, fewer once a step changes eta by at most ``tol``
+        relative to its size (0, the planar default: every step, as the compiled kernel's static_deflection)."""
+        eta = np.zeros(self.n_modes)
+        if not np.any(self.gravity != 0.0) or self.n_modes == 0:
+            return eta
+        nr = self.n_links
+        zero = np.zeros(self.n_modes)
+        for _ in range(iterations):
+            # f holds gravity minus K eta; add K eta back to get the gravity load at this deflection
+            _, f = self.mass_and_forces(theta, eta, np.zeros(nr), zero)
+            new = np.linalg.solve(self.K, f[nr:] + self.K @ eta)
+            done = tol > 0.0 and np.max(np.abs(new - eta)) <= tol * max(np.max(np.abs(new)), 1e-300)
+            eta = new
+            if done:
+                break
+        return eta
+
     def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
         """Modal accelerations and joint torques for prescribed joint motion."""
         nr = self.n_links
@@ -183,19 +202,6 @@ class ArmDynamics(KaneSolutions):
             om += inv.c_tip @ qd
             phi += inv.c_tip @ q
         return M, f
-
-    def static_deflection(self, theta, iterations: int = 8):
-        """Modal coordinates of static equilibrium under gravity at a pose (zero without gravity)."""
-        eta = np.zeros(self.n_modes)
-        if not self.has_gravity or self.n_modes == 0:
-            return eta
-        nr = self.n_links
-        zero = np.zeros(self.n_modes)
-        for _ in range(iterations):
-            # f holds gravity minus K eta; add K eta back to get the gravity load at this deflection
-            _, f = self.mass_and_forces(theta, eta, np.zeros(nr), zero)
-            eta = np.linalg.solve(self.K, f[nr:] + self.K @ eta)
-        return eta
 
     # ------------------------------------------------------------------ kinematics and energy
     def frames(self, theta, eta):

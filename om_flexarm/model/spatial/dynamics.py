@@ -266,22 +266,10 @@ class SpatialDynamics(KaneSolutions):
         M += T.T @ Mb @ T
         f += T.T @ force
 
-    def static_deflection(self, theta, tol=1e-14, max_iterations=50):
-        """Modal coordinates of static equilibrium under gravity at a pose (fixed-point iteration
-        ``K eta = f_gravity(eta)`` to convergence; zero without gravity)."""
-        eta = np.zeros(self.n_modes)
-        if not self.gravity.any() or self.n_modes == 0:
-            return eta
-        nr = self.n_links
-        zero = np.zeros(self.n_modes)
-        for _ in range(max_iterations):
-            _, f = self.mass_and_forces(theta, eta, np.zeros(nr), zero)
-            new = np.linalg.solve(self.K, f[nr:] + self.K @ eta)
-            done = np.max(np.abs(new - eta)) <= tol * max(np.max(np.abs(new)), 1e-300)
-            eta = new
-            if done:
-                break
-        return eta
+    def static_deflection(self, theta, iterations: int = 50, tol: float = 1e-14):
+        """Modal coordinates of static equilibrium under gravity at a pose, zero without gravity
+        (:meth:`KaneSolutions.static_deflection` to convergence: relative 1e-14, at most 50 steps)."""
+        return super().static_deflection(theta, iterations, tol)
 
     # ------------------------------------------------------------------ kinematics and energy
     def frames(self, theta, eta):
