@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .arm import Arm
-from .invariants import LinkInvariants, link_invariants, link_matrices
+from .invariants import link_invariants, link_matrices
 
 J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -39,7 +39,48 @@ def rot(angle):
 class KaneSolutions:
     """The equations of motion ``M y_dot = f + [tau, 0]`` solved three ways, for any model with
     ``mass_and_forces(theta, eta, theta_dot, eta_dot) -> (M, f)``, ``n_links`` and ``n_modes`` (the planar
-    :class:`ArmDynamics` and the spatial ``SpatialDynamics``)."""
+    :class:`ArmDynamics` and the spatial ``SpatialDynamics``), and the layout of their coordinates."""
+
+    def _stack_links(self, links) -> None:
+        """Lay out the coordinates of ``links`` (one invariants object a link, from the base: ``n_modes``, ``K``,
+        ``D``): ``y = [theta, eta_1, eta_2, ...]``, each link's ``eta_slices`` of y, and the block-diagonal modal
+        stiffness ``K`` (eq. 6) and Rayleigh damping ``D`` of the stacked eta."""
+        self.links = links
+        self.n_links = len(links)
+        sizes = [inv.n_modes for inv in links]
+        self.n_modes = int(sum(sizes))
+        self.n = self.n_links + self.n_modes
+        starts = self.n_links + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        self.eta_slices = [slice(int(s), int(s) + m) for s, m in zip(starts, sizes)]
+        self.K = np.zeros((self.n_modes, self.n_modes))      # modal stiffness, block-diagonal (eq. 6)
+        self.D = np.zeros((self.n_modes, self.n_modes))      # modal Rayleigh damping, block-diagonal
+        for inv, sl in zip(links, self.eta_slices):
+            e = self.modal_slice(sl)
+            self.K[e, e] = inv.K
+            self.D[e, e] = inv.D
+
+    def modal_slice(self, sl):
+        """The part of the stacked eta (length n_modes) that belongs to the y-slice ``sl`` of a link."""
+        return slice(sl.start - self.n_links, sl.stop - self.n_links)
+
+    def static_deflection(self, theta, iterations: int = 8, tol: float = 0.0):
+        """Modal coordinates of static equilibrium under gravity at a pose (zero without gravity): the fixed-point
+        iteration ``K eta = f_gravity(eta)``, ``iterations`` steps, fewer once a step changes eta by at most ``tol``
+        relative to its size (0, the planar default: every step, as the compiled kernel's static_deflection)."""
+        eta = np.zeros(self.n_modes)
+        if not np.any(self.gravity != 0.0) or self.n_modes == 0:
+            return eta
+        nr = self.n_links
+        zero = np.zeros(self.n_modes)
+        for _ in range(iterations):
+            # f holds gravity minus K eta; add K eta back to get the gravity load at this deflection
+            _, f = self.mass_and_forces(theta, eta, np.zeros(nr), zero)
+            new = np.linalg.solve(self.K, f[nr:] + self.K @ eta)
+            done = tol > 0.0 and np.max(np.abs(new - eta)) <= tol * max(np.max(np.abs(new)), 1e-300)
+            eta = new
+            if done:
+                break
+        return eta
 
     def accelerations_prescribed(self, theta, theta_dot, theta_ddot, eta, eta_dot):
         """Modal accelerations and joint torques for prescribed joint motion."""
@@ -73,24 +114,12 @@ class ArmDynamics(KaneSolutions):
         # each link's mesh, free-DOF K and M and quadrature points (kept for the design derivatives,
         # om_flexarm.model.sensitivity)
         self.link_matrices = [link_matrices(link) for link in arm.links]
-        self.links: list[LinkInvariants] = [
+        self._stack_links([
             link_invariants(link, k + 1, arm.geometric_stiffening, arm.rayleigh_alpha_1_s, arm.rayleigh_beta_s,
                             matrices=matrices)
-            for k, (link, matrices) in enumerate(zip(arm.links, self.link_matrices))]
-        self.n_links = len(self.links)
-        sizes = [inv.n_modes for inv in self.links]
-        self.n_modes = int(sum(sizes))
-        self.n = self.n_links + self.n_modes
-        starts = self.n_links + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        self.eta_slices = [slice(int(s), int(s) + m) for s, m in zip(starts, sizes)]
+            for k, (link, matrices) in enumerate(zip(arm.links, self.link_matrices))])
         self.gravity = np.asarray(arm.gravity_m_s2, dtype=float)
         self.has_gravity = bool(np.any(self.gravity != 0.0))
-        self.K = np.zeros((self.n_modes, self.n_modes))      # modal stiffness, block-diagonal (eq. 6)
-        self.D = np.zeros((self.n_modes, self.n_modes))      # modal Rayleigh damping, block-diagonal
-        for inv, sl in zip(self.links, self.eta_slices):
-            e = slice(sl.start - self.n_links, sl.stop - self.n_links)
-            self.K[e, e] = inv.K
-            self.D[e, e] = inv.D
 
     # ------------------------------------------------------------------ equations of motion
     def mass_and_forces(self, theta, eta, theta_dot, eta_dot):
@@ -173,19 +202,6 @@ class ArmDynamics(KaneSolutions):
             om += inv.c_tip @ qd
             phi += inv.c_tip @ q
         return M, f
-
-    def static_deflection(self, theta, iterations: int = 8):
-        """Modal coordinates of static equilibrium under gravity at a pose (zero without gravity)."""
-        eta = np.zeros(self.n_modes)
-        if not self.has_gravity or self.n_modes == 0:
-            return eta
-        nr = self.n_links
-        zero = np.zeros(self.n_modes)
-        for _ in range(iterations):
-            # f holds gravity minus K eta; add K eta back to get the gravity load at this deflection
-            _, f = self.mass_and_forces(theta, eta, np.zeros(nr), zero)
-            eta = np.linalg.solve(self.K, f[nr:] + self.K @ eta)
-        return eta
 
     # ------------------------------------------------------------------ kinematics and energy
     def frames(self, theta, eta):
