@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.model import integration, kernel
+from om_flexarm.model import integration, integrators, kernel, kernel_implicit
 from om_flexarm.model.arm import Arm, Link
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.model.invariants import LinkInvariants
@@ -152,3 +152,29 @@ def test_chunked_drive_gives_the_same_numbers(integrator, driving, monkeypatch, 
     chunked = fa.simulate(case)
     for name in ("theta_rad", "eta", "eta_dot", "deviation_m", "stress_Pa", "torques_Nm"):
         np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name), err_msg=name)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "trapezoidal", "esdirk4"])
+def test_the_planar_equations_run_on_the_shared_integrators(integrator, monkeypatch, case_with):
+    """Issue 21: the equations (model/kernel.py) and the integrators (model/integrators.py) a module each.  The
+    planar kernel modules hold no integrator of their own, and a planar simulation calls the shared one with
+    the planar invariants and their workspace (kernel.integrator_workspace), both drivings."""
+    for module in (kernel, kernel_implicit):
+        assert not any(hasattr(module, name) for name in ("rk4", "trapezoidal", "dirk")), module.__name__
+    name = "dirk" if integrator == "esdirk4" else integrator
+    shared, seen = getattr(integrators, name), []
+
+    def spy(model, work, drive, prescribed, *rest):
+        seen.append((type(model), type(work), prescribed, work.M.shape))
+        return shared(model, work, drive, prescribed, *rest)
+
+    monkeypatch.setattr(integrators, name, spy)
+    for driving in ("prescribed", "torque"):
+        case = case_with(f'simulation.integrator="{integrator}"', f'simulation.driving="{driving}"',
+                         "simulation.n_time_points=11", "simulation.max_step_s=1e-4")
+        r = fa.simulate(case)
+        assert np.all(np.isfinite(r.deviation_m))
+    n = 2 + r.eta.shape[1]           # generalised speeds: the joints and the modes
+    assert {s[:3] for s in seen} == {(kernel.ArmInvariants, kernel.Workspace, True),
+                                     (kernel.ArmInvariants, kernel.Workspace, False)}
+    assert {s[3] for s in seen} == {(n, n)}

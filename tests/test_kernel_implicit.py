@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import om_flexarm as fa
-from om_flexarm.model import budget, integration, kernel, kernel_implicit
+from om_flexarm.model import budget, integration, integrators, kernel, kernel_implicit
 from om_flexarm.model.dynamics import ArmDynamics
 from om_flexarm.model.integration import SimulationOptions, simulate_arm
 from om_flexarm.model.trajectory import JointCycloidal
@@ -144,7 +144,7 @@ def test_fd_derivative_of_max_deviation_is_smooth(case_with):
 def test_a_non_finite_integration_is_a_simulation_error(monkeypatch, case_with):
     # chol_solve returns NaN where the Newton matrix is not positive definite; the NaN reaches the states
     case = case_with(*ESDIRK, "simulation.n_time_points=11")
-    monkeypatch.setattr(kernel_implicit, "dirk", lambda *a: np.full((11, 12), np.nan))
+    monkeypatch.setattr(integrators, "dirk", lambda *a: np.full((11, 12), np.nan))
     with pytest.raises(fa.SimulationError, match="not finite"):
         fa.simulate(case)
 

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from . import compiling, joints, kernel, kernel_implicit, kernel_joints
+from . import compiling, integrators, joints, kernel, kernel_implicit, kernel_joints
 from .arm import Arm
 from .budget import DRIVE_CHUNK_SAMPLES, checked_dynamics
 from .dynamics import ArmDynamics
@@ -462,17 +462,19 @@ TRAPEZOIDAL_ITERATIONS = 2   # simplified Newton iterations per trapezoidal step
 
 def _fixed_step(dyn: ArmDynamics, arm: kernel.ArmInvariants, drive: kernel.Drive, prescribed: bool, x0, h, sub,
                 n_out, options: SimulationOptions):
-    """States at the output times from the compiled rk4 or trapezoidal integrator."""
+    """States at the output times from the compiled rk4 or trapezoidal integrator (the shared
+    :mod:`om_flexarm.model.integrators`, on the planar equations and their workspace)."""
+    work = kernel.integrator_workspace(arm, prescribed, x0.shape[0])
     if options.integrator == "rk4":
-        return kernel.rk4(arm, drive, prescribed, x0, h, sub, n_out)
+        return integrators.rk4(arm, work, drive, prescribed, x0, h, sub, n_out)
     # stiffness and damping of the integrated coordinates (joint angles, if free, carry none)
     m = x0.size // 2
     stiffness, damping = np.zeros((m, m), dtype=dyn.K.dtype), np.zeros((m, m), dtype=dyn.K.dtype)
     modes = slice(0 if prescribed else dyn.n_links, m)
     stiffness[modes, modes] = dyn.K
     damping[modes, modes] = dyn.D
-    return kernel.trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
-                              TRAPEZOIDAL_ITERATIONS)
+    return integrators.trapezoidal(arm, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
+                                   TRAPEZOIDAL_ITERATIONS)
 
 
 def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
@@ -488,7 +490,7 @@ def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
 def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions, torques=None,
                    sub: int | None = None, arm: kernel.ArmInvariants | None = None, stepped=None, lanes=None):
     """The integrator's diagonally implicit Runge-Kutta method (:data:`DIRK_METHODS`) inside the compiled kernel
-    (:func:`kernel_implicit.dirk`).  The drive is sampled at the start and the stages of every step, one chunk
+    (:func:`om_flexarm.model.integrators.dirk`).  The drive is sampled at the start and the stages of every step, one chunk
     of output intervals at a time (at most about :data:`DRIVE_CHUNK_SAMPLES` samples).  ``stepped``: as for
     :func:`_simulate_compiled` (a complex-step copy of ``dyn`` whose invariants are integrated); ``lanes``: as
     for :func:`_simulate_compiled` (prescribed joints, a tableau with an explicit first stage)."""
@@ -529,8 +531,9 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
                                                                       tab.b, n_iter)
                 lanes.append(dstates, dtau)
             else:
-                states = kernel_implicit.dirk(arm, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping,
-                                              tab.A, tab.b, n_iter, tau_out)
+                work = kernel.integrator_workspace(arm, prescribed, x.shape[0])
+                states = integrators.dirk(arm, work, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping,
+                                          tab.A, tab.b, n_iter, tau_out)
             if not prescribed:
                 tau_out = TAU[::per]
             piece = (TH[::per], THD[::per], states, tau_out)

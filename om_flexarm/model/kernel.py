@@ -12,8 +12,7 @@ up front, vectorised, and the whole integration then runs inside one compiled ca
 The integrators are those of :mod:`om_flexarm.model.integrators`, written once for both model kinds: they reach
 these equations through :func:`_stage` (the state rates), :func:`_stage_forces` (the forces the implicit
 methods' Newton iteration needs) and :func:`_drive_torques` (the joint torques), registered for
-:class:`ArmInvariants`; :func:`rk4` and :func:`trapezoidal` here are those integrators with this kind's
-workspace.
+:class:`ArmInvariants`, and take this kind's workspace (:func:`integrator_workspace`) after the invariants.
 
 The compiled functions take three structures (``typing.NamedTuple``, which numba passes in nopython
 mode):
@@ -447,20 +446,11 @@ integrators.register(ArmInvariants, _stage, _stage_forces, _drive_torques)
 
 
 @njit(cache=True)
-def rk4(arm, drive, prescribed, x0, h, sub, n_out):
-    """:func:`om_flexarm.model.integrators.rk4` of the planar arm ``arm``: classical RK4, ``sub`` steps of size
-    h per output interval, ``drive`` (a :class:`Drive`) sampled at every half step: the joint motion
-    (prescribed, state [eta, eta_dot]) or the joint torques (state [theta, eta, theta_dot, eta_dot])."""
-    work = workspace(arm, _n_speeds(arm, prescribed, x0.shape[0]))
-    return integrators.rk4(arm, work, drive, prescribed, x0, h, sub, n_out)
-
-
-@njit(cache=True)
-def trapezoidal(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping, n_iter):
-    """:func:`om_flexarm.model.integrators.trapezoidal` of the planar arm ``arm`` (``drive`` sampled at every
-    step; ``stiffness``, ``damping`` of the integrated coordinates, ``n_iter`` Newton iterations per step)."""
-    work = workspace(arm, _n_speeds(arm, prescribed, x0.shape[0]))
-    return integrators.trapezoidal(arm, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, n_iter)
+def integrator_workspace(arm, prescribed, n_states):
+    """The :class:`Workspace` of the shared integrators (:mod:`om_flexarm.model.integrators`: ``rk4``,
+    ``trapezoidal``, ``dirk``, which take the model and its workspace first) for states of ``n_states`` entries:
+    prescribed joints (state [eta, eta_dot]) or free ones (state [theta, eta, theta_dot, eta_dot])."""
+    return workspace(arm, _n_speeds(arm, prescribed, n_states))
 
 
 @njit(cache=True)

@@ -1,27 +1,21 @@
 """The planar arm's diagonally implicit Runge-Kutta integration (SDIRK, ESDIRK) and its compiled static
 equilibrium under gravity.
 
-:func:`dirk` is :func:`om_flexarm.model.integrators.dirk` (the integrator shared by both model kinds, whose
-docstring gives the simplified Newton iteration) for the planar invariants of :mod:`om_flexarm.model.kernel`,
-with its workspace; the tableaux (:data:`TABLEAUX`, :func:`drive_nodes`) live with the integrators and are
-named here as before.  ``tests/test_kernel_implicit.py`` checks their order conditions.
+The integration is :func:`om_flexarm.model.integrators.dirk` (the integrator shared by both model kinds, whose
+docstring gives the simplified Newton iteration), called with the planar invariants of
+:mod:`om_flexarm.model.kernel` and their workspace (:func:`om_flexarm.model.kernel.integrator_workspace`); the
+tableaux (:data:`TABLEAUX`, :func:`drive_nodes`) live with the integrators and are named here as before.
+``tests/test_kernel_implicit.py`` checks their order conditions.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from . import integrators
-from .integrators import TABLEAUX, Tableau, drive_nodes  # noqa: F401  (named here as before)
-from .kernel import _n_speeds, _stage_forces, chol_solve, eom, njit, workspace  # noqa: F401
+from .kernel import chol_solve, eom, njit, workspace
 
-
-@njit(cache=True)
-def dirk(arm, drive, prescribed, x0, h, sub, n_out, stiffness, damping, A, b, n_iter, tau_out):
-    """:func:`om_flexarm.model.integrators.dirk` of the planar arm ``arm`` (the arguments are its, after the
-    model and its workspace)."""
-    work = workspace(arm, _n_speeds(arm, prescribed, x0.shape[0]))
-    return integrators.dirk(arm, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, A, b, n_iter,
-                            tau_out)
+# the tableaux live with the integrators (named here as before)
+TABLEAUX, Tableau, drive_nodes = integrators.TABLEAUX, integrators.Tableau, integrators.drive_nodes
 
 
 @njit(cache=True)

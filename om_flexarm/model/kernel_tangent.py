@@ -7,7 +7,7 @@ loops are contiguous).  The directions enter through the derivatives of the inva
 :class:`~om_flexarm.model.kernel.ArmInvariants` whose float fields carry a trailing lane axis) and of the
 state.  :func:`rk4_tangent` and :func:`trapezoidal_tangent` differentiate the integrators step by step,
 stage by stage and Newton iteration by Newton iteration, so their output is the exact derivative of what
-:func:`~om_flexarm.model.kernel.rk4` and :func:`~om_flexarm.model.kernel.trapezoidal` compute.  Every lane
+:func:`~om_flexarm.model.integrators.rk4` and :func:`~om_flexarm.model.integrators.trapezoidal` compute.  Every lane
 shares one evaluation of the real quantities, which is what makes this cheaper than one complex-step run
 per direction (:mod:`om_flexarm.model.sensitivity` checks the two against each other).
 
@@ -564,7 +564,7 @@ def _record_torques(arm, work, tw, theta_ddot, rates, drates, tau, dtau):
 
 @njit(cache=True)
 def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
-    """:func:`~om_flexarm.model.kernel.rk4` (prescribed joints) and its lanes: (states (n_out, ns),
+    """:func:`~om_flexarm.model.integrators.rk4` (prescribed joints) and its lanes: (states (n_out, ns),
     derivatives (n_out, ns, P), joint torques (n_out, N), their derivatives (n_out, N, P)); the torques come
     from the first stage of each output interval, which is evaluated at the output state."""
     ns = x0.shape[0]
@@ -662,7 +662,7 @@ def _newton_correction(M, dM, lo, m, P, a, stiffness, dstiffness, damping, ddamp
 
 @njit(cache=True)
 def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, n_iter):
-    """:func:`~om_flexarm.model.kernel.trapezoidal` (prescribed joints) and its lanes, Newton iteration by
+    """:func:`~om_flexarm.model.integrators.trapezoidal` (prescribed joints) and its lanes, Newton iteration by
     Newton iteration (the iteration matrix S = M + a D + a^2 K is differentiated too); ``dstiffness``,
     ``ddamping``: (m, m, P).  Returns as :func:`rk4_tangent` (the torques from the rates at each output state,
     which the next step starts from)."""
@@ -735,7 +735,7 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
 
 @njit(cache=True, inline='always')
 def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout):
-    """The forces ``f_modal - M_modal,joint theta_ddot`` of :func:`om_flexarm.model.kernel_implicit._stage_forces`
+    """The forces ``f_modal - M_modal,joint theta_ddot`` of :func:`om_flexarm.model.kernel._stage_forces`
     (prescribed joints) into ``out`` and their lanes into ``dout`` (nm, P); ``work.M``, ``tw.dM`` hold the mass
     matrix and its lanes."""
     N = arm.length_m.shape[0]
@@ -759,7 +759,7 @@ def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, thet
 
 @njit(cache=True)
 def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, A, b, n_iter):
-    """:func:`~om_flexarm.model.kernel_implicit.dirk` (prescribed joints, an explicit first stage) and its lanes,
+    """:func:`~om_flexarm.model.integrators.dirk` (prescribed joints, an explicit first stage) and its lanes,
     stage by stage and Newton iteration by Newton iteration; returns as :func:`rk4_tangent` (the torques from the
     explicit first stage of each output interval, at the output state)."""
     ns = x0.shape[0]
