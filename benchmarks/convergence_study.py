@@ -113,7 +113,7 @@ def build(strategy: str, case, aggregation: str):
     """The design problem of ``case`` with ``strategy``'s optimiser set-up."""
     import openmdao.api as om
     from om_flexarm.problem import build_problem
-    kwargs = dict(aggregation=aggregation, ks_rho=RHO)
+    kwargs = dict(aggregation=aggregation, rho=RHO)
     if strategy == "slsqp" or strategy.startswith("restart-") or strategy.startswith("move-abs-") \
             or strategy == "trust-constr":
         prob = build_problem(case, move_limit=None, **kwargs)

@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 def make_problem(aggregation="ks-adaptive", rho=50.0, derivatives="fd-partials", recorder=None, overrides=(),
                  overwrite=False, progress=True):
     case = om_flexarm.load_case(HERE / "two_link_deploy.toml", overrides)
-    return om_flexarm.build_problem(case, aggregation, ks_rho=rho, derivatives=derivatives, recorder=recorder,
+    return om_flexarm.build_problem(case, aggregation, rho=rho, derivatives=derivatives, recorder=recorder,
                                     progress=progress, overwrite=overwrite)
 
 

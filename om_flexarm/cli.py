@@ -10,9 +10,8 @@ import os
 import signal
 import sqlite3
 import sys
-import threading
-import warnings
 import tempfile
+import threading
 import warnings
 from pathlib import Path
 
@@ -53,7 +52,7 @@ EXAMPLES = {
   om-flexarm simulate cases/two_link_pick_and_place.toml           # every task of a duty cycle, the critical marked
   om-flexarm simulate cases/two_link_pick_and_place.toml --task short --json        # one task only
   om-flexarm simulate cases/two_link_pick_and_place.toml --task short --basis-check  # are the mode counts enough?""",
-    "optimize": f"""examples:
+    "optimize": """examples:
   om-flexarm optimize cases/two_link_deploy.toml            # ks-adaptive (default): optimum 16.87 N, ~4 s
   om-flexarm optimize cases/two_link_deploy.toml --aggregation ks --rho 30 --record ks30.sql  # KS-30, recorded
   om-flexarm optimize cases/two_link_deploy_horizontal.toml --aggregation mcc --record mcc.sql  # paper's MCC

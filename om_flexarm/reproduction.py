@@ -40,7 +40,7 @@ def run_table1(case: Case, out_dir, derivatives: str = "fd-partials", progress: 
     width = max(len(run_label(a, r)) for a, r in runs)
     for k, (aggregation, rho) in enumerate(runs):
         label = run_label(aggregation, rho)
-        prob = build_problem(case, aggregation, ks_rho=rho or 50.0, derivatives=derivatives,
+        prob = build_problem(case, aggregation, rho=rho or 50.0, derivatives=derivatives,
                              recorder=out_dir / f"{label}.sql", progress=False,
                              **options)
         results[label] = r = run_problem(prob)

@@ -43,7 +43,7 @@ def run_one(case_label: str, method: str, n_t: int, record: str | None) -> dict:
     import om_flexarm as fa
     warnings.filterwarnings("ignore")
     case = fa.load_case(CASE, CASES[case_label] + [f"simulation.n_time_points={n_t}"])
-    prob = fa.build_problem(case, method, ks_rho=RHO, recorder=record)
+    prob = fa.build_problem(case, method, rho=RHO, recorder=record)
     chain_n_t = int(prob.model.simulation.options["case"].simulation.n_time_points)   # critical points: dense
     r = fa.run_problem(prob).to_dict()
     r.update(case=case_label, n_time_points=n_t, chain_n_t=chain_n_t)

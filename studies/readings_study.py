@@ -46,7 +46,7 @@ def nt_sensitivity():
     out = {}
     for n_t in N_TS:
         case = fa.load_case(ROOT / "cases" / "two_link_deploy.toml", [f"simulation.n_time_points={n_t}"])
-        r = fa.run_problem(fa.build_problem(case, "ks", ks_rho=10.0, recorder=None))
+        r = fa.run_problem(fa.build_problem(case, "ks", rho=10.0, recorder=None))
         out[str(n_t)] = {"weight_N": r.weight_N, "diameters_mm": r.diameters_mm, "success": r.success}
         print(f"KS-10, N_t = {n_t}: {r.weight_N:.3f} N", flush=True)
     return out
@@ -59,7 +59,7 @@ def main():
         raw[name] = {"overrides": overrides, "runs": {}}
         for label, aggregation, rho in RUNS:
             t0 = time.perf_counter()
-            r = fa.run_problem(fa.build_problem(case, aggregation, ks_rho=rho, recorder=None))
+            r = fa.run_problem(fa.build_problem(case, aggregation, rho=rho, recorder=None))
             raw[name]["runs"][label] = {"weight_N": r.weight_N, "diameters_mm": r.diameters_mm,
                                         "iterations": r.iterations, "success": r.success,
                                         "max_deviation_m": r.max_deviation_m}

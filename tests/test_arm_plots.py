@@ -84,7 +84,7 @@ def test_plot_of_an_interrupted_recording(tmp_path, capsys, horizontal_case):
     """A recording without its 'final' case (a killed run) still plots its last recorded design."""
     case = horizontal_case
     path = tmp_path / "cut.sql"
-    prob = fa.build_problem(case, "ks", ks_rho=10.0, recorder=path, maxiter=2)
+    prob = fa.build_problem(case, "ks", rho=10.0, recorder=path, maxiter=2)
     prob.run_driver()
     prob.cleanup()
     assert om.CaseReader(str(path)).list_cases("problem", out_stream=None) == []

@@ -24,7 +24,7 @@ def test_totals_of_the_chain_match_finite_differences_of_the_model(aggregation):
     """d(weight, equivalent constraints)/dD from the chain (FD partials of the simulation only, analytic
     recovery, histories and aggregation) against central FD of the whole model (an independent path: no
     partial of any component is used)."""
-    prob = fa.build_problem(_case(), aggregation, ks_rho=30.0, fd_form="central", fd_step=1e-5)
+    prob = fa.build_problem(_case(), aggregation, rho=30.0, fd_form="central", fd_step=1e-5)
     prob.set_val("design.D", [52.0, 46.0, 40.0, 30.0], units="mm")   # off the initial grid of ties
     prob.run_model()
     # critical points: on the dense grid two local minima of the first history (slots 4 and 5, g = 0.932,
@@ -38,11 +38,11 @@ def test_totals_of_the_chain_match_finite_differences_of_the_model(aggregation):
 def test_run_problem_on_a_hand_built_problem_with_a_prefixed_group():
     case = _case()
     prob = om.Problem(reports=False)
-    prob.model.add_subsystem("arm", ArmDesignGroup(case=case, aggregation="ks", ks_rho=30.0))
+    prob.model.add_subsystem("arm", ArmDesignGroup(case=case, aggregation="ks", rho=30.0))
     prob.driver = om.ScipyOptimizeDriver(optimizer=MoveLimitedSLSQP(), tol=1e-6, maxiter=60, disp=False)
     prob.setup()
     by_hand = fa.run_problem(prob)
-    reference = fa.run_problem(fa.build_problem(case, "ks", ks_rho=30.0))     # the same optimiser by default
+    reference = fa.run_problem(fa.build_problem(case, "ks", rho=30.0))     # the same optimiser by default
     assert by_hand.success and reference.success
     assert by_hand.aggregation == "ks" and by_hand.ks_rho == 30.0 and by_hand.derivatives == "fd-partials"
     assert by_hand.weight_N == pytest.approx(reference.weight_N, rel=1e-9)

@@ -15,7 +15,7 @@ import om_flexarm as fa
 case = fa.load_case("cases/two_link_deploy.toml")
 r = fa.simulate(case)
 h = hashlib.sha256(np.ascontiguousarray(r.stress_Pa).tobytes() + np.ascontiguousarray(r.deviation_m).tobytes())
-prob = fa.build_problem(case, "ks", ks_rho=50.0, maxiter=10)
+prob = fa.build_problem(case, "ks", rho=50.0, maxiter=10)
 with contextlib.redirect_stdout(io.StringIO()):
     res = fa.run_problem(prob)
 print(h.hexdigest(), repr(res.weight_N), [repr(d) for d in res.diameters_mm], res.iterations)

@@ -77,7 +77,7 @@ def test_ks_finite_for_large_rho_and_values_far_from_zero(rho, scale, monkeypatc
         outputs["stress"], outputs["deviation"] = stress, deviation
         outputs["max_deviation"], outputs["max_abs_stress"] = np.max(deviation), np.max(np.abs(stress))
     monkeypatch.setattr(ResponseRecovery, "compute", fake_recovery)
-    prob = fa.build_problem(case, "ks", ks_rho=rho, recorder=None)
+    prob = fa.build_problem(case, "ks", rho=rho, recorder=None)
     prob.run_model()
     ks = prob.get_val("aggregate.KS").ravel()
     g = prob.get_val("histories.g")

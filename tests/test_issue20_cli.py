@@ -181,7 +181,7 @@ def test_a_converged_but_infeasible_run_is_not_exit_0(capsys):
 
 
 def test_static_postures_numbers_say_which_model_they_come_from(capsys):
-    argv = ["optimize", str(CASE), "--method", "static-postures", "--postures", "5", "--aggregation", "mcc",
+    argv = ["optimize", str(CASE), "--method", "static-postures", "--n-postures", "5", "--aggregation", "mcc",
             "--move-limit", "off", "--maxiter", "30", "--set", "simulation.n_time_points=31", "--quiet"]
     main(argv + ["--json"])
     out = json.loads(capsys.readouterr().out)
@@ -207,10 +207,15 @@ def _rho(prob) -> float:
 def test_rho_given_either_way_is_the_same_run_and_two_values_are_refused():
     case = fa.load_case(CASE, CHEAP)
     assert _rho(fa.build_problem(case, "ks", aggregation_options={"rho": 30})) == 30.0
-    assert _rho(fa.build_problem(case, "ks", ks_rho=30)) == 30.0
-    assert _rho(fa.build_problem(case, "ks", ks_rho=30, aggregation_options={"rho": 30})) == 30.0
+    assert _rho(fa.build_problem(case, "ks", rho=30)) == 30.0
+    assert _rho(fa.build_problem(case, "ks", rho=30, aggregation_options={"rho": 30})) == 30.0
     assert _rho(fa.build_problem(case, "ks")) == 50.0
-    with pytest.raises(ValueError, match=r"ks_rho = 40 and aggregation_options\['rho'\] = 30"):
+    with pytest.raises(ValueError, match=r"rho = 40 and aggregation_options\['rho'\] = 30"):
+        fa.build_problem(case, "ks", rho=40, aggregation_options={"rho": 30})
+    with pytest.warns(DeprecationWarning, match="pass rho"):      # the old name, the same settings
+        assert _rho(fa.build_problem(case, "ks", ks_rho=30, aggregation_options={"rho": 30})) == 30.0
+    with pytest.warns(DeprecationWarning), \
+            pytest.raises(ValueError, match=r"ks_rho = 40 and aggregation_options\['rho'\] = 30"):
         fa.build_problem(case, "ks", ks_rho=40, aggregation_options={"rho": 30})
     group = fa.ArmDesignGroup(case=case, aggregation="ks", aggregation_options={"rho": 30})
     assert group.settings["rho"] == 30.0
@@ -244,8 +249,8 @@ def test_a_recording_under_a_regular_file_says_so(capsys, tmp_path):
 
 def test_a_dense_spacing_too_small_names_the_option(capsys):
     line = one_error_line(capsys, ["optimize", str(CASE), "--aggregation", "critical-points",
-                                   "--dense-spacing", "1e-300"])
-    assert line.startswith("om-flexarm: error: --dense-spacing 1e-300:") and len(line) < 300
+                                   "--dense-spacing-s", "1e-300"])
+    assert line.startswith("om-flexarm: error: --dense-spacing-s 1e-300:") and len(line) < 300
     assert "n_time_points" not in line
 
 
@@ -296,7 +301,7 @@ def test_argparse_usage_before_a_one_line_option_error_is_documented(capsys):
 
 
 @pytest.mark.parametrize("argv, name", [
-    (["optimize", str(CASE), "--postures", "5"], "--postures"),
+    (["optimize", str(CASE), "--n-postures", "5"], "--n-postures"),
     (["optimize", str(CASE), "--move-limit", "off", "--confirm-restarts", "2"], "--confirm-restarts"),
     (["table1", str(CASE), "--move-limit", "off", "--confirm-restarts", "1"], "--confirm-restarts")])
 def test_an_option_the_others_would_ignore_is_refused(argv, name, capsys, tmp_path, monkeypatch):

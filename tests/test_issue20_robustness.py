@@ -278,7 +278,7 @@ def two_kinds(tmp_path_factory):
     for name, case_file, fast in (("planar", CASE, FAST), ("spatial", ROOT / "cases" / "scara_pick.toml",
                                                            SPATIAL_FAST)):
         path = folder / f"{name}.sql"
-        prob = fa.build_problem(fa.load_case(case_file, fast), "ks", ks_rho=50.0, recorder=path, maxiter=1)
+        prob = fa.build_problem(fa.load_case(case_file, fast), "ks", rho=50.0, recorder=path, maxiter=1)
         prob.run_driver()
         prob.record("final")            # the final histories, which Figs 3 and 4 draw
         prob.cleanup()

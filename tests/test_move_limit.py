@@ -180,6 +180,6 @@ def test_a_crawling_run_is_restarted_and_reaches_the_optimum():
     32 N and stopped falsely at 28.9 N, its restart ran out of iterations (100, not converged).  With the crawl
     restart it converges, to the optimum that plain SLSQP reaches with rk4 at 0.1 ms by another path (25.2027 N)."""
     case = fa.load_case("cases/two_link_deploy.toml", ["trajectory.duration_s=0.3"])
-    r = fa.run_problem(fa.build_problem(case, "ks", ks_rho=50.0, recorder=None))
+    r = fa.run_problem(fa.build_problem(case, "ks", rho=50.0, recorder=None))
     assert r.success and r.iterations < 100                # within the iteration limit (measured 77)
     assert r.weight_N == pytest.approx(25.2027, rel=5e-4)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import json
 import re
+import warnings
 from pathlib import Path
 
 import openmdao.api as om
@@ -203,16 +204,44 @@ def test_a_setting_another_makes_ignored_is_the_same_line_from_every_front(given
 
 # ------------------------------------------------------------------------------------ old spellings
 
-def test_the_old_spellings_still_work(case):
-    """ks_rho (build_problem, the group), --postures and --dense-spacing: kept, as shipped files use them."""
-    assert fa.build_problem(case, "ks", ks_rho=30.0).model.options["rho"] == 30.0
-    assert ArmDesignGroup(case=case, ks_rho=30.0).options["rho"] == 30.0
-    with pytest.raises(ValueError, match=r"^ks_rho = 40\.0 and rho = 30\.0: "):
+def test_the_old_names_still_work_and_say_so(case):
+    """ks_rho (build_problem, the group): the same option rho, with a DeprecationWarning naming rho (each call
+    once); the new name warns nothing (the suite turns om_flexarm's warnings into errors)."""
+    with pytest.warns(DeprecationWarning, match=r"^ks_rho is the old name of the option rho .*; pass rho$") as seen:
+        assert fa.build_problem(case, "ks", ks_rho=30.0).model.options["rho"] == 30.0
+    assert len(seen) == 1 and seen[0].filename == __file__       # attributed to the caller's line
+    with pytest.warns(DeprecationWarning, match="pass rho") as seen:
+        assert ArmDesignGroup(case=case, ks_rho=30.0).options["rho"] == 30.0
+    assert len(seen) == 1 and seen[0].filename == __file__
+    with pytest.warns(DeprecationWarning, match="pass rho"), \
+            pytest.raises(ValueError, match=r"^ks_rho = 40\.0 and rho = 30\.0: "):
         fa.build_problem(case, "ks", rho=30.0, ks_rho=40.0)
-    old = build_parser().parse_args(["optimize", str(CASE), "--postures", "7", "--dense-spacing", "5e-4"])
+    with pytest.warns(DeprecationWarning, match="pass rho"), pytest.raises(ValueError, match=r"^ks_rho: expected"):
+        fa.build_problem(case, "ks", ks_rho=-5.0)             # a bad value is named as the caller spelled it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert fa.build_problem(case, "ks", rho=30.0).model.options["rho"] == 30.0
+
+
+def test_the_old_flags_still_work_and_say_so_once(capsys):
+    """--postures and --dense-spacing: the same options, with one note line on stderr per old flag naming the
+    new one (the flag given twice: still one); the new flags note nothing."""
+    old = build_parser().parse_args(["optimize", str(CASE), "--postures", "7", "--dense-spacing", "1e-3",
+                                     "--dense-spacing", "5e-4"])
+    notes = capsys.readouterr().err.strip().splitlines()
     new = build_parser().parse_args(["optimize", str(CASE), "--n-postures", "7", "--dense-spacing-s", "5e-4"])
+    assert capsys.readouterr().err == ""
     assert (old.n_postures, old.dense_spacing_s) == (new.n_postures, new.dense_spacing_s) == (7, 5e-4)
     assert old.flags_typed["n_postures"] == "--postures" and new.flags_typed["n_postures"] == "--n-postures"
+    assert notes == ["om-flexarm optimize: note: --postures is the old spelling of --n-postures (it still works, "
+                     "for now); use --n-postures",
+                     "om-flexarm optimize: note: --dense-spacing is the old spelling of --dense-spacing-s (it "
+                     "still works, for now); use --dense-spacing-s"]
+    # a run's error still names the flag as typed, after the note
+    assert main(["optimize", str(CASE), "--aggregation", "critical-points", "--dense-spacing", "1e-300"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "note: --dense-spacing is the old spelling" in err[0]
+    assert err[1].startswith("om-flexarm: error: --dense-spacing 1e-300:")
 
 
 def test_a_setting_given_two_ways_with_two_values_is_refused(case):

@@ -38,7 +38,7 @@ def table1(tmp_path_factory, horizontal_case):
 def test_fd_partials_chain_matches_fd_totals(aggregation, horizontal_case):
     """Totals of the FD-partials chain against overall finite differences, at the initial design."""
     case = horizontal_case
-    prob = fa.build_problem(case, aggregation, ks_rho=30.0, recorder=None)
+    prob = fa.build_problem(case, aggregation, rho=30.0, recorder=None)
     prob.run_model()
     data = prob.check_totals(method="fd", form="central", step=1e-5, step_calc="rel_element", out_stream=None)
     assert_check_totals(data, atol=1e-5, rtol=1e-4)
@@ -46,7 +46,7 @@ def test_fd_partials_chain_matches_fd_totals(aggregation, horizontal_case):
 
 def test_ks_bias_of_the_model_within_bound(horizontal_case):
     case = horizontal_case
-    prob = fa.build_problem(case, "ks", ks_rho=30.0, recorder=None)
+    prob = fa.build_problem(case, "ks", rho=30.0, recorder=None)
     prob.run_model()
     g = prob.get_val("histories.g")
     bias = g.min(axis=1) + prob.get_val("aggregate.KS").ravel()

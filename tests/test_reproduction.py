@@ -16,7 +16,7 @@ def case(paper_case):
 
 
 def run(case, aggregation, rho=50.0):
-    return fa.run_problem(fa.build_problem(case, aggregation, ks_rho=rho, recorder=None))
+    return fa.run_problem(fa.build_problem(case, aggregation, rho=rho, recorder=None))
 
 
 def test_mcc_optimum_by_critical_points_against_table1(case, paper_designs):

@@ -179,7 +179,7 @@ def test_load_case_takes_a_bytes_path():
     assert fa.load_case(os.fsencode(CASE)).name == "two_link_deploy_horizontal"
 
 
-@pytest.mark.parametrize("kwargs", [{"ks_rho": -5.0}, {"ks_rho": math.nan}, {"fd_step": 0.0}, {"fd_step": -1e-6},
+@pytest.mark.parametrize("kwargs", [{"rho": -5.0}, {"rho": math.nan}, {"fd_step": 0.0}, {"fd_step": -1e-6},
                                     {"first_step_mm": 0.0}, {"first_step_mm": -1.0}, {"tol": math.inf},
                                     {"maxiter": 0}])
 def test_build_problem_refuses_bad_settings(kwargs):

@@ -159,7 +159,7 @@ def test_animate_and_plot_a_spatial_case(tmp_path, capsys):
     assert [Path(p).name for p in written] == ["filmstrip.png", "margin_map.png"]
     case = fa.load_case(case_file, FAST)
     path = tmp_path / "scara.sql"
-    prob = fa.build_problem(case, "ks", ks_rho=50.0, recorder=path, maxiter=1)
+    prob = fa.build_problem(case, "ks", rho=50.0, recorder=path, maxiter=1)
     prob.run_driver()
     prob.cleanup()
     assert main(["plot", str(path), "--out-dir", str(tmp_path / "p")]) == 0

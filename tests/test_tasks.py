@@ -27,8 +27,8 @@ def _paper_as_tasks(tmp_path, copies: int):
 
 
 def test_a_copied_task_gives_the_single_task_optimum(tmp_path):
-    single = fa.run_problem(fa.build_problem(fa.load_case(CASES / "two_link_deploy.toml", FAST), "ks", ks_rho=30.0))
-    double = fa.run_problem(fa.build_problem(_paper_as_tasks(tmp_path, 2), "ks", ks_rho=30.0))
+    single = fa.run_problem(fa.build_problem(fa.load_case(CASES / "two_link_deploy.toml", FAST), "ks", rho=30.0))
+    double = fa.run_problem(fa.build_problem(_paper_as_tasks(tmp_path, 2), "ks", rho=30.0))
     assert single.success and double.success
     assert double.weight_N == pytest.approx(single.weight_N, rel=1e-6)
     np.testing.assert_allclose(double.diameters_mm, single.diameters_mm, rtol=1e-5)
@@ -48,7 +48,7 @@ def test_one_task_of_the_tasks_form_is_the_paper_case(tmp_path):
 
 def test_totals_of_a_multi_task_problem():
     case = fa.load_case(CASES / "two_link_pick_and_place.toml", ["simulation.n_time_points=51"])
-    prob = fa.build_problem(case, "ks", ks_rho=30.0, fd_form="central", fd_step=1e-5)
+    prob = fa.build_problem(case, "ks", rho=30.0, fd_form="central", fd_step=1e-5)
     prob.set_val("design.D", [60.0, 50.0, 40.0, 30.0], units="mm")
     prob.run_model()
     assert prob.model.task_prefixes == ("tasks.deploy.", "tasks.return.", "tasks.short.")
@@ -58,11 +58,11 @@ def test_totals_of_a_multi_task_problem():
 
 def test_the_three_task_example_converges_feasible_on_the_fine_grid():
     case = fa.load_case(CASES / "two_link_pick_and_place.toml", FAST)
-    result = fa.run_problem(fa.build_problem(case, "ks", ks_rho=50.0))
+    result = fa.run_problem(fa.build_problem(case, "ks", rho=50.0))
     assert result.success
     assert result.fine_constraint_min >= -2e-3            # KS-50 is conservative; the fine grid agrees
     assert result.critical_task == "short"                # the fast short move governs the design
-    single = fa.run_problem(fa.build_problem(fa.load_case(CASES / "two_link_deploy.toml", FAST), "ks", ks_rho=50.0))
+    single = fa.run_problem(fa.build_problem(fa.load_case(CASES / "two_link_deploy.toml", FAST), "ks", rho=50.0))
     assert result.weight_N > single.weight_N              # the duty cycle needs a heavier arm than the deployment
 
 
@@ -70,12 +70,12 @@ def test_a_torque_limit_below_the_optimum_peak_is_met_or_reported(tmp_path):
     """A peak-torque limit at the shoulder 5 % below the unconstrained optimum's peak torque there: the
     optimiser either ends feasible with the limit active, or reports the problem infeasible naming it."""
     case = fa.load_case(CASES / "two_link_deploy.toml", FAST)
-    free = fa.run_problem(fa.build_problem(case, "ks", ks_rho=30.0))
+    free = fa.run_problem(fa.build_problem(case, "ks", rho=30.0))
     peak = float(np.max(np.abs(fa.simulate(case, np.array(free.diameters_mm) * 1e-3).torques_Nm[:, 0])))
     limit = 0.95 * peak
     limited_case = fa.load_case(CASES / "two_link_deploy.toml", FAST + [f"actuators.peak_torque_Nm=[{limit!r}, 0.0]"])
     assert limited_case.actuators.limited("peak") == (0,)
-    result = fa.run_problem(fa.build_problem(limited_case, "ks", ks_rho=30.0))
+    result = fa.run_problem(fa.build_problem(limited_case, "ks", rho=30.0))
     if result.success:
         r = fa.simulate(limited_case, np.array(result.diameters_mm) * 1e-3)
         shoulder = float(np.max(np.abs(r.torques_Nm[:, 0])))

@@ -54,7 +54,7 @@ def test_ie_converges_to_the_max_faster_than_ks():
 
 def test_ks_lower_option_constrains_ks_at_the_shift(horizontal_case):
     case = horizontal_case
-    prob = fa.build_problem(case, "ks-lower", ks_rho=30.0, recorder=None)
+    prob = fa.build_problem(case, "ks-lower", rho=30.0, recorder=None)
     prob.run_model()
     cons = prob.model.get_constraints()
     assert cons["aggregate.KS"]["upper"] == pytest.approx(np.log(case.simulation.n_time_points) / 30.0)
@@ -141,7 +141,7 @@ def test_partials_of_the_new_components():
 @pytest.mark.parametrize("aggregation", ["ks-lower", "ks-adaptive", "ie", "integral", "critical-points"])
 def test_totals_of_the_new_options_at_the_initial_design(aggregation, horizontal_case):
     case = horizontal_case
-    prob = fa.build_problem(case, aggregation, ks_rho=30.0, recorder=None)
+    prob = fa.build_problem(case, aggregation, rho=30.0, recorder=None)
     prob.run_model()
     of = [n for n in prob.model.get_constraints()]
     data = prob.check_totals(of=of, method="fd", form="central", step=1e-5, step_calc="rel_element",

@@ -28,19 +28,23 @@ import openmdao.api as om
 
 from ..case import Case
 from ..constraints.histories import settle_start
-from .aggregations import aggregation, aggregation_settings, settings_with_rho
+from .aggregations import aggregation, settings_with_rho
 from .arm_simulation import ArmSimulation
 from .buckling_stress import BucklingStress
 from .constraint_histories import ConstraintHistories
 from .drive_limits import DriveLimits
 from .drive_sizing import DriveSizing
 from .fatigue_damage import FatigueDamage
-from .options import DERIVATIVES, GROUP_OPTIONS, METHODS  # noqa: F401  (DERIVATIVES, METHODS: re-exported)
+from . import options as _options
+from .options import GROUP_OPTIONS, warn_old_name
 from .options import declare as declare_options
 from .response_recovery import ResponseRecovery
 from .section_geometry import SectionGeometry
 from .spatial_response_recovery import SpatialResponseRecovery
 from .spatial_section_geometry import SpatialSectionGeometry
+
+DERIVATIVES, METHODS = _options.DERIVATIVES, _options.METHODS     # re-exported (their home: options.py)
+
 
 @dataclass(frozen=True)
 class KindParts:
@@ -210,7 +214,8 @@ class ArmDesignGroup(om.Group):
     and their aggregation over time."""
 
     def __init__(self, **kwargs):
-        if "ks_rho" in kwargs:          # the old name of the option rho (kept working; prefer rho)
+        if "ks_rho" in kwargs:          # the old name of the option rho (still works, with a DeprecationWarning)
+            warn_old_name("ks_rho")
             old, rho = kwargs.pop("ks_rho"), kwargs.get("rho")
             if old is not None and rho is not None and old != rho:
                 raise ValueError(f"ks_rho = {old!r} and rho = {rho!r}: the KS factor given twice with two values "

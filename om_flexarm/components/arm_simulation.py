@@ -36,8 +36,10 @@ import openmdao.api as om
 from ..case import Case
 from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError
-from .options import FD_FORMS, FD_STEP_CALCS  # noqa: F401  (re-exported: their home is options.py)
+from . import options as _options
 from .options import declare as declare_options
+
+FD_FORMS, FD_STEP_CALCS = _options.FD_FORMS, _options.FD_STEP_CALCS     # re-exported (their home: options.py)
 
 # what the model raises at a design it cannot simulate (programming errors are not caught): the
 # integration fails, an eigenproblem is not positive definite, an overflow, memory, the work or memory

@@ -15,9 +15,12 @@ else is made from it (dymos declares a phase's options once in the same spirit, 
 * :func:`declare` makes the group's ``options.declare`` calls.
 
 One vocabulary: the option's name is the build_problem keyword, the sweep key and the group option, and its
-flag is that name in kebab case.  Old spellings kept working (no warning, since the tests turn warnings into
-errors; documented here and in docs/architecture.md): the keyword and group option ``ks_rho`` (now ``rho``), the
-flags ``--postures`` (``--n-postures``) and ``--dense-spacing`` (``--dense-spacing-s``).
+flag is that name in kebab case.  Old spellings keep working, each saying once that it is old and naming the new
+one (docs/architecture.md): the keyword and group option ``ks_rho`` (now ``rho``: a DeprecationWarning,
+:func:`warn_old_name`) and the flags ``--postures`` (``--n-postures``) and ``--dense-spacing``
+(``--dense-spacing-s``: one note line on stderr, :func:`add_arguments`).  The simulation component's
+``derivatives`` is this option too (its partials are exact with ``exact``, finite differences otherwise); its
+old values ``fd`` (now ``fd-partials``) keeps working with a DeprecationWarning (:data:`OLD_VALUES`).
 
 Why frozen dataclasses rather than an ``om.OptionsDictionary`` subclass: three of the four fronts are not
 OpenMDAO (a keyword, a flag's text, a TOML value), each needs its own one-line wording and its own spelling of
@@ -30,6 +33,8 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import sys
+import warnings
 from dataclasses import dataclass
 
 from ..case.schema import short_repr
@@ -200,6 +205,32 @@ TABLE1_OPTIONS = ("derivatives", "tol", "maxiter", "move_limit", "confirm_restar
 AGGREGATION_SETTINGS = ("rho", "dense_spacing_s")
 
 
+# the old names of options (a build_problem keyword, a group option): old -> the option's name
+OLD_NAMES = {"ks_rho": "rho"}
+# the old values of options (the simulation component's derivatives): (option, old value) -> the value
+OLD_VALUES = {("derivatives", "fd"): "fd-partials"}
+
+
+def warn_old_name(old: str, stacklevel: int = 3) -> str:
+    """Say (a DeprecationWarning, attributed to the caller's caller) that ``old`` is the old name of an option;
+    returns the option's name (:data:`OLD_NAMES`)."""
+    new = OLD_NAMES[old]
+    warnings.warn(f"{old} is the old name of the option {new} (it still works, for now); pass {new}",
+                  DeprecationWarning, stacklevel=stacklevel)
+    return new
+
+
+def new_value(name: str, value, stacklevel: int = 3):
+    """``value`` of option ``name``, an old value (:data:`OLD_VALUES`) replaced by its new spelling with a
+    DeprecationWarning naming it; any other value unchanged."""
+    if not isinstance(value, str) or (name, value) not in OLD_VALUES:
+        return value
+    new = OLD_VALUES[name, value]
+    warnings.warn(f"{name} {value!r} is the old spelling of {new!r} (it still works, for now); pass {new!r}",
+                  DeprecationWarning, stacklevel=stacklevel)
+    return new
+
+
 def check(name: str, value, label: str | None = None):
     """``value`` of option ``name`` checked (:meth:`Option.check`); ``label`` names it as the caller spells it."""
     return OPTIONS[name].check(value, label)
@@ -244,6 +275,10 @@ class _Typed(argparse._StoreAction):
     def __call__(self, parser, namespace, values, option_string=None):
         setattr(namespace, self.dest, values)
         typed = dict(getattr(namespace, "flags_typed", None) or {})
+        if option_string in OPTIONS[self.dest].old_flags and typed.get(self.dest) != option_string:
+            new = OPTIONS[self.dest].flag       # an old spelling: one note line (once per flag and command line)
+            print(f"{parser.prog}: note: {option_string} is the old spelling of {new} (it still works, for now); "
+                  f"use {new}", file=sys.stderr)
         typed[self.dest] = option_string
         namespace.flags_typed = typed
 
@@ -252,7 +287,8 @@ def add_arguments(parser, names) -> None:
     """One argparse argument per option of ``names``: flag(s) from :attr:`Option.flags`, the option's help, its
     default (None for the unset ones), its choices, and a type that checks with :meth:`Option.parse` (so a bad
     value is argparse's one line ``argument --tol: expected ..., got ...``).  The flag typed is kept in
-    ``args.flags_typed[name]`` for messages that name it (:func:`flag_typed`)."""
+    ``args.flags_typed[name]`` for messages that name it (:func:`flag_typed`); an old spelling
+    (:attr:`Option.old_flags`) works as the flag and says so in one note line on stderr, naming the flag."""
     for name in names:
         o = OPTIONS[name]
 
@@ -263,7 +299,8 @@ def add_arguments(parser, names) -> None:
                 raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[1]) from None
 
         parse.__name__ = name          # argparse names the type in some of its messages
-        text = o.help + (f"; {', '.join(o.old_flags)}: its old spelling, kept working" if o.old_flags else "")
+        text = o.help + (f"; {', '.join(o.old_flags)}: its old spelling (still works, with a note)"
+                         if o.old_flags else "")
         parser.add_argument(*o.flags, dest=name, type=parse, default=None if o.unset else o.default,
                             choices=o.choices or None, metavar=o.metavar, help=text.replace("%", "%%"),
                             action=_Typed)

@@ -39,7 +39,6 @@ from ..components import options as opts
 from ..components.aggregations import aggregation as aggregation_entry, aggregation_settings
 from ..components.arm_design_group import ArmDesignGroup
 from ..components.arm_simulation import exact_derivatives_refusal
-from ..components.options import DEFAULT_POSTURES  # noqa: F401  (re-exported)
 from ..model.budget import BudgetError
 from .move_limit import MoveLimitedSLSQP
 from .progress import ProgressReporter
@@ -66,6 +65,7 @@ class DenseGridError(BudgetError):
 
 
 _D = opts.defaults()      # every keyword's default below is the option's declared one (components/options.py)
+DEFAULT_POSTURES = opts.DEFAULT_POSTURES     # re-exported (its home: components/options.py)
 
 
 def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float | None = _D["rho"],
@@ -84,7 +84,7 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
     :data:`om_flexarm.components.options.OPTIONS` (type, default, choices or bounds, unit, help); ``om-flexarm
     optimize`` takes each as the flag of the same name (``--fd-step``) and a sweep file's ``[optimization]``
     table as the key of the same name; each keyword's default is the declared one (None: given another way or
-    following from the others, below).  ``ks_rho``: the old name of ``rho`` (kept working; prefer ``rho``).
+    following from the others, below).  ``ks_rho``: the old name of ``rho`` (still works, with a DeprecationWarning; pass ``rho``).
 
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
     --help`` lists them; default ``'ks-adaptive'``).  ``rho``: the KS factor c (rho) of ks, ks-lower and
@@ -116,7 +116,8 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
     if not isinstance(case, Case):
         raise TypeError(f"case: expected an om_flexarm Case (om_flexarm.load_case), got {type(case).__name__}")
     rho_label = "rho"
-    if ks_rho is not None:             # the old name
+    if ks_rho is not None:             # the old name: a DeprecationWarning naming rho
+        opts.warn_old_name("ks_rho")
         if rho is not None and rho != ks_rho:
             raise ValueError(f"ks_rho = {ks_rho!r} and rho = {rho!r}: the KS factor given twice with two values "
                              f"(ks_rho is the old name of rho); pass rho")
@@ -154,7 +155,7 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
         chain = aggregation_entry(aggregation).chain_case(task, settings) if method == "dynamic" else task
         try:
             chain.check_budget()
-        except BudgetError as exc:
+        except BudgetError:
             if chain is task:
                 raise
             raise DenseGridError(settings["dense_spacing_s"], float(chain.n_output_points)) from None
