@@ -14,7 +14,7 @@ import pytest
 
 import om_flexarm as fa
 from om_flexarm.cli import build_parser, main
-from om_flexarm.components import ArmDesignGroup
+from om_flexarm.components import ArmDesignGroup, ArmSimulation
 from om_flexarm.components.aggregations import DEFAULT_SETTINGS
 from om_flexarm.components.options import GROUP_OPTIONS, OPTIONS, check_together
 from om_flexarm.sweep.spec import RECORDED, SweepError, load_sweep
@@ -55,9 +55,7 @@ def _sweep(path: Path, optimization: dict) -> Path:
 
 # a component of a lower level whose own parameter has an option's name: set from the resolved option, not a
 # front (the aggregating component's factor, as om.KSComp's rho)
-OWN_PARAMETER = {("rho", "induced_exponential.py"),
-                 # the simulation's partials, 'fd' or 'exact', set from the problem's derivatives by the group
-                 ("derivatives", "arm_simulation.py")}
+OWN_PARAMETER = {("rho", "induced_exponential.py")}
 
 
 def _sources():
@@ -264,3 +262,29 @@ def test_a_sweep_file_of_the_old_keys_keeps_its_point_ids(tmp_path):
 def test_the_docs_show_the_declaration():
     from om_flexarm.components.options import options_markdown
     assert options_markdown() in (ROOT / "docs" / "architecture.md").read_text()
+
+
+def _simulations(prob):
+    prob.setup()
+    return list(prob.model.system_iter(recurse=True, typ=ArmSimulation))
+
+
+def test_the_simulation_takes_the_problems_derivatives_option(case):
+    """Issue 21: ArmSimulation's derivatives is the design problem's option (one vocabulary: fd-partials,
+    fd-totals, exact), declared from options.py, and the group hands it down unchanged; its old value 'fd'
+    still works as fd-partials, with a DeprecationWarning naming the new value."""
+    declared = ArmSimulation(case=case).options._dict["derivatives"]
+    assert tuple(declared["values"]) == OPTIONS["derivatives"].choices
+    assert declared["val"] == OPTIONS["derivatives"].default == "fd-partials"
+    for derivatives in OPTIONS["derivatives"].choices:
+        sims = _simulations(fa.build_problem(case, "ks", derivatives=derivatives, recorder=None))
+        assert len(sims) == 1 and sims[0].options["derivatives"] == derivatives
+    with pytest.warns(DeprecationWarning, match=r"^derivatives 'fd' is the old spelling of 'fd-partials'") as seen:
+        old = ArmSimulation(case=case, derivatives="fd")
+    assert len(seen) == 1 and seen[0].filename == __file__
+    assert old.options["derivatives"] == "fd-partials"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert ArmSimulation(case=case, derivatives="exact").options["derivatives"] == "exact"
+    with pytest.raises(ValueError, match="derivatives"):
+        ArmSimulation(case=case, derivatives="complex-step")

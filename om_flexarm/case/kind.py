@@ -230,7 +230,7 @@ class PlanarKind(ModelKind):
         if case.joints or case.simulation.driving == "closed-loop":
             return (f"{case.source}: links.*.joint_stiffness_Nm_rad: derivatives 'exact' need rigid joints without "
                     f"rotors and driving 'prescribed' or 'torque' (the joint drives' partials are finite differences: "
-                    f"'fd')")
+                    f"'fd-partials' or 'fd-totals')")
         return super().exact_derivatives_refusal(case)
 
     def postures(self, case, diameters_m, method: str):

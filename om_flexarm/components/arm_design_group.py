@@ -112,7 +112,7 @@ def add_task_chain(group: om.Group, case: Case, opts, agg, settings, declare: bo
     group.add_subsystem("simulation", ArmSimulation(case=case, fd_step=opts["fd_step"], fd_form=opts["fd_form"],
                                                     fd_step_calc=opts["fd_step_calc"], on_failure=opts["on_failure"],
                                                     method=opts["method"],
-                                                    derivatives="exact" if opts["derivatives"] == "exact" else "fd"))
+                                                    derivatives=opts["derivatives"]))
     buckling = case.constraints.local_buckling
     group.add_subsystem("recovery", kind_parts(case).recovery(case, needs_normal_stress(case)))
     act = case.actuators

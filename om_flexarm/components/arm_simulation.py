@@ -6,7 +6,8 @@ of the case kind's simulation (:meth:`om_flexarm.case.kind.ModelKind.simulate`: 
 per node).  Stresses and the deviation are recovered downstream, by
 :class:`~om_flexarm.components.ResponseRecovery`, with analytic partials.  Its partials are finite differences
 (the paper's "overall finite differences" restricted to the one expensive discipline); ``fd_step``,
-``fd_form`` and ``fd_step_calc`` are options.  With ``derivatives='exact'`` they are instead the exact
+``fd_form`` and ``fd_step_calc`` are options, and ``derivatives`` is the design problem's option
+(``fd-partials``, ``fd-totals``: these finite differences).  With ``derivatives='exact'`` they are instead the exact
 derivatives of the computed histories (:func:`om_flexarm.model.sensitivity.simulate_with_sensitivities`:
 Nelson's method for the modes and the tangent of the fixed-step time integration), computed only when
 OpenMDAO asks for partials (at SLSQP's iterates, not at its line-search trials).
@@ -38,6 +39,7 @@ from ..model.budget import ModelLimitError
 from ..model.integration import SimulationError
 from . import options as _options
 from .options import declare as declare_options
+from .options import new_value
 
 FD_FORMS, FD_STEP_CALCS = _options.FD_FORMS, _options.FD_STEP_CALCS     # re-exported (their home: options.py)
 
@@ -62,16 +64,20 @@ def exact_derivatives_refusal(case: Case, method: str = "dynamic") -> str:
 
 
 class ArmSimulation(om.ExplicitComponent):
-    """Coupled rigid-elastic simulation of the arm along the case's task (FD partials)."""
+    """Coupled rigid-elastic simulation of the arm along the case's task (FD partials, or exact ones)."""
+
+    def __init__(self, **kwargs):
+        if "derivatives" in kwargs:     # 'fd', its old value of 'fd-partials' (still works, with a DeprecationWarning)
+            kwargs["derivatives"] = new_value("derivatives", kwargs["derivatives"])
+        super().__init__(**kwargs)
 
     def initialize(self):
         self.options.declare("case", types=Case, desc="the validated case (arm, task, simulation options)")
-        # fd_step, fd_form, fd_step_calc, method, on_failure: the design problem's options, declared once
-        # (om_flexarm.components.options); the group hands them down (SIMULATION_OPTIONS)
-        declare_options(self.options, ("fd_step", "fd_form", "fd_step_calc", "method", "on_failure"))
-        self.options.declare("derivatives", values=("fd", "exact"), default="fd",
-                             desc="'fd': finite-difference partials; 'exact': exact partials of the computed "
-                                  "histories (dynamic cases; the fixed-step integrators, rk4 for spatial cases)")
+        # fd_step, fd_form, fd_step_calc, method, on_failure, derivatives: the design problem's options, declared
+        # once (om_flexarm.components.options); the group hands them down (SIMULATION_OPTIONS).  derivatives:
+        # 'exact', exact partials of the computed histories; 'fd-partials' or 'fd-totals', finite-difference
+        # partials (with 'fd-totals' the group differences its totals and OpenMDAO does not ask for them)
+        declare_options(self.options, ("fd_step", "fd_form", "fd_step_calc", "method", "on_failure", "derivatives"))
         self.options.declare("cache_size", types=int, default=4,
                              desc="responses kept by design, so that repeated designs are not re-simulated")
 

@@ -214,7 +214,7 @@ def simulate_with_sensitivities(arm: Arm, trajectory, tangents: Sequence[Sequenc
     if uses_joint_model(arm, options) or getattr(arm, "joints", ()):
         raise ValueError("links.*.joint_stiffness_Nm_rad: exact derivatives need rigid joints without rotors and "
                          "driving 'prescribed' or 'torque' (the joint drives' are finite differences: "
-                         "derivatives 'fd')")
+                         "derivatives 'fd-partials' or 'fd-totals')")
     for j, tangent in enumerate(tangents):
         if len(tangent) != arm.n_links:
             raise ValueError(f"tangents[{j}]: expected one SectionTangent per link ({arm.n_links}), got {len(tangent)}")

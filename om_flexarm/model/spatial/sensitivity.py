@@ -220,7 +220,7 @@ def simulate_with_sensitivities(arm: Arm, motion, tangents: Sequence[Sequence[Se
     if uses_joint_model(arm, options) or arm.joint_drives:
         raise ValueError("links.*.joint_stiffness_Nm_rad: exact derivatives need rigid joints without rotors and "
                          "driving 'prescribed' or 'torque' (the joint drives' are finite differences: "
-                         "derivatives 'fd')")
+                         "derivatives 'fd-partials' or 'fd-totals')")
     for j, tangent in enumerate(tangents):
         if len(tangent) != arm.n_links:
             raise ValueError(f"tangents[{j}]: expected one SectionArrays per link ({arm.n_links}), got {len(tangent)}")
