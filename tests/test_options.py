@@ -288,3 +288,37 @@ def test_the_simulation_takes_the_problems_derivatives_option(case):
         assert ArmSimulation(case=case, derivatives="exact").options["derivatives"] == "exact"
     with pytest.raises(ValueError, match="derivatives"):
         ArmSimulation(case=case, derivatives="complex-step")
+
+
+def _run_script():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("two_link_deploy_script", ROOT / "cases" / "two_link_deploy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_run_script_takes_its_flags_from_the_declarations(tmp_path, monkeypatch, capsys):
+    """cases/two_link_deploy.py: its option flags are the declared ones (as om-flexarm optimize's: the same help,
+    choices and one-line error), and a run with them works."""
+    script = _run_script()
+    with pytest.raises(SystemExit) as exit_:
+        script.main(["--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    text, packed = " ".join(out.split()), "".join(out.split())      # argparse wraps at hyphens too
+    for name in script.SCRIPT_OPTIONS:
+        o = OPTIONS[name]
+        assert f" {o.flag} " in text and "".join(o.help.split()) in packed, name
+        assert _cli_actions()[name].help == o.help      # the same text as optimize's
+    assert "ks-adaptive Kreisselmeier-Steinhauser" in text       # the aggregations its help refers to
+    with pytest.raises(SystemExit):
+        script.main(["--rho", "-1"])
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith(
+        f"error: argument --rho: {OPTIONS['rho'].expectation}, got -1")
+    monkeypatch.chdir(tmp_path)
+    result = script.main(["--aggregation", "ks", "--rho", "30", "--derivatives", "fd-partials", "--maxiter", "2",
+                          *[a for o in CHEAP for a in ("--set", o)]])
+    assert result.aggregation == "ks" and result.ks_rho == 30.0 and result.iterations <= 2 * (1 + 3)
+    assert (tmp_path / "two_link_deploy_ks30.sql").is_file()
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("ks30: success False, weight ")
