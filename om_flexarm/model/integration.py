@@ -21,8 +21,9 @@ functions of the design variables to round-off, which is what finite-difference 
 ``esdirk4`` (the schema's default since 0.2): a 4th-order L-stable ESDIRK with one simplified Newton
 iteration per stage (:mod:`om_flexarm.model.kernel_implicit`); ``rk4`` (the reference, and the default of a
 hand-built :class:`SimulationOptions`): classical Runge-Kutta, its step refined where the design would make it
-unstable; ``trapezoidal``: the implicit trapezoidal rule.  All three run inside the compiled kernel
-(:mod:`om_flexarm.model.kernel`); rk4 also through the numpy reference.
+unstable; ``trapezoidal``: the implicit trapezoidal rule.  All three are the compiled integrators shared by
+both model kinds (:mod:`om_flexarm.model.integrators`), called here with the planar equations' invariants and
+workspace (:mod:`om_flexarm.model.kernel`); rk4 also through the numpy reference.
 SciPy's ``solve_ivp`` methods are available too (``LSODA`` is of the paper's variable-step,
 variable-order predictor-corrector family; ``BDF``, ``Radau``, ``DOP853``, ``RK45``); their adaptive steps
 make responses jitter with the design at the level of the tolerances.
