@@ -8,7 +8,9 @@
 
 Its flags ``--aggregation``, ``--rho``, ``--derivatives`` and ``--maxiter`` are the design problem's options as
 ``om-flexarm optimize`` takes them, made from their one declaration (om_flexarm/components/options.py: the same
-defaults, choices, help and one-line error).  Records to two_link_deploy_<label>.sql in the current directory (``--record`` to change); an existing
+defaults, choices, help and one-line error).
+
+Records to two_link_deploy_<label>.sql in the current directory (``--record`` to change); an existing
 recording is refused unless ``--overwrite``.  An ``openmdao`` command that only looks at the model (``n2``,
 ``tree``, ...) stops at its first ``final_setup``, before anything is recorded or printed: it leaves no
 recording behind and prints no progress lines.

@@ -20,7 +20,7 @@ one (docs/architecture.md): the keyword and group option ``ks_rho`` (now ``rho``
 :func:`warn_old_name`) and the flags ``--postures`` (``--n-postures``) and ``--dense-spacing``
 (``--dense-spacing-s``: one note line on stderr, :func:`add_arguments`).  The simulation component's
 ``derivatives`` is this option too (its partials are exact with ``exact``, finite differences otherwise); its
-old values ``fd`` (now ``fd-partials``) keeps working with a DeprecationWarning (:data:`OLD_VALUES`).
+old value ``fd`` (now ``fd-partials``) keeps working with a DeprecationWarning (:data:`OLD_VALUES`).
 
 Why frozen dataclasses rather than an ``om.OptionsDictionary`` subclass: three of the four fronts are not
 OpenMDAO (a keyword, a flag's text, a TOML value), each needs its own one-line wording and its own spelling of

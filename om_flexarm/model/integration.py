@@ -491,8 +491,8 @@ def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
 def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: SimulationOptions, torques=None,
                    sub: int | None = None, arm: kernel.ArmInvariants | None = None, stepped=None, lanes=None):
     """The integrator's diagonally implicit Runge-Kutta method (:data:`DIRK_METHODS`) inside the compiled kernel
-    (:func:`om_flexarm.model.integrators.dirk`).  The drive is sampled at the start and the stages of every step, one chunk
-    of output intervals at a time (at most about :data:`DRIVE_CHUNK_SAMPLES` samples).  ``stepped``: as for
+    (:func:`om_flexarm.model.integrators.dirk`).  The drive is sampled at the start and the stages of every step,
+    one chunk of output intervals at a time (at most about :data:`DRIVE_CHUNK_SAMPLES` samples).  ``stepped``: as for
     :func:`_simulate_compiled` (a complex-step copy of ``dyn`` whose invariants are integrated); ``lanes``: as
     for :func:`_simulate_compiled` (prescribed joints, a tableau with an explicit first stage)."""
     prescribed = options.driving == "prescribed"

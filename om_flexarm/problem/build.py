@@ -84,7 +84,8 @@ def build_problem(case: Case, aggregation: str = _D["aggregation"], rho: float |
     :data:`om_flexarm.components.options.OPTIONS` (type, default, choices or bounds, unit, help); ``om-flexarm
     optimize`` takes each as the flag of the same name (``--fd-step``) and a sweep file's ``[optimization]``
     table as the key of the same name; each keyword's default is the declared one (None: given another way or
-    following from the others, below).  ``ks_rho``: the old name of ``rho`` (still works, with a DeprecationWarning; pass ``rho``).
+    following from the others, below).  ``ks_rho``: the old name of ``rho`` (still works, with a
+    DeprecationWarning; pass ``rho``).
 
     ``aggregation``: a name of :data:`om_flexarm.components.AGGREGATIONS` (``om-flexarm optimize
     --help`` lists them; default ``'ks-adaptive'``).  ``rho``: the KS factor c (rho) of ks, ks-lower and
