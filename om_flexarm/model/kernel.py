@@ -445,12 +445,14 @@ def _drive_torques(arm, work, drive, x, a, out):
 integrators.register(ArmInvariants, _stage, _stage_forces, _drive_torques)
 
 
-@njit(cache=True)
-def integrator_workspace(arm, prescribed, n_states):
+def integrator_workspace(arm, prescribed: bool, n_states: int):
     """The :class:`Workspace` of the shared integrators (:mod:`om_flexarm.model.integrators`: ``rk4``,
     ``trapezoidal``, ``dirk``, which take the model and its workspace first) for states of ``n_states`` entries:
-    prescribed joints (state [eta, eta_dot]) or free ones (state [theta, eta, theta_dot, eta_dot])."""
-    return workspace(arm, _n_speeds(arm, prescribed, n_states))
+    prescribed joints (state [eta, eta_dot]) or free ones (state [theta, eta, theta_dot, eta_dot]).  Called
+    from Python (not compiled itself: it reuses the compiled :func:`workspace`, no entry point of its own to
+    compile)."""
+    n_speeds = getattr(_n_speeds, "py_func", _n_speeds)      # plain arithmetic on the shapes
+    return workspace(arm, int(n_speeds(arm, bool(prescribed), int(n_states))))
 
 
 @njit(cache=True)
