@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import json
 import re
+import warnings
 from pathlib import Path
 
 import openmdao.api as om
@@ -13,7 +14,7 @@ import pytest
 
 import om_flexarm as fa
 from om_flexarm.cli import build_parser, main
-from om_flexarm.components import ArmDesignGroup
+from om_flexarm.components import ArmDesignGroup, ArmSimulation
 from om_flexarm.components.aggregations import DEFAULT_SETTINGS
 from om_flexarm.components.options import GROUP_OPTIONS, OPTIONS, check_together
 from om_flexarm.sweep.spec import RECORDED, SweepError, load_sweep
@@ -54,9 +55,7 @@ def _sweep(path: Path, optimization: dict) -> Path:
 
 # a component of a lower level whose own parameter has an option's name: set from the resolved option, not a
 # front (the aggregating component's factor, as om.KSComp's rho)
-OWN_PARAMETER = {("rho", "induced_exponential.py"),
-                 # the simulation's partials, 'fd' or 'exact', set from the problem's derivatives by the group
-                 ("derivatives", "arm_simulation.py")}
+OWN_PARAMETER = {("rho", "induced_exponential.py")}
 
 
 def _sources():
@@ -203,16 +202,44 @@ def test_a_setting_another_makes_ignored_is_the_same_line_from_every_front(given
 
 # ------------------------------------------------------------------------------------ old spellings
 
-def test_the_old_spellings_still_work(case):
-    """ks_rho (build_problem, the group), --postures and --dense-spacing: kept, as shipped files use them."""
-    assert fa.build_problem(case, "ks", ks_rho=30.0).model.options["rho"] == 30.0
-    assert ArmDesignGroup(case=case, ks_rho=30.0).options["rho"] == 30.0
-    with pytest.raises(ValueError, match=r"^ks_rho = 40\.0 and rho = 30\.0: "):
+def test_the_old_names_still_work_and_say_so(case):
+    """ks_rho (build_problem, the group): the same option rho, with a DeprecationWarning naming rho (each call
+    once); the new name warns nothing (the suite turns om_flexarm's warnings into errors)."""
+    with pytest.warns(DeprecationWarning, match=r"^ks_rho is the old name of the option rho .*; pass rho$") as seen:
+        assert fa.build_problem(case, "ks", ks_rho=30.0).model.options["rho"] == 30.0
+    assert len(seen) == 1 and seen[0].filename == __file__       # attributed to the caller's line
+    with pytest.warns(DeprecationWarning, match="pass rho") as seen:
+        assert ArmDesignGroup(case=case, ks_rho=30.0).options["rho"] == 30.0
+    assert len(seen) == 1 and seen[0].filename == __file__
+    with pytest.warns(DeprecationWarning, match="pass rho"), \
+            pytest.raises(ValueError, match=r"^ks_rho = 40\.0 and rho = 30\.0: "):
         fa.build_problem(case, "ks", rho=30.0, ks_rho=40.0)
-    old = build_parser().parse_args(["optimize", str(CASE), "--postures", "7", "--dense-spacing", "5e-4"])
+    with pytest.warns(DeprecationWarning, match="pass rho"), pytest.raises(ValueError, match=r"^ks_rho: expected"):
+        fa.build_problem(case, "ks", ks_rho=-5.0)             # a bad value is named as the caller spelled it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert fa.build_problem(case, "ks", rho=30.0).model.options["rho"] == 30.0
+
+
+def test_the_old_flags_still_work_and_say_so_once(capsys):
+    """--postures and --dense-spacing: the same options, with one note line on stderr per old flag naming the
+    new one (the flag given twice: still one); the new flags note nothing."""
+    old = build_parser().parse_args(["optimize", str(CASE), "--postures", "7", "--dense-spacing", "1e-3",
+                                     "--dense-spacing", "5e-4"])
+    notes = capsys.readouterr().err.strip().splitlines()
     new = build_parser().parse_args(["optimize", str(CASE), "--n-postures", "7", "--dense-spacing-s", "5e-4"])
+    assert capsys.readouterr().err == ""
     assert (old.n_postures, old.dense_spacing_s) == (new.n_postures, new.dense_spacing_s) == (7, 5e-4)
     assert old.flags_typed["n_postures"] == "--postures" and new.flags_typed["n_postures"] == "--n-postures"
+    assert notes == ["om-flexarm optimize: note: --postures is the old spelling of --n-postures (it still works, "
+                     "for now); use --n-postures",
+                     "om-flexarm optimize: note: --dense-spacing is the old spelling of --dense-spacing-s (it "
+                     "still works, for now); use --dense-spacing-s"]
+    # a run's error still names the flag as typed, after the note
+    assert main(["optimize", str(CASE), "--aggregation", "critical-points", "--dense-spacing", "1e-300"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "note: --dense-spacing is the old spelling" in err[0]
+    assert err[1].startswith("om-flexarm: error: --dense-spacing 1e-300:")
 
 
 def test_a_setting_given_two_ways_with_two_values_is_refused(case):
@@ -235,3 +262,63 @@ def test_a_sweep_file_of_the_old_keys_keeps_its_point_ids(tmp_path):
 def test_the_docs_show_the_declaration():
     from om_flexarm.components.options import options_markdown
     assert options_markdown() in (ROOT / "docs" / "architecture.md").read_text()
+
+
+def _simulations(prob):
+    prob.setup()
+    return list(prob.model.system_iter(recurse=True, typ=ArmSimulation))
+
+
+def test_the_simulation_takes_the_problems_derivatives_option(case):
+    """Issue 21: ArmSimulation's derivatives is the design problem's option (one vocabulary: fd-partials,
+    fd-totals, exact), declared from options.py, and the group hands it down unchanged; its old value 'fd'
+    still works as fd-partials, with a DeprecationWarning naming the new value."""
+    declared = ArmSimulation(case=case).options._dict["derivatives"]
+    assert tuple(declared["values"]) == OPTIONS["derivatives"].choices
+    assert declared["val"] == OPTIONS["derivatives"].default == "fd-partials"
+    for derivatives in OPTIONS["derivatives"].choices:
+        sims = _simulations(fa.build_problem(case, "ks", derivatives=derivatives, recorder=None))
+        assert len(sims) == 1 and sims[0].options["derivatives"] == derivatives
+    with pytest.warns(DeprecationWarning, match=r"^derivatives 'fd' is the old spelling of 'fd-partials'") as seen:
+        old = ArmSimulation(case=case, derivatives="fd")
+    assert len(seen) == 1 and seen[0].filename == __file__
+    assert old.options["derivatives"] == "fd-partials"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert ArmSimulation(case=case, derivatives="exact").options["derivatives"] == "exact"
+    with pytest.raises(ValueError, match="derivatives"):
+        ArmSimulation(case=case, derivatives="complex-step")
+
+
+def _run_script():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("two_link_deploy_script", ROOT / "cases" / "two_link_deploy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_run_script_takes_its_flags_from_the_declarations(tmp_path, monkeypatch, capsys):
+    """cases/two_link_deploy.py: its option flags are the declared ones (as om-flexarm optimize's: the same help,
+    choices and one-line error), and a run with them works."""
+    script = _run_script()
+    with pytest.raises(SystemExit) as exit_:
+        script.main(["--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    text, packed = " ".join(out.split()), "".join(out.split())      # argparse wraps at hyphens too
+    for name in script.SCRIPT_OPTIONS:
+        o = OPTIONS[name]
+        assert f" {o.flag} " in text and "".join(o.help.split()) in packed, name
+        assert _cli_actions()[name].help == o.help      # the same text as optimize's
+    assert "ks-adaptive Kreisselmeier-Steinhauser" in text       # the aggregations its help refers to
+    with pytest.raises(SystemExit):
+        script.main(["--rho", "-1"])
+    assert capsys.readouterr().err.strip().splitlines()[-1].endswith(
+        f"error: argument --rho: {OPTIONS['rho'].expectation}, got -1")
+    monkeypatch.chdir(tmp_path)
+    result = script.main(["--aggregation", "ks", "--rho", "30", "--derivatives", "fd-partials", "--maxiter", "2",
+                          *[a for o in CHEAP for a in ("--set", o)]])
+    assert result.aggregation == "ks" and result.ks_rho == 30.0 and result.iterations <= 2 * (1 + 3)
+    assert (tmp_path / "two_link_deploy_ks30.sql").is_file()
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("ks30: success False, weight ")
