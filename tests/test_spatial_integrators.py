@@ -117,8 +117,9 @@ def test_the_kernels_see_one_array_type_for_the_drive(monkeypatch):
     and the equations of motion would compile once more for it (three times per cold run before)."""
     seen = []
 
-    def recording(name):
-        original = getattr(kernel, name) if hasattr(kernel, name) else getattr(integrators, name)
+    def recording(name, original=None):
+        if original is None:
+            original = getattr(kernel, name) if hasattr(kernel, name) else getattr(integrators, name)
 
         def wrapper(*args):
             seen.extend((name, a) for a in args if isinstance(a, np.ndarray))
@@ -127,10 +128,29 @@ def test_the_kernels_see_one_array_type_for_the_drive(monkeypatch):
         return wrapper
 
     from om_flexarm.model.spatial import simulate as spatial_simulate
-    monkeypatch.setattr(spatial_simulate.integrators, "rk4", recording("rk4"))
+    specialised = integrators.specialised
+    monkeypatch.setattr(spatial_simulate.integrators, "specialised",
+                        lambda name, model: recording(name, specialised(name, model)))
     monkeypatch.setattr(spatial_simulate._kernel, "prescribed_torque_series", recording("prescribed_torque_series"))
     simulate(load_case(ROOT / "cases/two_link_deploy_spatial.toml", ["simulation.n_time_points=11",
                                                                        "trajectory.duration_s=0.05"]))
     assert {name for name, _ in seen} == {"rk4", "prescribed_torque_series"}
     for name, a in seen:
         assert a.flags.c_contiguous and a.flags.writeable, name
+
+
+def test_a_prescribed_rk4_run_compiles_the_equations_into_one_integrator_only():
+    """What a first spatial simulation compiles (its cold start, issue 21): rk4 for the spatial invariants alone,
+    with the equations typed inside it (not the generic rk4, whose overloads are compiled levels of their own),
+    and the joint torques afterwards through the equations' own compiled code (no prescribed_rates compiled on
+    its own, which would link the equations once more); each of them for one signature."""
+    watched = (integrators.rk4, kernel.prescribed_rates, kernel.eom, kernel._prescribed_tail)
+    before = {f: set(f.signatures) for f in watched}
+    r = simulate(load_case(ROOT / "cases/two_link_deploy_spatial.toml", ["simulation.n_time_points=11",
+                                                                           "trajectory.duration_s=0.05"]))
+    assert np.all(np.isfinite(r.torques_Nm)) and np.any(r.torques_Nm != 0.0)
+    added = {f.py_func.__name__: set(f.signatures) - before[f] for f in watched}
+    assert added["rk4"] == set() and added["prescribed_rates"] == set()
+    assert len(added["eom"]) <= 1 and len(added["_prescribed_tail"]) <= 1
+    rk4 = integrators._SPECIALISED[(kernel.SpatialInvariants, "rk4")]
+    assert rk4 is not integrators.rk4 and len(rk4.signatures) == 1

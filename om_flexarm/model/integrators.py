@@ -186,30 +186,30 @@ def rk4(model, work, drive, prescribed, x0, h, sub, n_out):
     dt = x0.dtype
     out = np.zeros((n_out, ns), dtype=dt)
     x = x0.copy()
-    out[0] = x
-    k1 = np.zeros(ns, dtype=dt)
-    k2 = np.zeros(ns, dtype=dt)
-    k3 = np.zeros(ns, dtype=dt)
-    k4 = np.zeros(ns, dtype=dt)
+    for c in range(ns):     # element-wise: a row assignment compiles numba's shape-mismatch error (2-3 s)
+        out[0, c] = x[c]
+    k = np.zeros((4, ns), dtype=dt)      # the stage rates k1 .. k4
     xs = np.zeros(ns, dtype=dt)
     step = 0
     for i in range(1, n_out):
         for j in range(sub):
             a = 2 * step
-            rates(model, work, drive, prescribed, x, a, k1)
+            # the four stages through one call of the equations (numba types and compiles them once per call
+            # written here): the states x, x + h/2 k1, x + h/2 k2, x + h k3 at the drive rows a, a + 1, a + 1, a + 2
+            for st in range(4):
+                if st == 0:
+                    for c in range(ns):
+                        xs[c] = x[c]
+                else:
+                    w = h if st == 3 else 0.5 * h
+                    for c in range(ns):
+                        xs[c] = x[c] + w * k[st - 1, c]
+                rates(model, work, drive, prescribed, xs, a + (st + 1) // 2, k[st])
             for c in range(ns):
-                xs[c] = x[c] + 0.5 * h * k1[c]
-            rates(model, work, drive, prescribed, xs, a + 1, k2)
-            for c in range(ns):
-                xs[c] = x[c] + 0.5 * h * k2[c]
-            rates(model, work, drive, prescribed, xs, a + 1, k3)
-            for c in range(ns):
-                xs[c] = x[c] + h * k3[c]
-            rates(model, work, drive, prescribed, xs, a + 2, k4)
-            for c in range(ns):
-                x[c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+                x[c] += h / 6.0 * (k[0, c] + 2.0 * k[1, c] + 2.0 * k[2, c] + k[3, c])
             step += 1
-        out[i] = x
+        for c in range(ns):
+            out[i, c] = x[c]
     return out
 
 
@@ -234,7 +234,8 @@ def trapezoidal(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, da
     wsS = np.zeros(m * m, dtype=dt)
     out = np.zeros((n_out, ns), dtype=dt)
     x = x0.copy()
-    out[0] = x
+    for c in range(ns):
+        out[0, c] = x[c]
     f0 = np.zeros(ns, dtype=dt)
     f1 = np.zeros(ns, dtype=dt)
     x1 = np.zeros(ns, dtype=dt)
@@ -258,7 +259,7 @@ def trapezoidal(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, da
                         S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
                         s += M[lo + r, lo + c] * G[m + c] - a * stiffness[r, c] * G[c]
                     b[r] = s
-                chol_solve(S, b, 0, m, wsS, dv)
+                chol_solve(S, b, np.int64(0), m, wsS, dv)     # int64, not a literal: one compiled solve
                 for c in range(m):
                     x1[m + c] -= dv[c]
                     x1[c] -= G[c] + a * dv[c]
@@ -266,7 +267,8 @@ def trapezoidal(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, da
                 x[c] = x1[c]
             rates(model, work, drive, prescribed, x, step + 1, f0)
             step += 1
-        out[i] = x
+        for c in range(ns):
+            out[i, c] = x[c]
     return out
 
 
@@ -372,25 +374,26 @@ def dirk(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, 
     explicit_first = A[0, 0] == 0.0
     first = 1 if explicit_first else 0
     P = s + 1 - first
-    out[0] = x
+    for c in range(ns):
+        out[0, c] = x[c]
     step = 0
     # the first stage's predictor without an explicit stage: the rates at the start
     if not explicit_first:
         rates(model, work, drive, prescribed, x, 0, Ks[s - 1])
-    for i in range(1, n_out):
+    # one pass more than output intervals: the last one only evaluates the joint torques at the final state (one
+    # call of each equation written here: numba types and compiles them once per call)
+    for i in range(1, n_out + 1):
         for j in range(sub):
             row = step * P
-            if explicit_first:
-                if prescribed and j == 0:
-                    tau = joint_torques(model, work, drive, x, row, Ks[0])
-                    for c in range(tau.shape[0]):
-                        tau_out[i - 1, c] = tau[c]
-                else:
-                    rates(model, work, drive, prescribed, x, row, Ks[0])
-            elif prescribed and j == 0:
-                tau = joint_torques(model, work, drive, x, row, rates_)
+            if prescribed and j == 0:
+                # the explicit first stage's rates come with the joint torques
+                tau = joint_torques(model, work, drive, x, row, Ks[0] if explicit_first else rates_)
                 for c in range(tau.shape[0]):
                     tau_out[i - 1, c] = tau[c]
+            if i == n_out:
+                break
+            if explicit_first and not (prescribed and j == 0):
+                rates(model, work, drive, prescribed, x, row, Ks[0])
             for st in range(first, s):
                 a = h * A[st, st]
                 # the explicit part X and the predictor Y = X + a F_guess (the previous stage's rates)
@@ -413,7 +416,7 @@ def dirk(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, 
                             S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
                             acc += M[lo + r, lo + c] * (Y[m + c] - X[m + c]) - a * stiffness[r, c] * G[c]
                         rhs[r] = acc
-                    chol_solve(S, rhs, 0, m, wsS, dv)
+                    chol_solve(S, rhs, np.int64(0), m, wsS, dv)     # int64, not a literal: one compiled solve
                     for c in range(m):
                         Y[m + c] -= dv[c]
                         Y[c] -= G[c] + a * dv[c]
@@ -425,10 +428,43 @@ def dirk(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, 
                     acc += h * b[q] * Ks[q, c]
                 x[c] = acc
             step += 1
-        out[i] = x
-    if prescribed:
-        row = step * P
-        tau = joint_torques(model, work, drive, x, row, rates_)
-        for c in range(tau.shape[0]):
-            tau_out[n_out - 1, c] = tau[c]
+        if i < n_out:
+            for c in range(ns):
+                out[i, c] = x[c]
     return out
+
+
+# ---------------------------------------------------------------- one kind's integrator, its equations typed inside
+_TEMPLATES = {"rk4": rk4, "trapezoidal": trapezoidal, "dirk": dirk}
+_SPECIALISED: dict = {}    # (invariants class, integrator name) -> compiled integrator
+
+
+def specialised(name: str, model):
+    """The integrator ``name`` (``'rk4'``, ``'trapezoidal'``, ``'dirk'``: the same arguments and arithmetic as
+    :func:`rk4`, :func:`trapezoidal`, :func:`dirk`) compiled for the kind of ``model`` alone, for a call from
+    Python: its code is the shared integrator's, with the kind's registered equations (``rates``, ``forces``,
+    ``joint_torques``) inlined into it (``inline="always"``, numba's untyped IR), so that it links the equations
+    of motion directly.  The generic integrators reach them through an overload, which numba compiles as a
+    function of its own (also with ``inline="always"``): one compiled level more, and each level re-optimises
+    and re-emits the machine code of everything it links, the equations of motion included.  With one call of
+    each equation in the integrators' code, the first spatial rk4 run compiles 6.4 s here against 10.6 s for the
+    generic rk4 and its overload, the planar esdirk4 run 10.0 s against 13.4 s (benchmarks/core_notes.md).
+    Without numba, or for an unregistered class, the generic integrator."""
+    cls = type(model)
+    key = (cls, name)
+    fn = _SPECIALISED.get(key)
+    if fn is not None:
+        return fn
+    template = _TEMPLATES[name]
+    if not HAVE_NUMBA or cls not in _EQUATIONS:
+        return template
+    namespace = dict(template.py_func.__globals__)
+    for stub, equation in _EQUATIONS[cls].items():
+        namespace[stub] = njit(inline="always")(equation.py_func)
+    py = template.py_func
+    py = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__, py.__closure__)
+    py.__qualname__ = f"{name}_{cls.__name__}"     # its own cache files (numba names them by the qualified name)
+    py.__doc__ = template.py_func.__doc__
+    fn = njit(cache=True)(py)
+    _SPECIALISED[key] = fn
+    return fn

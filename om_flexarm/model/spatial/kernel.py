@@ -585,14 +585,16 @@ def _solver_scratch(ws, n, mm, m):
     return L, ws[o:o + m], ws[o + n:o + n + m], ws[o + 2 * n:o + 2 * n + m]
 
 
-@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
-def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
-    """d/dt [eta, eta_dot] of ``model`` for prescribed joint motion (into ``out``); returns the joint torques."""
+@njit(cache=True)
+def _prescribed_tail(model, work, x, theta_ddot, out):
+    """What :func:`prescribed_rates` computes after the equations of motion (``work`` filled by :func:`eom` at
+    state ``x``): the modal accelerations, the state rates into ``out``; returns the joint torques.  A compiled
+    function of its own that does not link :func:`eom`, so that :func:`prescribed_torque_series` reaches the
+    compiled code of a run's integrator without compiling the equations once more."""
     N = model.n_modes.shape[0]
     M, f = work.M, work.f
     nm = x.size // 2
     thdd = theta_ddot
-    eom(model, work, theta, x[:nm], theta_dot, x[nm:])
     L, y, qdd, rhs = _solver_scratch(work.scratch, M.shape[0], model.SN.shape[2], nm)
     for i in range(nm):
         s = f[N + i]
@@ -615,6 +617,14 @@ def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
 
 
 @njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
+def prescribed_rates(model, work, x, theta, theta_dot, theta_ddot, out):
+    """d/dt [eta, eta_dot] of ``model`` for prescribed joint motion (into ``out``); returns the joint torques."""
+    nm = x.size // 2
+    eom(model, work, theta, x[:nm], theta_dot, x[nm:])
+    return _prescribed_tail(model, work, x, theta_ddot, out)
+
+
+@njit(cache=True, inline="always")     # compiled inside its callers: one level less (compile time)
 def torque_rates(model, work, x, tau, out):
     """d/dt [theta, eta, theta_dot, eta_dot] of ``model`` for applied joint torques ``tau`` (into ``out``)."""
     N = model.n_modes.shape[0]
@@ -624,7 +634,7 @@ def torque_rates(model, work, x, tau, out):
     L, y, ydot, rhs = _solver_scratch(work.scratch, n, model.SN.shape[2], n)
     for i in range(n):
         rhs[i] = f[i] + (tau[i] if i < N else 0.0)
-    _solve_spd(M, 0, rhs, L, y, ydot)
+    _solve_spd(M, np.int64(0), rhs, L, y, ydot)     # int64, not the literal 0: prescribed_rates' compiled solve
     for i in range(n):
         out[i] = x[n + i]
         out[n + i] = ydot[i]
@@ -636,6 +646,14 @@ def workspace(model, n):
     dt = model.SN.dtype     # float64, or complex128 for a complex step (om_flexarm.model.spatial.sensitivity)
     return Workspace(np.zeros((n, n), dtype=dt), np.zeros(n, dtype=dt),
                      np.zeros(workspace_size(n, model.SN.shape[2]), dtype=dt))
+
+
+def new_workspace(model, n) -> Workspace:
+    """:func:`workspace` made in Python (the same arrays): a run that only integrates compiles no function for
+    it."""
+    dt = model.SN.dtype
+    size = getattr(workspace_size, "py_func", workspace_size)(n, model.SN.shape[2])
+    return Workspace(np.zeros((n, n), dtype=dt), np.zeros(n, dtype=dt), np.zeros(size, dtype=dt))
 
 
 # ---------------------------------------------------------------- the equations for the shared integrators
@@ -705,9 +723,11 @@ def rigid_torque_series(model, work, TH, THD, THDD):
 def prescribed_torque_series(model, work, states, TH, THD, THDD):
     """The joint torques along a prescribed-motion solution ``states`` (one drive row per state).
 
-    A Python loop over the compiled :func:`prescribed_rates` (through its entry point, without numba's type
-    dispatch): a compiled loop around it would compile (link, re-optimise and re-emit) the equations of
-    motion once more, about 6 s of a first run, for a loop of one call per output point."""
+    A Python loop over the compiled :func:`eom` and :func:`_prescribed_tail` (what :func:`prescribed_rates`
+    does, through their entry points, without numba's type dispatch): after a compiled integration both are
+    compiled for these types already, whereas a compiled loop around them, or :func:`prescribed_rates`
+    compiled on its own, would compile (link, re-optimise and re-emit) the equations of motion once more,
+    about 5 s of a first run, for a loop of one call per output point."""
     N = model.n_modes.shape[0]
     dt = work.f.dtype
     states = np.ascontiguousarray(states, dtype=dt)
@@ -716,7 +736,12 @@ def prescribed_torque_series(model, work, states, TH, THD, THDD):
     rate = np.zeros(states.shape[1], dtype=dt)
     if states.shape[0] == 0:
         return out
-    rates = compiling.entry(prescribed_rates, model, work, states[0], TH[0], THD[0], THDD[0], rate)
+    nm = states.shape[1] // 2
+    x = states[0]
+    equations = compiling.entry(eom, model, work, TH[0], x[:nm], THD[0], x[nm:])
+    tail = compiling.entry(_prescribed_tail, model, work, x, THDD[0], rate)
     for s in range(states.shape[0]):
-        out[s] = rates(model, work, states[s], TH[s], THD[s], THDD[s], rate)
+        x = states[s]
+        equations(model, work, TH[s], x[:nm], THD[s], x[nm:])
+        out[s] = tail(model, work, x, THDD[s], rate)
     return out

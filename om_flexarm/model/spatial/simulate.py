@@ -164,7 +164,7 @@ def _rate_functions(dyn: SpatialDynamics, compiled: bool):
     nr, nm = dyn.n_links, dyn.n_modes
     if compiled:
         model = _kernel.pack(dyn)
-        work = _kernel.workspace(model, dyn.n)
+        work = _kernel.new_workspace(model, dyn.n)
 
         def prescribed(th, thd, thdd, x):
             out = np.empty_like(x)
@@ -222,7 +222,7 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
     TH, THD, THDD = (_owned(np.broadcast_to(a, (len(t_drive), dyn.n_links))) for a in motion.joint_motion(t_drive))
     model = _kernel.pack(dyn)
     nr, nm, n = dyn.n_links, dyn.n_modes, dyn.n
-    work = _kernel.workspace(model, n)
+    work = _kernel.new_workspace(model, n)
     grid = slice(None, None, per)
     prescribed = options.driving == "prescribed"
     with np.errstate(all="ignore"):
@@ -236,20 +236,23 @@ def _simulate_compiled(dyn: SpatialDynamics, motion, t_grid, options, theta0, th
                 TAU = _owned(np.broadcast_to(np.asarray(torques(t_drive), dtype=float), (len(t_drive), nr)))
             x0 = np.concatenate([theta0, eta0, theta_dot0, etad0]).astype(model.SN.dtype)
         drive = integrators.Drive(TH, THD, THDD, TAU)
+        # the integrator compiled for the spatial invariants alone (their equations inlined: one compiled level
+        # less than the generic integrator's, the cold start's compile time; integrators.specialised)
+        integrator = integrators.specialised("dirk" if method in DIRK_METHODS else method, model)
         if method == "rk4":
-            states = integrators.rk4(model, work, drive, prescribed, x0, h, sub, n_out)
+            states = integrator(model, work, drive, prescribed, x0, h, sub, n_out)
             calls = 4 * total
         elif method == "trapezoidal":
             stiffness, damping = _stiffness_and_damping(dyn, prescribed)
-            states = integrators.trapezoidal(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
-                                             TRAPEZOIDAL_ITERATIONS)
+            states = integrator(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
+                                TRAPEZOIDAL_ITERATIONS)
             calls = (TRAPEZOIDAL_ITERATIONS + 1) * total + 1
         else:
             stiffness, damping = _stiffness_and_damping(dyn, prescribed)
             n_iter = n_prescribed if prescribed else n_free
             tau_out = np.zeros((n_out, nr), dtype=model.SN.dtype)
-            states = integrators.dirk(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
-                                      tab.A, tab.b, n_iter, tau_out)
+            states = integrator(model, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping, tab.A, tab.b,
+                                n_iter, tau_out)
             calls = (tab.implicit_stages * n_iter + int(tab.explicit_first)) * total + (0 if tab.explicit_first else 1)
         if prescribed:
             theta, theta_dot = TH[grid], THD[grid]
@@ -324,7 +327,7 @@ def _simulate_joints(dyn: SpatialDynamics, motion, t_grid, options, theta0, eta0
     elif options.driving == "closed-loop" and options.control.feedforward == "none":
         TAU = np.zeros((len(t_drive), nr))
     else:
-        TAU = _kernel.rigid_torque_series(packed, _kernel.workspace(packed, n), TH, THD, THDD) + model.B * THDD
+        TAU = _kernel.rigid_torque_series(packed, _kernel.new_workspace(packed, n), TH, THD, THDD) + model.B * THDD
     stiffness, damping = joints.linear_stiffness(dyn, options)
     theta_l, eta_l = (joint_static_state(dyn, packed, theta0, eta0, options) if model.flexible
                       else (np.asarray(theta0, dtype=float), np.asarray(eta0, dtype=float)))
