@@ -6,7 +6,9 @@
 runs the command in this process under a listener of numba's ``numba:compile`` event (one event per real
 compilation, nested when a function compiles its callees) and prints, per compiled function and signature,
 its inclusive and own (less the nested compilations) wall and thread CPU seconds, the most expensive first,
-then the totals and the process's CPU time.  ``--json FILE`` also writes the table.
+then the totals (om_flexarm's functions and numba's own helpers apart), the process's CPU time and every
+om_flexarm function compiled for more than one signature (a duplicate specialisation: another array type, or
+a literal argument).  ``--json FILE`` also writes the table, each row with its parent compilation.
 """
 from __future__ import annotations
 
@@ -43,7 +45,8 @@ def main(argv=None) -> int:
             name, sig, w0, c0, cw, cc = stack.pop()
             w, c = time.perf_counter() - w0, time.thread_time() - c0
             rows.append({"name": name, "signature": sig, "wall_s": w, "cpu_s": c, "own_wall_s": w - cw,
-                         "own_cpu_s": c - cc, "depth": len(stack)})
+                         "own_cpu_s": c - cc, "depth": len(stack),
+                         "parent": stack[-1][0] if stack else None})
             if stack:
                 stack[-1][4] += w
                 stack[-1][5] += c
@@ -64,6 +67,16 @@ def main(argv=None) -> int:
         print(f"{r['own_cpu_s']:8.2f} {r['cpu_s']:8.2f} {r['own_wall_s']:8.2f}  {'  ' * r['depth']}{r['name']}"
               f" ({r['signature'][:150]})", file=sys.stderr)
     outer = [r for r in rows if r["depth"] == 0]
+    ours = [r for r in rows if r["name"].startswith("om_flexarm.")]
+    own = sum(r["own_cpu_s"] for r in ours)
+    print(f"om_flexarm functions: {len(ours)} compilations, {own:.1f} s own CPU; numba's own helpers (typed "
+          f"beneath them): {sum(r['own_cpu_s'] for r in rows) - own:.1f} s", file=sys.stderr)
+    by_name = {}
+    for r in ours:
+        by_name.setdefault(r["name"], []).append(r["signature"])
+    for name, sigs in by_name.items():
+        if len(sigs) > 1:
+            print(f"compiled {len(sigs)} times: {name}", file=sys.stderr)
     print(f"compilations: {len(rows)}, outermost {len(outer)}: {sum(r['cpu_s'] for r in outer):.1f} s CPU, "
           f"{sum(r['wall_s'] for r in outer):.1f} s wall; process {cpu:.1f} s CPU, {wall:.1f} s wall",
           file=sys.stderr)

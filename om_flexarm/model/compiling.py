@@ -7,7 +7,7 @@ real compilation (a cache miss, never a cache hit) with its ``numba:compile`` ev
 and under its global compiler lock; :func:`watch` listens to it, and for the kernels of om_flexarm
 
 * the first compilation of each kind (planar, spatial) in a process writes one line on stderr, before it
-  starts (``compiling the spatial kernels once for this installation (about 35 s)``): a cold start is
+  starts (``compiling the spatial kernels once for this installation (about 25 s)``): a cold start is
   then not a silent one;
 * the time of the outermost compilations is summed per thread (:func:`seconds`), so that a simulation can
   report its own time without the compilation's (:class:`Stopwatch`).  numba writes the compiled code to its
@@ -27,10 +27,11 @@ import time
 
 PACKAGE = "om_flexarm."
 SPATIAL = "om_flexarm.model.spatial"
-# the cold compilation of each kind's kernels, CPU seconds rounded up: the README's main command took 30 s of
-# CPU with a fresh cache (24 s more than with a warm one) and the first SCARA simulation 36 s, measured on the
-# shared 2-core machine at a load of 3 (benchmarks/core_notes.md)
-ESTIMATE_S = {"planar": 30, "spatial": 35}
+# the cold compilation of each kind's kernels, CPU seconds of the whole command rounded up: the README's main
+# command and the first SCARA simulation took 30.2 s and 35.5 s of CPU with a fresh cache at a load of 3 before
+# issue 21's compile-time work (branch i21compile), which cut both by a third (46 -> 29 s and 55 -> 36 s, pairs
+# back to back at a load of 4-6 on the shared 2-core machine: benchmarks/core_notes.md): about 20 s and 24 s
+ESTIMATE_S = {"planar": 20, "spatial": 25}
 
 _state = threading.local()       # per thread: compile seconds so far
 _announced: set = set()          # kinds already announced in this process
