@@ -162,13 +162,18 @@ def test_the_planar_equations_run_on_the_shared_integrators(integrator, monkeypa
     for module in (kernel, kernel_implicit):
         assert not any(hasattr(module, name) for name in ("rk4", "trapezoidal", "dirk")), module.__name__
     name = "dirk" if integrator == "esdirk4" else integrator
-    shared, seen = getattr(integrators, name), []
+    specialised, seen = integrators.specialised, []
 
-    def spy(model, work, drive, prescribed, *rest):
-        seen.append((type(model), type(work), prescribed, work.M.shape))
-        return shared(model, work, drive, prescribed, *rest)
+    def spying(asked, model):           # the shared integrator compiled for the planar kind (its equations inlined)
+        shared = specialised(asked, model)
+        assert asked == name and shared.py_func.__code__ is getattr(integrators, name).py_func.__code__
 
-    monkeypatch.setattr(integrators, name, spy)
+        def spy(model, work, drive, prescribed, *rest):
+            seen.append((type(model), type(work), prescribed, work.M.shape))
+            return shared(model, work, drive, prescribed, *rest)
+        return spy
+
+    monkeypatch.setattr(integrators, "specialised", spying)
     for driving in ("prescribed", "torque"):
         case = case_with(f'simulation.integrator="{integrator}"', f'simulation.driving="{driving}"',
                          "simulation.n_time_points=11", "simulation.max_step_s=1e-4")

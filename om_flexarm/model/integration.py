@@ -467,15 +467,15 @@ def _fixed_step(dyn: ArmDynamics, arm: kernel.ArmInvariants, drive: kernel.Drive
     :mod:`om_flexarm.model.integrators`, on the planar equations and their workspace)."""
     work = kernel.integrator_workspace(arm, prescribed, x0.shape[0])
     if options.integrator == "rk4":
-        return integrators.rk4(arm, work, drive, prescribed, x0, h, sub, n_out)
+        return integrators.specialised("rk4", arm)(arm, work, drive, prescribed, x0, h, sub, n_out)
     # stiffness and damping of the integrated coordinates (joint angles, if free, carry none)
     m = x0.size // 2
     stiffness, damping = np.zeros((m, m), dtype=dyn.K.dtype), np.zeros((m, m), dtype=dyn.K.dtype)
     modes = slice(0 if prescribed else dyn.n_links, m)
     stiffness[modes, modes] = dyn.K
     damping[modes, modes] = dyn.D
-    return integrators.trapezoidal(arm, work, drive, prescribed, x0, h, sub, n_out, stiffness, damping,
-                                   TRAPEZOIDAL_ITERATIONS)
+    return integrators.specialised("trapezoidal", arm)(arm, work, drive, prescribed, x0, h, sub, n_out, stiffness,
+                                                       damping, TRAPEZOIDAL_ITERATIONS)
 
 
 def _stiffness_and_damping(dyn: ArmDynamics, prescribed: bool):
@@ -533,8 +533,9 @@ def _simulate_dirk(dyn: ArmDynamics, trajectory, t_grid, theta0, eta0, options: 
                 lanes.append(dstates, dtau)
             else:
                 work = kernel.integrator_workspace(arm, prescribed, x.shape[0])
-                states = integrators.dirk(arm, work, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping,
-                                          tab.A, tab.b, n_iter, tau_out)
+                integrate = integrators.specialised("dirk", arm)   # the planar equations inlined (compile time)
+                states = integrate(arm, work, drive, prescribed, x, h, sub, i1 - i0 + 1, stiffness, damping, tab.A,
+                                   tab.b, n_iter, tau_out)
             if not prescribed:
                 tau_out = TAU[::per]
             piece = (TH[::per], THD[::per], states, tau_out)

@@ -445,14 +445,21 @@ def _drive_torques(arm, work, drive, x, a, out):
 integrators.register(ArmInvariants, _stage, _stage_forces, _drive_torques)
 
 
-def integrator_workspace(arm, prescribed: bool, n_states: int):
+def new_workspace(arm, n) -> Workspace:
+    """:func:`workspace` made in Python (the same arrays): a run that only integrates compiles no function for
+    it."""
+    dt = arm.m.dtype     # float64, or complex128 for a complex step (om_flexarm.model.sensitivity)
+    size = getattr(workspace_size, "py_func", workspace_size)(n, arm.SN.shape[2])
+    return Workspace(np.zeros((n, n), dtype=dt), np.zeros(n, dtype=dt), np.zeros(size, dtype=dt))
+
+
+def integrator_workspace(arm, prescribed: bool, n_states: int) -> Workspace:
     """The :class:`Workspace` of the shared integrators (:mod:`om_flexarm.model.integrators`: ``rk4``,
     ``trapezoidal``, ``dirk``, which take the model and its workspace first) for states of ``n_states`` entries:
-    prescribed joints (state [eta, eta_dot]) or free ones (state [theta, eta, theta_dot, eta_dot]).  Called
-    from Python (not compiled itself: it reuses the compiled :func:`workspace`, no entry point of its own to
-    compile)."""
+    prescribed joints (state [eta, eta_dot]) or free ones (state [theta, eta, theta_dot, eta_dot]).  Made in
+    Python (:func:`new_workspace`): nothing is compiled for it."""
     n_speeds = getattr(_n_speeds, "py_func", _n_speeds)      # plain arithmetic on the shapes
-    return workspace(arm, int(n_speeds(arm, bool(prescribed), int(n_states))))
+    return new_workspace(arm, int(n_speeds(arm, bool(prescribed), int(n_states))))
 
 
 @njit(cache=True)
