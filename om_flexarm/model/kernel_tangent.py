@@ -50,6 +50,13 @@ def tangent_workspace(arm, n, P):
                             np.zeros((32, P)), np.zeros((n, P)))
 
 
+@njit(cache=True, inline='always')
+def _lane_workspace(arm, darm, n, P):
+    """The integrators' :func:`tangent_workspace` for the lanes ``darm`` (the spatial kind binds its own, which
+    reads the lanes' sparsity)."""
+    return tangent_workspace(arm, n, P)
+
+
 # slots of TangentWorkspace.s
 _W0, _W1, _AW0, _AW1, _OM, _PHI, _F0, _F1, _IOM, _SQ0, _SQ1, _H0, _H1, _H2, _P0, _P1, _V0, _V1, _CQ, _CQD, \
     _S0, _S1, _U0, _U1, _GB0, _GB1, _R, _HI, _EL, _T = range(30)
@@ -571,7 +578,7 @@ def rk4_tangent(arm, darm, drive, x0, dx0, h, sub, n_out):
     P = dx0.shape[1]
     nm = ns // 2
     work = workspace(arm, _n_speeds(arm, True, ns))
-    tw = tangent_workspace(arm, work.M.shape[0], P)
+    tw = _lane_workspace(arm, darm, work.M.shape[0], P)
     out = np.zeros((n_out, ns))
     dout = np.zeros((n_out, ns, P))
     x = x0.copy()
@@ -671,7 +678,7 @@ def trapezoidal_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dst
     m = ns // 2
     lo = arm.length_m.shape[0]
     work = workspace(arm, _n_speeds(arm, True, ns))
-    tw = tangent_workspace(arm, work.M.shape[0], P)
+    tw = _lane_workspace(arm, darm, work.M.shape[0], P)
     M = work.M
     dM = tw.dM
     S = np.zeros((m, m))
@@ -757,6 +764,32 @@ def prescribed_forces_tangent(arm, darm, work, tw, x, dx, theta, theta_dot, thet
                 dout[i, p] -= tw.dM[N + i, j, p] * t
 
 
+@njit(cache=True, inline='always')
+def _stage_newton_tangent(arm, darm, work, tw, a, X, dX, Y, dY, theta, theta_dot, theta_ddot, stiffness,
+                          dstiffness, damping, ddamping, Fy, dFy, G, dG, W, dW, S, rhs, col, wsS, dv, sol):
+    """One simplified Newton iteration of an implicit DIRK stage ``Y`` (explicit part ``X``, diagonal ``a``) and
+    its lanes, in place on ``Y``, ``dY``: the stage's forces and the mass matrix's lanes
+    (:func:`prescribed_forces_tangent`), then :func:`_newton_correction` with ``G = Y_q - X_q - a Y_v``,
+    ``W = Y_v - X_v``; the other arguments are :func:`dirk_tangent`'s scratch.  The spatial kind binds its own
+    (the lanes from the residual's, without the mass matrix's)."""
+    lo = arm.length_m.shape[0]
+    m = Y.shape[0] // 2
+    P = dY.shape[1]
+    prescribed_forces_tangent(arm, darm, work, tw, Y, dY, theta, theta_dot, theta_ddot, Fy, dFy)
+    for c in range(m):
+        G[c] = Y[c] - X[c] - a * Y[m + c]
+        for p in range(P):
+            dG[c, p] = dY[c, p] - dX[c, p] - a * dY[m + c, p]
+    for c in range(m):
+        W[c] = Y[m + c] - X[m + c]
+        rhs[c] = -a * Fy[c]
+        for p in range(P):
+            dW[c, p] = dY[m + c, p] - dX[m + c, p]
+            col[c, p] = -a * dFy[c, p]
+    _newton_correction(work.M, tw.dM, lo, m, P, a, stiffness, dstiffness, damping, ddamping, W, dW, G, dG, S, rhs,
+                       col, wsS, dv, sol, Y, dY)
+
+
 @njit(cache=True)
 def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness, damping, ddamping, A, b, n_iter):
     """:func:`~om_flexarm.model.kernel_implicit.dirk` (prescribed joints, an explicit first stage) and its lanes,
@@ -768,9 +801,7 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
     s = A.shape[0]
     lo = arm.length_m.shape[0]
     work = workspace(arm, _n_speeds(arm, True, ns))
-    tw = tangent_workspace(arm, work.M.shape[0], P)
-    M = work.M
-    dM = tw.dM
+    tw = _lane_workspace(arm, darm, work.M.shape[0], P)
     S = np.zeros((m, m))
     wsS = np.zeros(m * m)
     out = np.zeros((n_out, ns))
@@ -824,20 +855,9 @@ def dirk_tangent(arm, darm, drive, x0, dx0, h, sub, n_out, stiffness, dstiffness
                         dY[c, p] = dX[c, p] + a * dKs[guess, c, p]
                 r_ = row + st
                 for it in range(n_iter):
-                    prescribed_forces_tangent(arm, darm, work, tw, Y, dY, drive.theta[r_], drive.theta_dot[r_],
-                                              drive.theta_ddot[r_], Fy, dFy)
-                    for c in range(m):
-                        G[c] = Y[c] - X[c] - a * Y[m + c]
-                        for p in range(P):
-                            dG[c, p] = dY[c, p] - dX[c, p] - a * dY[m + c, p]
-                    for c in range(m):
-                        W[c] = Y[m + c] - X[m + c]
-                        rhs[c] = -a * Fy[c]
-                        for p in range(P):
-                            dW[c, p] = dY[m + c, p] - dX[m + c, p]
-                            col[c, p] = -a * dFy[c, p]
-                    _newton_correction(M, dM, lo, m, P, a, stiffness, dstiffness, damping, ddamping, W, dW, G, dG,
-                                       S, rhs, col, wsS, dv, sol, Y, dY)
+                    _stage_newton_tangent(arm, darm, work, tw, a, X, dX, Y, dY, drive.theta[r_],
+                                          drive.theta_dot[r_], drive.theta_ddot[r_], stiffness, dstiffness, damping,
+                                          ddamping, Fy, dFy, G, dG, W, dW, S, rhs, col, wsS, dv, sol)
                 for c in range(ns):
                     Ks[st, c] = (Y[c] - X[c]) / a
                     for p in range(P):
@@ -869,7 +889,7 @@ def prescribed_torques_tangent(arm, darm, drive, states, dstates):
     nm = ns // 2
     P = dstates.shape[2]
     work = workspace(arm, _n_speeds(arm, True, ns))
-    tw = tangent_workspace(arm, work.M.shape[0], P)
+    tw = _lane_workspace(arm, darm, work.M.shape[0], P)
     out = np.zeros(ns)
     dout = np.zeros((ns, P))
     col = np.zeros((nm, P))

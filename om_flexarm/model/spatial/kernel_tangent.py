@@ -15,9 +15,17 @@ Where the accelerations are solved before the lanes are needed (the rates of rk4
 explicit stage, the joint torques), :func:`residual_tangent` differentiates the residual ``M(q) y_dot - f(q, v)``
 at the solved ``y_dot`` instead: the same pass with each body's share ``T^T (Mz T y_dot - force)`` differentiated
 directly, so no lane of the n x n mass matrix is formed (O(n) lane operations per body where dM takes O(n^2)),
-and the real equations are :func:`~om_flexarm.model.spatial.kernel.eom`'s.  The trapezoidal rule's and
-esdirk4's Newton iterations read the mass matrix's lanes (their iteration matrix ``M + a D + a^2 K``) and take
-:func:`eom_tangent`.
+and the real equations are :func:`~om_flexarm.model.spatial.kernel.eom`'s.  So does esdirk4's Newton iteration
+(:func:`_stage_newton_tangent`): the lanes of its correction read the mass matrix's lanes only as a product with
+vectors that the real solve gives first, ``a dM_mj theta_ddot + dM_mm (W - dv) - a df_m``, the residual's lanes
+at ``y_dot = [theta_ddot, (W - dv) / a]`` (the derivation there).  The trapezoidal rule's Newton iteration still
+takes :func:`eom_tangent` (the mass matrix's lanes, which it contracts apart from the rates' residual).
+
+The lane loops of the integrators visit only the entries of NN, NNe and the modal stiffness and damping where
+the invariant or one of its lanes is non-zero (:func:`lane_work`; each mode family moves one direction, so about
+a tenth of NN's 1 296 entries per link): the others added exact zeros, so the lanes are the same, bit for bit.
+With P of a few lanes the lane loops cost about 5 ns each however short (a store and a load per lane and
+entry), so what they cost is their count, not their length (``benchmarks/tangent_micro.py``).
 
 The integrator tangents are the planar ones' code (:func:`_on_spatial_equations`): :func:`rk4_tangent`,
 :func:`trapezoidal_tangent` and :func:`dirk_tangent` differentiate rk4, the trapezoidal rule and esdirk4 stage by
@@ -106,6 +114,15 @@ class TangentWork(NamedTuple):
     dalpha: np.ndarray   # (6, P)
     z: np.ndarray        # (nz,): a body's residual Mz T y_dot - force
     dz: np.ndarray       # (nz, P)
+    # the entries whose lanes are visited, per link k, in the dense loops' order (CSR: the row r's columns are
+    # col[k, ptr[k, r]:ptr[k, r + 1]]): all of them (tangent_work), or those where the invariant or one of its
+    # lanes is non-zero (lane_work); the others add exact zeros
+    nn_ptr: np.ndarray   # (N, 9 mm + 1): NN's rows (a, i, b) -> r = (a mm + i) 3 + b, columns j
+    nn_col: np.ndarray   # (N, 9 mm mm)
+    nne_ptr: np.ndarray  # (N, 3 mm + 1): NNe's rows (j, a) -> r = 3 j + a, columns i
+    nne_col: np.ndarray  # (N, 3 mm mm)
+    k_ptr: np.ndarray    # (N, mm + 1): the rows i of K, D, KG, columns j
+    k_col: np.ndarray    # (N, mm mm)
 
 
 @njit(cache=True)
@@ -116,6 +133,9 @@ def tangent_work(model, n, P):
     axes = np.zeros((3, 3))
     for i in range(3):
         axes[i, i] = 1.0
+    nn_ptr, nn_col, nne_ptr, nne_col, k_ptr, k_col = _patterns(model, np.ones(model.NN.shape, dtype=np.bool_),
+                                                               np.ones(model.NNe.shape, dtype=np.bool_),
+                                                               np.ones(model.K.shape, dtype=np.bool_))
     return TangentWork(np.zeros((n, n, P)), np.zeros((n, P)), np.zeros((3, n + 2)), np.zeros((3, n + 2)),
                        np.zeros((3, n + 2, P)), np.zeros((3, n + 2, P)), np.zeros((3, n + 2)),
                        np.zeros((3, n + 2, P)), np.zeros((3, 3)), np.zeros((3, 3, P)), np.zeros((3, 3)),
@@ -127,7 +147,94 @@ def tangent_work(model, n, P):
                        np.zeros((nz, P)), np.zeros((_NV, 3)), np.zeros((_NV, 3, P)), np.zeros((_NS, P)),
                        np.zeros(n + 2, dtype=np.int64), np.zeros((3, P)), np.zeros(P), np.zeros(n * n),
                        np.zeros(n), np.zeros((n, P)), np.zeros((n, P)), np.zeros(n), np.zeros((n, P)),
-                       np.zeros(nz), np.zeros((6, P)), np.zeros(nz), np.zeros((nz, P)))
+                       np.zeros(nz), np.zeros((6, P)), np.zeros(nz), np.zeros((nz, P)), nn_ptr, nn_col, nne_ptr,
+                       nne_col, k_ptr, k_col)
+
+
+@njit(cache=True)
+def _patterns(model, nn_keep, nne_keep, k_keep):
+    """The CSR patterns of :class:`TangentWork` (nn_ptr, nn_col, nne_ptr, nne_col, k_ptr, k_col): the entries of
+    each link's rows up to its mode count that the boolean arrays ``nn_keep`` (NN's shape), ``nne_keep`` (NNe's)
+    and ``k_keep`` (K's) keep."""
+    N, mm = model.n_modes.shape[0], model.SN.shape[2]
+    nn_ptr, nn_col = np.zeros((N, 9 * mm + 1), dtype=np.int64), np.zeros((N, 9 * mm * mm), dtype=np.int64)
+    nne_ptr, nne_col = np.zeros((N, 3 * mm + 1), dtype=np.int64), np.zeros((N, 3 * mm * mm), dtype=np.int64)
+    k_ptr, k_col = np.zeros((N, mm + 1), dtype=np.int64), np.zeros((N, mm * mm), dtype=np.int64)
+    for k in range(N):
+        mk = model.n_modes[k]
+        c = 0
+        for a in range(3):
+            for i in range(mm):
+                for b in range(3):
+                    nn_ptr[k, (a * mm + i) * 3 + b] = c
+                    if i < mk:
+                        for j in range(mk):
+                            if nn_keep[k, a, i, b, j]:
+                                nn_col[k, c] = j
+                                c += 1
+        nn_ptr[k, 9 * mm] = c
+        c = 0
+        for j in range(mm):
+            for a in range(3):
+                nne_ptr[k, 3 * j + a] = c
+                if j < mk:
+                    for i in range(mk):
+                        if nne_keep[k, a, i, j]:
+                            nne_col[k, c] = i
+                            c += 1
+        nne_ptr[k, 3 * mm] = c
+        c = 0
+        for i in range(mm):
+            k_ptr[k, i] = c
+            if i < mk:
+                for j in range(mk):
+                    if k_keep[k, i, j]:
+                        k_col[k, c] = j
+                        c += 1
+        k_ptr[k, mm] = c
+    return nn_ptr, nn_col, nne_ptr, nne_col, k_ptr, k_col
+
+
+@njit(cache=True)
+def _any(lanes):
+    """Whether one of the lanes is non-zero."""
+    for p in range(lanes.shape[0]):
+        if lanes[p] != 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def lane_work(model, dmodel, n, P):
+    """:func:`tangent_work` whose lane loops visit only the entries of NN, NNe, K, D and KG where the invariant
+    or one of the lanes of ``dmodel`` is non-zero (the rest would add exact zeros: the same results, bit for bit;
+    about a tenth of NN's entries are non-zero, each mode family moving one direction).  For these ``dmodel``
+    only."""
+    tw = tangent_work(model, n, P)
+    NN, dNN, NNe, dNNe = model.NN, dmodel.NN, model.NNe, dmodel.NNe
+    nn_keep = np.zeros(NN.shape, dtype=np.bool_)
+    nne_keep = np.zeros(NNe.shape, dtype=np.bool_)
+    k_keep = np.zeros(model.K.shape, dtype=np.bool_)
+    for k in range(NN.shape[0]):
+        for a in range(3):
+            for i in range(NN.shape[2]):
+                for j in range(NN.shape[4]):
+                    nne_keep[k, a, i, j] = NNe[k, a, i, j] != 0.0 or _any(dNNe[k, a, i, j])
+                    for b in range(3):
+                        nn_keep[k, a, i, b, j] = NN[k, a, i, b, j] != 0.0 or _any(dNN[k, a, i, b, j])
+        for i in range(NN.shape[2]):
+            for j in range(NN.shape[4]):
+                k_keep[k, i, j] = (model.K[k, i, j] != 0.0 or model.D[k, i, j] != 0.0 or model.KG[k, i, j] != 0.0
+                                   or _any(dmodel.K[k, i, j]) or _any(dmodel.D[k, i, j])
+                                   or _any(dmodel.KG[k, i, j]))
+    nn_ptr, nn_col, nne_ptr, nne_col, k_ptr, k_col = _patterns(model, nn_keep, nne_keep, k_keep)
+    tw.nn_ptr[:] = nn_ptr
+    tw.nn_col[:] = nn_col
+    tw.nne_ptr[:] = nne_ptr
+    tw.nne_col[:] = nne_col
+    tw.k_ptr[:] = k_ptr
+    tw.k_col[:] = k_col
+    return tw
 
 
 # ---------------------------------------------------------------- frame operations and their lanes
@@ -438,6 +545,7 @@ def _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, re
     vec, dvec, ds, act = tw.vec, tw.dvec, tw.ds, tw.act
     R, Rp, dR, axes = tw.R, tw.Rp, tw.dR, tw.axes
     N = n_modes.shape[0]
+    mm = SN.shape[2]
     n = M.shape[0]
     P = df.shape[1]
     if residual:
@@ -521,27 +629,32 @@ def _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, re
         vec[_S, 0] += sx
         for p in range(P):
             dvec[_S, 0, p] += dsx[k, p]
-        # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot
+        # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot; the lanes over the pattern's columns
+        nn_ptr, nn_col = tw.nn_ptr, tw.nn_col
         for a in range(3):
             for i in range(mk):
                 for b in range(3):
                     su = 0.0
                     sv = 0.0
+                    for j in range(mk):
+                        w = NN[k, a, i, b, j]
+                        su += w * eta[eo + j]
+                        sv += w * etad[eo + j]
+                    U[a, i, b] = su
+                    Vd[a, i, b] = sv
                     for p in range(P):
                         dU[a, i, b, p] = 0.0
                         dVd[a, i, b, p] = 0.0
-                    for j in range(mk):
+                    r = (a * mm + i) * 3 + b
+                    for c in range(nn_ptr[k, r], nn_ptr[k, r + 1]):
+                        j = nn_col[k, c]
                         w = NN[k, a, i, b, j]
                         qj = eta[eo + j]
                         qdj = etad[eo + j]
-                        su += w * qj
-                        sv += w * qdj
                         for p in range(P):
                             dw = dNN[k, a, i, b, j, p]
                             dU[a, i, b, p] += dw * qj + w * deta[eo + j, p]
                             dVd[a, i, b, p] += dw * qdj + w * detad[eo + j, p]
-                    U[a, i, b] = su
-                    Vd[a, i, b] = sv
         for a in range(3):
             for b in range(3):
                 sp = 0.0
@@ -614,9 +727,12 @@ def _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, re
                 for p in range(P):
                     dMz[3 + a, 6 + j, p] = 0.0
                 for i in range(mk):
+                    s_ += eta[eo + i] * NNe[k, a, i, j]
+                r = 3 * j + a
+                for c in range(tw.nne_ptr[k, r], tw.nne_ptr[k, r + 1]):
+                    i = tw.nne_col[k, c]
                     qi = eta[eo + i]
                     w = NNe[k, a, i, j]
-                    s_ += qi * w
                     for p in range(P):
                         dMz[3 + a, 6 + j, p] += deta[eo + i, p] * w + qi * dNNe[k, a, i, j, p]
                 if a == 0:
@@ -761,12 +877,14 @@ def _equations_t(model, dmodel, work, tw, theta, eta, deta, thd, etad, detad, re
                 for p in range(P):
                     dforce[6 + i, p] += dSN[k, a, i, p] * ga + sn * dvec[_G, a, p]
             for j in range(mk):
+                s_ -= (K[k, i, j] + stiff_rate * KG[k, i, j]) * eta[eo + j] + D[k, i, j] * etad[eo + j]
+            for c in range(tw.k_ptr[k, i], tw.k_ptr[k, i + 1]):
+                j = tw.k_col[k, c]
                 kij = K[k, i, j] + stiff_rate * KG[k, i, j]
                 qj = eta[eo + j]
                 qdj = etad[eo + j]
                 dij = D[k, i, j]
                 gij = KG[k, i, j]
-                s_ -= kij * qj + dij * qdj
                 for p in range(P):
                     dforce[6 + i, p] -= ((dK[k, i, j, p] + ds[_SR, p] * gij + stiff_rate * dKG[k, i, j, p]) * qj
                                          + kij * deta[eo + j, p] + dD[k, i, j, p] * qdj + dij * detad[eo + j, p])
@@ -1042,6 +1160,69 @@ def prescribed_forces_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, 
                 dout[i, p] -= dM[N + i, j, p] * t
 
 
+@njit(cache=True, inline="always")
+def _stage_newton_tangent(model, dmodel, work, tw, a, X, dX, Y, dY, theta, theta_dot, theta_ddot,
+                          stiffness, dstiffness, damping, ddamping, Fy, dFy, G, dG, W, dW, S, rhs, col, wsS, dv, sol):
+    """One simplified Newton iteration of an implicit DIRK stage and its lanes, the planar
+    :func:`~om_flexarm.model.kernel_tangent._stage_newton_tangent`'s iteration with the lanes taken from the
+    residual's instead of the mass matrix's.  The real iteration: ``S dv = -a F + M_mm W - a K G``,
+    ``S = M_mm + a D + a^2 K``, ``F = f_m - M_mj theta_ddot`` (:func:`~om_flexarm.model.spatial.kernel.eom` at
+    ``Y``), ``G = Y_q - X_q - a Y_v``, ``W = Y_v - X_v``.  Its lanes, ``S d(dv) = -a dF + dM_mm W + M_mm dW
+    - a (dK G + K dG) - dS dv`` with ``dF = df_m - dM_mj theta_ddot`` and ``dS = dM_mm + a dD + a^2 dK``, read the
+    mass matrix's lanes only as ``a dM_mj theta_ddot + dM_mm (W - dv) - a df_m = a dr_m(y)``: the residual's
+    lanes ``dr = dM y - df`` (:func:`residual_tangent`) at ``y = [theta_ddot, (W - dv) / a]``, which the real
+    solve gives before the lanes are needed.  So ``S d(dv) = a dr_m + M_mm dW - a (dK G + K dG) - (a dD
+    + a^2 dK) dv``, every lane a right-hand side of the one factor of S; no n x n x P lanes are formed."""
+    lo = model.n_modes.shape[0]
+    m = Y.shape[0] // 2
+    P = dY.shape[1]
+    N = model.n_modes.shape[0]
+    eom(model, work, theta, Y[:m], theta_dot, Y[m:])
+    M, f, acc, dr = work.M, work.f, tw.acc, tw.dr
+    for c in range(m):
+        G[c] = Y[c] - X[c] - a * Y[m + c]
+        W[c] = Y[m + c] - X[m + c]
+        for p in range(P):
+            dG[c, p] = dY[c, p] - dX[c, p] - a * dY[m + c, p]
+            dW[c, p] = dY[m + c, p] - dX[m + c, p]
+    for r in range(m):
+        fy = f[N + r]
+        for j in range(N):
+            fy -= M[N + r, j] * theta_ddot[j]
+        Fy[r] = fy
+        s = -a * fy
+        for c in range(m):
+            S[r, c] = M[lo + r, lo + c] + a * damping[r, c] + a * a * stiffness[r, c]
+            s += M[lo + r, lo + c] * W[c] - a * stiffness[r, c] * G[c]
+        rhs[r] = s
+    chol_solve(S, rhs, 0, m, wsS, dv)
+    for j in range(N):
+        acc[j] = theta_ddot[j]
+    for c in range(m):
+        acc[N + c] = (W[c] - dv[c]) / a
+    residual_tangent(model, dmodel, work, tw, theta, Y[:m], dY[:m], theta_dot, Y[m:], dY[m:])
+    aa = a * a
+    for r in range(m):
+        for p in range(P):
+            col[r, p] = a * dr[N + r, p]
+        for c in range(m):
+            Mrc = M[lo + r, lo + c]
+            Krc = stiffness[r, c]
+            g = G[c]
+            v = dv[c]
+            for p in range(P):
+                col[r, p] += (Mrc * dW[c, p] - a * (dstiffness[r, c, p] * g + Krc * dG[c, p])
+                              - (a * ddamping[r, c, p] + aa * dstiffness[r, c, p]) * v)
+    ldl_solve_lanes(wsS, m, col, sol)
+    for c in range(m):
+        for p in range(P):
+            dY[m + c, p] -= sol[c, p]
+            dY[c, p] -= dG[c, p] + a * sol[c, p]
+    for c in range(m):
+        Y[m + c] -= dv[c]
+        Y[c] -= G[c] + a * dv[c]
+
+
 @njit(cache=True)
 def _rates_tangent(model, dmodel, work, tw, x, dx, theta, theta_dot, theta_ddot, out, dout, col, sol):
     """:func:`prescribed_rates_tangent` with the planar signature (``col``, ``sol``: the caller's scratch,
@@ -1076,9 +1257,9 @@ def _on_spatial_equations(planar, name, rates=_rates_tangent):
     (:func:`_rates_tangent_full` where the integrator reads the mass matrix's lanes after it)."""
     fn = getattr(planar, "py_func", planar)     # without numba: the plain function
     names = dict(fn.__globals__)
-    names.update(workspace=workspace, tangent_workspace=tangent_work, _n_speeds=_n_speeds,
+    names.update(workspace=workspace, tangent_workspace=tangent_work, _lane_workspace=lane_work, _n_speeds=_n_speeds,
                  prescribed_rates_tangent=rates, _rates_tangent_inline=rates, _record_torques=_record_torques,
-                 prescribed_forces_tangent=prescribed_forces_tangent)
+                 prescribed_forces_tangent=prescribed_forces_tangent, _stage_newton_tangent=_stage_newton_tangent)
     rebound = types.FunctionType(fn.__code__, names, fn.__name__, fn.__defaults__, fn.__closure__)
     rebound.__qualname__ = f"{name}_{_SOURCES}"
     rebound.__doc__ = fn.__doc__
