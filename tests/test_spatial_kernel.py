@@ -1,4 +1,6 @@
 """The compiled kernel against the numpy reference equations of motion (same model, two codes)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -85,3 +87,37 @@ def test_the_torque_series_is_the_prescribed_torques_at_every_state():
     for s in range(n_s):
         _, tau0 = dyn.accelerations_prescribed(TH[s], THD[s], THDD[s], states[s, :nm], states[s, nm:])
         assert np.allclose(tau[s], tau0, rtol=1e-10, atol=1e-10 * np.abs(tau0).max())
+
+
+@pytest.fixture(scope="module")
+def shipped_dynamics():
+    from om_flexarm import load_case
+    root = Path(__file__).resolve().parents[1] / "cases"
+    out = {}
+    for name in ("scara_pick", "articulated_3dof", "six_axis_pick"):
+        case = load_case(root / f"{name}.toml")
+        out[name] = case.kind.dynamics(case)
+    return out
+
+
+@pytest.mark.parametrize("name", ["scara_pick", "articulated_3dof", "six_axis_pick"])
+def test_the_shipped_arms_mass_and_forces_match_the_reference(shipped_dynamics, name):
+    """The compiled equations (active columns, upper triangle mirrored, NN on its support) against the numpy
+    reference on the shipped arms: 2, 3 and 6 links with tip bodies, static-corrected modes of every family (so
+    NN's support is a strict subset of its entries), rigid links in the six-axis arm."""
+    dyn = shipped_dynamics[name]
+    model = kernel.pack(dyn)
+    mk = model.n_modes.max()
+    assert (model.n_moving[model.n_modes > 0] < mk).all()            # the sparse contraction is exercised
+    work = kernel.workspace(model, dyn.n)
+    work.scratch[:] = np.nan
+    rng = np.random.default_rng(3)
+    N, nm = dyn.n_links, dyn.n_modes
+    for _ in range(2):
+        th, thd = rng.normal(size=N), 2.0 * rng.normal(size=N)
+        q, qd = 1e-3 * rng.normal(size=nm), 0.1 * rng.normal(size=nm)
+        M0, f0 = dyn.mass_and_forces(th, q, thd, qd)
+        work.M[:] = np.nan
+        kernel.eom(model, work, th, q, thd, qd)
+        assert np.max(np.abs(work.M - M0)) <= 1e-12 * np.max(np.abs(M0))
+        assert np.max(np.abs(work.f - f0)) <= 1e-12 * np.max(np.abs(f0))

@@ -54,6 +54,10 @@ class SpatialInvariants(NamedTuple):
     has_offset: np.ndarray       # (N,) bool      joint k has a non-zero offset_m
     has_offset_rotation: np.ndarray  # (N,) bool  joint k has an offset_rotation other than the identity
     tip_rotates: np.ndarray      # (N, 3) bool    some mode rotates the tip node about x, y, z
+    moving: np.ndarray           # (N, 3, mm) int64  the modes i (ascending) whose N_ai is not zero: NN's support
+    n_moving: np.ndarray         # (N, 3) int64   their count per component a
+    coupled: np.ndarray          # (N, mm, mm) int64  per mode i the modes j (ascending) with K, D or KG [i, j] != 0
+    n_coupled: np.ndarray        # (N, mm) int64  their count
     # the links
     length_m: np.ndarray         # (N,)           undeformed link length
     m: np.ndarray                # (N,)           beam mass int dm
@@ -100,6 +104,40 @@ _LINK_SCALARS = ("length_m", "m", "sx", "I0", "Ipt", "tip_mass")
 _LINK_ARRAYS = ("SN", "XN", "NN", "tI", "N_tip", "C_tip", "Mb", "K", "D", "KG")
 
 
+def _moving_modes(links, mm):
+    """The modes that move each link's axis along each component a: ``i`` with ``NN[a, i, b, j] != 0`` for some
+    ``b, j`` (ascending; a mode of one family moves the axis in one direction only), and their counts.  Outside
+    them NN is zero, so the kernel's contractions of NN skip nothing but zeros."""
+    N = len(links)
+    moving = np.zeros((N, 3, mm), dtype=np.int64)
+    count = np.zeros((N, 3), dtype=np.int64)
+    for k, inv in enumerate(links):
+        NN = np.asarray(inv.NN)
+        if NN.size == 0:
+            continue
+        support = (NN != 0.0).any(axis=(2, 3))              # (3, m)
+        for a in range(3):
+            idx = np.flatnonzero(support[a])
+            moving[k, a, :idx.size] = idx
+            count[k, a] = idx.size
+    return moving, count
+
+
+def _coupled_modes(links, mm):
+    """Per link and mode i the modes j (ascending) that the modal stiffness, damping or geometric stiffness
+    couple to it (``K, D, KG [i, j] != 0``; block-diagonal by mode family), and their counts."""
+    N = len(links)
+    coupled = np.zeros((N, mm, mm), dtype=np.int64)
+    count = np.zeros((N, mm), dtype=np.int64)
+    for k, inv in enumerate(links):
+        support = (np.asarray(inv.K) != 0.0) | (np.asarray(inv.D) != 0.0) | (np.asarray(inv.KG) != 0.0)
+        for i in range(support.shape[0]):
+            idx = np.flatnonzero(support[i])
+            coupled[k, i, :idx.size] = idx
+            count[k, i] = idx.size
+    return coupled, count
+
+
 def pack(dyn) -> SpatialInvariants:
     """Stack the invariants of a :class:`~om_flexarm.model.spatial.dynamics.SpatialDynamics` for the kernel
     (its public attributes only: ``links``, ``joints``, ``eta_slices``, ``NNe``, ``has_tip_body``, ``arm``,
@@ -124,6 +162,8 @@ def pack(dyn) -> SpatialInvariants:
     shapes = {"SN": (3, mm), "XN": (3, mm), "NN": (3, mm, 3, mm), "tI": (mm,), "N_tip": (3, mm),
               "C_tip": (3, mm), "Mb": (6, 6), "K": (mm, mm), "D": (mm, mm), "KG": (mm, mm)}
     joints = dyn.joints
+    moving, n_moving = _moving_modes(links, mm)
+    coupled, n_coupled = _coupled_modes(links, mm)
     return SpatialInvariants(
         n_modes=np.array([inv.n_modes for inv in links], dtype=np.int64),
         eta_start=np.array([sl.start for sl in dyn.eta_slices], dtype=np.int64),
@@ -133,6 +173,7 @@ def pack(dyn) -> SpatialInvariants:
                                      dtype=np.bool_),
         tip_rotates=np.array([[bool(np.asarray(inv.C_tip[i]).real.any()) for i in range(3)] for inv in links],
                              dtype=np.bool_).reshape(N, 3),
+        moving=moving, n_moving=n_moving, coupled=coupled, n_coupled=n_coupled,
         **{name: np.array(of_links(name), dtype=dt).reshape(N) for name in _LINK_SCALARS},
         tip_offset=padded(of_links("tip_offset"), (3,)),
         **{name: padded(of_links(name), shapes[name]) for name in _LINK_ARRAYS},
@@ -168,17 +209,26 @@ def _rotation(u0, u1, u2, angle, R):
 
 
 @njit(cache=True)
-def _rotate(Fv, Fo, Rg, R, u, rate, tmp, tmp3):
-    """Frame step: Fv <- R^T Fv, Fo <- R^T Fo, Rg <- Rg R, velocity products of the relative rate."""
-    ncol = Fv.shape[1]
+def _rotate_cols(F, R, j0, j1):
+    """F[:, j0:j1] <- R^T F[:, j0:j1] (column by column, in place)."""
+    for j in range(j0, j1):
+        a0, a1, a2 = F[0, j], F[1, j], F[2, j]
+        F[0, j] = R[0, 0] * a0 + R[1, 0] * a1 + R[2, 0] * a2
+        F[1, j] = R[0, 1] * a0 + R[1, 1] * a1 + R[2, 1] * a2
+        F[2, j] = R[0, 2] * a0 + R[1, 2] * a1 + R[2, 2] * a2
+
+
+@njit(cache=True)
+def _rotate(Fv, Fo, Rg, R, u, rate, nj, m0, m1, tmp3):
+    """Frame step: Fv <- R^T Fv, Fo <- R^T Fo, Rg <- Rg R, velocity products of the relative rate.
+
+    Only the columns that can be non-zero are visited: the joints ``0..nj-1``, the modal columns ``m0..m1-1``
+    and the velocity and velocity-product columns n, n + 1 (the others are zero, and stay so)."""
+    n = Fv.shape[1] - 2
     for F in (Fv, Fo):
-        for j in range(ncol):
-            a0, a1, a2 = F[0, j], F[1, j], F[2, j]
-            for i in range(3):
-                tmp[i, j] = R[0, i] * a0 + R[1, i] * a1 + R[2, i] * a2
-        for i in range(3):
-            for j in range(ncol):
-                F[i, j] = tmp[i, j]
+        _rotate_cols(F, R, 0, nj)
+        _rotate_cols(F, R, m0, m1)
+        _rotate_cols(F, R, n, n + 2)
     for i in range(3):
         for j in range(3):
             tmp3[i, j] = Rg[i, 0] * R[0, j] + Rg[i, 1] * R[1, j] + Rg[i, 2] * R[2, j]
@@ -186,7 +236,6 @@ def _rotate(Fv, Fo, Rg, R, u, rate, tmp, tmp3):
         for j in range(3):
             Rg[i, j] = tmp3[i, j]
     if rate != 0.0:
-        n = ncol - 2
         for F in (Fv, Fo):
             x0, x1, x2 = F[0, n], F[1, n], F[2, n]
             F[0, n + 1] -= rate * (u[1] * x2 - u[2] * x1)
@@ -197,13 +246,21 @@ def _rotate(Fv, Fo, Rg, R, u, rate, tmp, tmp3):
 
 
 @njit(cache=True)
-def _translate(Fv, Fo, r):
-    """Fv <- Fv - r~ Fo (column-wise Fo x r)."""
-    for j in range(Fv.shape[1]):
+def _translate_cols(Fv, Fo, r, j0, j1):
+    for j in range(j0, j1):
         o0, o1, o2 = Fo[0, j], Fo[1, j], Fo[2, j]
         Fv[0, j] += o1 * r[2] - o2 * r[1]
         Fv[1, j] += o2 * r[0] - o0 * r[2]
         Fv[2, j] += o0 * r[1] - o1 * r[0]
+
+
+@njit(cache=True)
+def _translate(Fv, Fo, r, nj, m0, m1):
+    """Fv <- Fv - r~ Fo (column-wise Fo x r) on the columns of :func:`_rotate`."""
+    n = Fv.shape[1] - 2
+    _translate_cols(Fv, Fo, r, 0, nj)
+    _translate_cols(Fv, Fo, r, m0, m1)
+    _translate_cols(Fv, Fo, r, n, n + 2)
 
 
 @njit(cache=True)
@@ -214,25 +271,33 @@ def _cross(a, b, out):
 
 
 @njit(cache=True)
-def _accumulate(T, Mz, force, nz, M, f, G):
-    """M += T^T Mz T, f += T^T force for the first nz rows of T (., n); G is scratch (>= nz, n)."""
-    n = T.shape[1]
-    for a in range(nz):
-        for j in range(n):
-            G[a, j] = 0.0
-    for a in range(nz):
-        for b in range(nz):
-            mab = Mz[a, b]
-            if mab != 0.0:
-                for j in range(n):
-                    G[a, j] += mab * T[b, j]
-    for a in range(nz):
-        for i in range(n):
-            tai = T[a, i]
-            if tai != 0.0:
-                f[i] += tai * force[a]
-                for j in range(n):
-                    M[i, j] += tai * G[a, j]
+def _accumulate(Fv, Fo, Z, force, nj, m0, m1, M, f, Tc, Gt):
+    """M += T^T Z T (its upper triangle) and f += T^T force[:6] for the six frame rows ``T = [Fv; Fo]`` on the
+    columns that can be non-zero (the joints ``0..nj-1`` and the modal columns ``m0..m1-1``; the others are
+    zero), ``Z`` the leading symmetric 6 x 6 block of a body's mass matrix.  ``Tc`` and ``Gt`` (>= (n, 6)) are
+    scratch: the compact columns of T and of Z T, one row per column.  Returns the count of those columns."""
+    na = nj + m1 - m0
+    shift = m0 - nj                   # compact column c >= nj is the modal column c + shift
+    for c in range(na):
+        j = c if c < nj else c + shift
+        Tc[c, 0], Tc[c, 1], Tc[c, 2] = Fv[0, j], Fv[1, j], Fv[2, j]
+        Tc[c, 3], Tc[c, 4], Tc[c, 5] = Fo[0, j], Fo[1, j], Fo[2, j]
+    e0, e1, e2, e3, e4, e5 = force[0], force[1], force[2], force[3], force[4], force[5]
+    for c in range(na):
+        t0, t1, t2, t3, t4, t5 = Tc[c, 0], Tc[c, 1], Tc[c, 2], Tc[c, 3], Tc[c, 4], Tc[c, 5]
+        for a in range(6):
+            Gt[c, a] = (Z[a, 0] * t0 + Z[a, 1] * t1 + Z[a, 2] * t2 + Z[a, 3] * t3 + Z[a, 4] * t4
+                        + Z[a, 5] * t5)
+        j = c if c < nj else c + shift
+        f[j] += t0 * e0 + t1 * e1 + t2 * e2 + t3 * e3 + t4 * e4 + t5 * e5
+    for c in range(na):
+        i = c if c < nj else c + shift
+        t0, t1, t2, t3, t4, t5 = Tc[c, 0], Tc[c, 1], Tc[c, 2], Tc[c, 3], Tc[c, 4], Tc[c, 5]
+        for d in range(c, na):
+            j = d if d < nj else d + shift
+            M[i, j] += (t0 * Gt[d, 0] + t1 * Gt[d, 1] + t2 * Gt[d, 2] + t3 * Gt[d, 3] + t4 * Gt[d, 4]
+                        + t5 * Gt[d, 5])
+    return na
 
 
 @njit(cache=True)
@@ -243,7 +308,7 @@ def _take(ws, offset, size):
 @njit(cache=True)
 def _eom_size(n, mm):
     nz = 6 + mm
-    return 9 * (n + 2) + 3 * nz * n + nz * nz + 2 * 9 * mm + 6 * 9 + 3 * nz + 30 * 3 + 12 * n + 64
+    return 6 * (n + 2) + 6 * nz + 2 * 6 * n + 3 * 9 * 8 + 2 * 3 * mm + mm + 2 * nz + 16 * 3 + 12 + 64
 
 
 @njit(cache=True)
@@ -257,13 +322,19 @@ def workspace_size(n, mm):
 def eom(model, work, theta, eta, theta_dot, eta_dot):
     """Mass matrix ``work.M`` (n, n) and forces ``work.f`` (n,) of ``M y_dot = f + [tau; 0]`` of ``model`` (a
     :class:`SpatialInvariants`) at the joint angles ``theta``, modal coordinates ``eta`` and their rates
-    (in place; ``work.scratch`` of length :func:`workspace_size`; no allocation here)."""
+    (in place; ``work.scratch`` of length :func:`workspace_size`; no allocation here).
+
+    The frame quantities of link k are non-zero only in the columns of the joints up to k and of the modes of
+    the links before it (and its own, after its tip): the frame steps and the accumulation visit those columns
+    only, the upper triangle of M, mirrored at the end; the link's own modal rows of its velocity transform are
+    unit rows, added as blocks; the contractions of NN run over its support (:func:`_moving_modes`)."""
     M, f, ws = work.M, work.f, work.scratch
     thd, etad = theta_dot, eta_dot
     n_modes, eta_start, has_tip_body = model.n_modes, model.eta_start, model.has_tip_body
     has_offset, has_offset_rotation, tip_rotates = model.has_offset, model.has_offset_rotation, model.tip_rotates
+    moving, n_moving, coupled, n_coupled = model.moving, model.n_moving, model.coupled, model.n_coupled
     length_m, mass, sx_, I0_, Ipt_, tip_mass = model.length_m, model.m, model.sx, model.I0, model.Ipt, model.tip_mass
-    tip_offset, SN, XN, NN, NNe = model.tip_offset, model.SN, model.XN, model.NN, model.NNe
+    tip_offset, SN, XN, NN = model.tip_offset, model.SN, model.XN, model.NN
     Mee, tI = model.Mee, model.tI
     N_tip, C_tip, Mb, K, D, KG = model.N_tip, model.C_tip, model.Mb, model.K, model.D, model.KG
     axis, offset_m, offset_rotation = model.axis, model.offset_m, model.offset_rotation
@@ -272,15 +343,21 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
     n = M.shape[0]
     mm = SN.shape[2]
     nzm = 6 + mm
-    M[:, :] = 0.0
-    f[:] = 0.0
+    for i in range(n):
+        for j in range(i, n):
+            M[i, j] = 0.0
+        f[i] = 0.0
     o = 0
     a_, o = _take(ws, o, 3 * (n + 2))
     Fv = a_.reshape((3, n + 2))
     a_, o = _take(ws, o, 3 * (n + 2))
     Fo = a_.reshape((3, n + 2))
-    a_, o = _take(ws, o, 3 * (n + 2))
-    tmp = a_.reshape((3, n + 2))
+    a_, o = _take(ws, o, 6 * nzm)
+    Mz = a_.reshape((6, nzm))             # the body's mass matrix, its six frame rows (it is symmetric)
+    a_, o = _take(ws, o, 6 * n)
+    Tc = a_.reshape((n, 6))
+    a_, o = _take(ws, o, 6 * n)
+    Gt = a_.reshape((n, 6))
     a_, o = _take(ws, o, 9)
     Rg = a_.reshape((3, 3))
     a_, o = _take(ws, o, 9)
@@ -297,18 +374,11 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
     O2 = a_.reshape((3, 3))
     a_, o = _take(ws, o, 9)
     W = a_.reshape((3, 3))
-    a_, o = _take(ws, o, 9 * mm)
-    U = a_.reshape((3, mm, 3))
-    a_, o = _take(ws, o, 9 * mm)
-    Vd = a_.reshape((3, mm, 3))
-    a_, o = _take(ws, o, nzm * nzm)
-    Mz = a_.reshape((nzm, nzm))
-    a_, o = _take(ws, o, nzm * n)
-    T = a_.reshape((nzm, n))
-    a_, o = _take(ws, o, nzm * n)
-    G = a_.reshape((nzm, n))
-    a_, o = _take(ws, o, 6 * n)
-    Tb = a_.reshape((6, n))
+    a_, o = _take(ws, o, 3 * mm)
+    qg = a_.reshape((3, mm))               # q on the support of NN, per component
+    a_, o = _take(ws, o, 3 * mm)
+    qdg = a_.reshape((3, mm))
+    hm, o = _take(ws, o, mm)               # the NN part of the modal velocity products
     h, o = _take(ws, o, nzm)
     force, o = _take(ws, o, nzm)
     g, o = _take(ws, o, 3)
@@ -338,14 +408,14 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
     for k in range(N):
         mk, off = n_modes[k], eta_start[k]
         eo = off - N
-        # joint: offset, fixed rotation, revolute rotation
+        # joint: offset, fixed rotation, revolute rotation (the columns so far: joints 0..k-1, modes N..off-1)
         if has_offset[k]:
-            _translate(Fv, Fo, offset_m[k])
+            _translate(Fv, Fo, offset_m[k], k, N, off)
         if has_offset_rotation[k]:
-            _rotate(Fv, Fo, Rg, offset_rotation[k], axes[0], 0.0, tmp, tmp3)
+            _rotate(Fv, Fo, Rg, offset_rotation[k], axes[0], 0.0, k, N, off, tmp3)
         u = axis[k]
         _rotation(u[0], u[1], u[2], theta[k], R)
-        _rotate(Fv, Fo, Rg, R, u, thd[k], tmp, tmp3)
+        _rotate(Fv, Fo, Rg, R, u, thd[k], k, N, off, tmp3)
         for i in range(3):
             Fo[i, k] += u[i]
         q = eta[eo:eo + mk]
@@ -354,138 +424,165 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
             g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
         # ---------------- link body
         m, sx, I0, Ipt = mass[k], sx_[k], I0_[k], Ipt_[k]
-        for a in range(3):
-            v[a], om[a], av[a], ao[a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
-        for a in range(3):
-            s_ = 0.0
-            sd_ = 0.0
-            x_ = 0.0
-            xd_ = 0.0
-            for i in range(mk):
-                s_ += SN[k, a, i] * q[i]
-                sd_ += SN[k, a, i] * qd[i]
-                x_ += XN[k, a, i] * q[i]
-                xd_ += XN[k, a, i] * qd[i]
-            S[a], SNqd[a], XNq[a], XNqd[a] = s_, sd_, x_, xd_
-        S[0] += sx
-        # U[a,i,b] = sum_j NN[a,i,b,j] q_j, Vd the same with eta_dot
-        for a in range(3):
-            for i in range(mk):
-                for b in range(3):
-                    su = 0.0
-                    sv = 0.0
-                    for j in range(mk):
-                        w = NN[k, a, i, b, j]
-                        su += w * q[j]
-                        sv += w * qd[j]
-                    U[a, i, b] = su
-                    Vd[a, i, b] = sv
-        for a in range(3):
-            for b in range(3):
-                sp = 0.0
-                sa = 0.0
-                for i in range(mk):
-                    sp += q[i] * U[a, i, b]
-                    sa += q[i] * Vd[a, i, b]
-                P2[a, b] = sp
-                A[a, b] = sa
-        P2[0, 0] += I0
-        for a in range(3):
-            P2[0, a] += XNq[a]
-            P2[a, 0] += XNq[a]
-            A[0, a] += XNqd[a]
-        tr = P2[0, 0] + P2[1, 1] + P2[2, 2]
-        nz = 6 + mk
-        for a in range(nz):
-            for b in range(nz):
-                Mz[a, b] = 0.0
-        for a in range(3):
-            Mz[a, a] = m
-            for b in range(3):
-                Mz[3 + a, 3 + b] = -P2[a, b]
-            Mz[3 + a, 3 + a] += tr
-        Mz[3, 3] += Ipt
-        # -S~ and S~
-        Mz[0, 4], Mz[0, 5], Mz[1, 3], Mz[1, 5], Mz[2, 3], Mz[2, 4] = S[2], -S[1], -S[2], S[0], S[1], -S[0]
-        Mz[4, 0], Mz[5, 0], Mz[3, 1], Mz[5, 1], Mz[3, 2], Mz[4, 2] = S[2], -S[1], -S[2], S[0], S[1], -S[0]
-        for j in range(mk):
+        # (a rigid link has no beam: no modes and no beam mass, its body is the tip body; nothing to add here)
+        if mk > 0 or m != 0.0 or sx != 0.0 or I0 != 0.0 or Ipt != 0.0:
             for a in range(3):
-                Mz[a, 6 + j] = SN[k, a, j]
-                Mz[6 + j, a] = SN[k, a, j]
+                v[a], om[a], av[a], ao[a] = Fv[a, n], Fo[a, n], Fv[a, n + 1], Fo[a, n + 1]
+            for a in range(3):
                 s_ = 0.0
+                sd_ = 0.0
+                x_ = 0.0
+                xd_ = 0.0
                 for i in range(mk):
-                    s_ += q[i] * NNe[k, a, i, j]
-                if a == 0:
-                    s_ += tI[k, j]
-                elif a == 1:
-                    s_ -= XN[k, 2, j]
-                else:
-                    s_ += XN[k, 1, j]
-                Mz[3 + a, 6 + j] = s_
-                Mz[6 + j, 3 + a] = s_
-            for i in range(mk):
-                Mz[6 + i, 6 + j] = Mee[k, i, j]
-        # velocity products
-        _cross(om, v, wxw)
-        for a in range(3):
-            Jom[a] = Mz[3 + a, 3] * om[0] + Mz[3 + a, 4] * om[1] + Mz[3 + a, 5] * om[2]
-        Jom[0] -= Ipt * om[0]                                   # the beam's own inertia about the origin
-        Hx = Ipt * om[0]
-        for i in range(mk):
-            Hx += tI[k, i] * qd[i]
-        _cross(om, S, c3)
-        _cross(om, c3, d3)
-        _cross(om, SNqd, e3)
-        for a in range(3):
-            h[a] = m * wxw[a] + d3[a] + 2.0 * e3[a]
-        _cross(S, wxw, c3)
-        _cross(om, Jom, d3)
-        trA = A[0, 0] + A[1, 1] + A[2, 2]
-        for a in range(3):
-            ATom = A[0, a] * om[0] + A[1, a] * om[1] + A[2, a] * om[2]
-            h[3 + a] = c3[a] + d3[a] + 2.0 * (om[a] * trA - ATom)
-        h[4] += Hx * om[2]
-        h[5] -= Hx * om[1]
-        oo = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
-        for a in range(3):
-            for b in range(3):
-                O2[a, b] = om[a] * om[b]
-                W[a, b] = 0.0
-            O2[a, a] -= oo
-        W[0, 1], W[0, 2], W[1, 0], W[1, 2], W[2, 0], W[2, 1] = -om[2], om[1], om[2], -om[0], -om[1], om[0]
-        for i in range(mk):
-            s_ = 0.0
+                    s_ += SN[k, a, i] * q[i]
+                    sd_ += SN[k, a, i] * qd[i]
+                    x_ += XN[k, a, i] * q[i]
+                    xd_ += XN[k, a, i] * qd[i]
+                S[a], SNqd[a], XNq[a], XNqd[a] = s_, sd_, x_, xd_
+            S[0] += sx
+            oo = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
             for a in range(3):
-                s_ += SN[k, a, i] * wxw[a] + O2[a, 0] * XN[k, a, i]
                 for b in range(3):
-                    s_ += O2[a, b] * U[a, i, b] + 2.0 * W[a, b] * Vd[a, i, b]
-            h[6 + i] = s_
-        for a in range(nz):
-            s_ = -h[a]
+                    O2[a, b] = om[a] * om[b]
+                    W[a, b] = 0.0
+                    P2[a, b] = 0.0
+                    A[a, b] = 0.0
+                O2[a, a] -= oo
+            W[0, 1], W[0, 2], W[1, 0], W[1, 2], W[2, 0], W[2, 1] = -om[2], om[1], om[2], -om[0], -om[1], om[0]
+            # the modal rows of the body's mass matrix: its top rows are Mz[:, 6:] (symmetric), zero their angular
+            # part (the NN contraction adds int p~ N dm into it)
+            for a in range(6):
+                for b in range(6 + mk):
+                    Mz[a, b] = 0.0
+            for i in range(mk):
+                hm[i] = 0.0
+            # the modes (below mk: a rigid copy of the model may carry no modes) on NN's support, per component
+            c0 = 0
+            while c0 < n_moving[k, 0] and moving[k, 0, c0] < mk:
+                c0 += 1
+            c1 = 0
+            while c1 < n_moving[k, 1] and moving[k, 1, c1] < mk:
+                c1 += 1
+            c2 = 0
+            while c2 < n_moving[k, 2] and moving[k, 2, c2] < mk:
+                c2 += 1
             for b in range(3):
-                s_ -= Mz[a, b] * av[b] + Mz[a, 3 + b] * ao[b]
-            force[a] = s_
-        _cross(S, g, c3)
-        for a in range(3):
-            force[a] += m * g[a]
-            force[3 + a] += c3[a]
-        stiff_rate = (om[1] * om[1] + om[2] * om[2]) if stiffening else 0.0
-        for i in range(mk):
-            s_ = 0.0
+                cb = c0 if b == 0 else (c1 if b == 1 else c2)
+                for jj in range(cb):
+                    j = moving[k, b, jj]
+                    qg[b, jj] = q[j]
+                    qdg[b, jj] = qd[j]
+            # U[a,i,b] = sum_j NN[a,i,b,j] q_j and Vd (with eta_dot), on the support only; contracted at once into
+            # P2 = int p p^T dm, A = int p (N qd)^T dm, the modal velocity products and int p~ N dm
+            # (sum_ab eps_cab U[b, j, a], NN being symmetric in (a, i) <-> (b, j))
             for a in range(3):
-                s_ += SN[k, a, i] * g[a]
+                ca = c0 if a == 0 else (c1 if a == 1 else c2)
+                for ii in range(ca):
+                    i = moving[k, a, ii]
+                    qi = q[i]
+                    for b in range(3):
+                        cb = c0 if b == 0 else (c1 if b == 1 else c2)
+                        su = 0.0
+                        sv = 0.0
+                        for jj in range(cb):
+                            w = NN[k, a, i, b, moving[k, b, jj]]
+                            su += w * qg[b, jj]
+                            sv += w * qdg[b, jj]
+                        P2[a, b] += qi * su
+                        A[a, b] += qi * sv
+                        hm[i] += O2[a, b] * su + 2.0 * W[a, b] * sv
+                        if a != b:
+                            c = 3 - a - b
+                            if (a - b + 3) % 3 == 1:
+                                Mz[3 + c, 6 + i] += su
+                            else:
+                                Mz[3 + c, 6 + i] -= su
+            P2[0, 0] += I0
+            for a in range(3):
+                P2[0, a] += XNq[a]
+                P2[a, 0] += XNq[a]
+                A[0, a] += XNqd[a]
+            tr = P2[0, 0] + P2[1, 1] + P2[2, 2]
+            nz = 6 + mk
+            for a in range(3):
+                Mz[a, a] = m
+                for b in range(3):
+                    Mz[3 + a, 3 + b] = -P2[a, b]
+                Mz[3 + a, 3 + a] += tr
+            Mz[3, 3] += Ipt
+            # -S~ and S~
+            Mz[0, 4], Mz[0, 5], Mz[1, 3], Mz[1, 5], Mz[2, 3], Mz[2, 4] = S[2], -S[1], -S[2], S[0], S[1], -S[0]
+            Mz[4, 0], Mz[5, 0], Mz[3, 1], Mz[5, 1], Mz[3, 2], Mz[4, 2] = S[2], -S[1], -S[2], S[0], S[1], -S[0]
             for j in range(mk):
-                s_ -= (K[k, i, j] + stiff_rate * KG[k, i, j]) * q[j] + D[k, i, j] * qd[j]
-            force[6 + i] += s_
-        for a in range(3):
-            for j in range(n):
-                T[a, j] = Fv[a, j]
-                T[3 + a, j] = Fo[a, j]
-        for i in range(mk):
-            for j in range(n):
-                T[6 + i, j] = 0.0
-            T[6 + i, off + i] = 1.0
-        _accumulate(T, Mz, force, nz, M, f, G)
+                for a in range(3):
+                    Mz[a, 6 + j] = SN[k, a, j]
+                Mz[3, 6 + j] += tI[k, j]
+                Mz[4, 6 + j] -= XN[k, 2, j]
+                Mz[5, 6 + j] += XN[k, 1, j]
+            # velocity products
+            _cross(om, v, wxw)
+            for a in range(3):
+                Jom[a] = Mz[3 + a, 3] * om[0] + Mz[3 + a, 4] * om[1] + Mz[3 + a, 5] * om[2]
+            Jom[0] -= Ipt * om[0]                                   # the beam's own inertia about the origin
+            Hx = Ipt * om[0]
+            for i in range(mk):
+                Hx += tI[k, i] * qd[i]
+            _cross(om, S, c3)
+            _cross(om, c3, d3)
+            _cross(om, SNqd, e3)
+            for a in range(3):
+                h[a] = m * wxw[a] + d3[a] + 2.0 * e3[a]
+            _cross(S, wxw, c3)
+            _cross(om, Jom, d3)
+            trA = A[0, 0] + A[1, 1] + A[2, 2]
+            for a in range(3):
+                ATom = A[0, a] * om[0] + A[1, a] * om[1] + A[2, a] * om[2]
+                h[3 + a] = c3[a] + d3[a] + 2.0 * (om[a] * trA - ATom)
+            h[4] += Hx * om[2]
+            h[5] -= Hx * om[1]
+            for i in range(mk):
+                s_ = 0.0
+                for a in range(3):
+                    s_ += SN[k, a, i] * wxw[a] + O2[a, 0] * XN[k, a, i]
+                h[6 + i] = s_ + hm[i]
+            for a in range(6):
+                s_ = -h[a]
+                for b in range(3):
+                    s_ -= Mz[a, b] * av[b] + Mz[a, 3 + b] * ao[b]
+                force[a] = s_
+            for i in range(mk):
+                s_ = -h[6 + i]
+                for b in range(3):
+                    s_ -= Mz[b, 6 + i] * av[b] + Mz[3 + b, 6 + i] * ao[b]
+                force[6 + i] = s_
+            _cross(S, g, c3)
+            for a in range(3):
+                force[a] += m * g[a]
+                force[3 + a] += c3[a]
+            stiff_rate = (om[1] * om[1] + om[2] * om[2]) if stiffening else 0.0
+            for i in range(mk):
+                s_ = 0.0
+                for a in range(3):
+                    s_ += SN[k, a, i] * g[a]
+                for jj in range(n_coupled[k, i]):          # K, D, KG on their support (the others are zero)
+                    j = coupled[k, i, jj]
+                    if j < mk:
+                        s_ -= (K[k, i, j] + stiff_rate * KG[k, i, j]) * q[j] + D[k, i, j] * qd[j]
+                force[6 + i] += s_
+            # M += T^T Mz T for T = [Fv; Fo; E] (E: the unit rows of the link's own modal columns off..off+mk-1):
+            # the frame block on the joints 0..k and the modes before the link, its coupling to the own modes, Mee
+            na = _accumulate(Fv, Fo, Mz, force, k + 1, N, off, M, f, Tc, Gt)
+            shift = N - (k + 1)
+            for c in range(na):
+                j = c if c <= k else c + shift
+                t0, t1, t2, t3, t4, t5 = Tc[c, 0], Tc[c, 1], Tc[c, 2], Tc[c, 3], Tc[c, 4], Tc[c, 5]
+                for i in range(mk):
+                    M[j, off + i] += (Mz[0, 6 + i] * t0 + Mz[1, 6 + i] * t1 + Mz[2, 6 + i] * t2
+                                      + Mz[3, 6 + i] * t3 + Mz[4, 6 + i] * t4 + Mz[5, 6 + i] * t5)
+            for i in range(mk):
+                f[off + i] += force[6 + i]
+                for j in range(i, mk):
+                    M[off + i, off + j] += Mee[k, i, j]
         # ---------------- tip frame: deformed tip node position and rotations z, y, x
         for a in range(3):
             s_ = 0.0
@@ -495,7 +592,7 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
                 sd_ += N_tip[k, a, i] * qd[i]
             p[a], pd[a] = s_, sd_
         p[0] += length_m[k]
-        _translate(Fv, Fo, p)
+        _translate(Fv, Fo, p, k + 1, N, off)
         _cross(Fo[:, n], pd, c3)
         for a in range(3):
             Fv[a, n] += pd[a]
@@ -511,27 +608,27 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
                     rate += C_tip[k, ax, i] * qd[i]
                 u = axes[ax]
                 _rotation(u[0], u[1], u[2], ang, R)
-                _rotate(Fv, Fo, Rg, R, u, rate, tmp, tmp3)
+                _rotate(Fv, Fo, Rg, R, u, rate, k + 1, N, off + mk, tmp3)
                 for i in range(mk):
                     Fo[ax, off + i] += C_tip[k, ax, i]
         # ---------------- tip body
         if has_tip_body[k]:
             mt = tip_mass[k]
-            c = tip_offset[k]
+            ctip = tip_offset[k]
             for i in range(3):
                 g[i] = Rg[0, i] * gravity[0] + Rg[1, i] * gravity[1] + Rg[2, i] * gravity[2]
             for a in range(3):
                 v[a], om[a] = Fv[a, n], Fo[a, n]
             _cross(om, v, wxw)
-            _cross(om, c, c3)
+            _cross(om, ctip, c3)
             _cross(om, c3, d3)
             for a in range(3):
                 hb[a] = mt * (wxw[a] + d3[a])
-            _cross(c, wxw, c3)
+            _cross(ctip, wxw, c3)
             for a in range(3):
                 Jom[a] = Mb[k, 3 + a, 3] * om[0] + Mb[k, 3 + a, 4] * om[1] + Mb[k, 3 + a, 5] * om[2]
             _cross(om, Jom, d3)
-            _cross(c, g, e3)
+            _cross(ctip, g, e3)
             for a in range(3):
                 hb[3 + a] = mt * c3[a] + d3[a]
             for a in range(6):
@@ -542,11 +639,10 @@ def eom(model, work, theta, eta, theta_dot, eta_dot):
             for a in range(3):
                 fb[a] += mt * g[a]
                 fb[3 + a] += mt * e3[a]
-            for a in range(3):
-                for j in range(n):
-                    Tb[a, j] = Fv[a, j]
-                    Tb[3 + a, j] = Fo[a, j]
-            _accumulate(Tb, Mb[k], fb, 6, M, f, G)
+            _accumulate(Fv, Fo, Mb[k], fb, k + 1, N, off + mk, M, f, Tc, Gt)
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
 
 
 @njit(cache=True)
