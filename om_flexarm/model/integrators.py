@@ -141,28 +141,21 @@ def chol_solve(A, b, lo, hi, ws, x):
     ``ws`` holds at least (hi - lo)^2 floats; x is NaN where A is not positive definite.
     """
     m = hi - lo
-    # ws[i * m + j] (j < i) holds L[i, j]; ws[i * m + i] holds D[i].  Row i is first formed unscaled,
-    # t_j = L[i, j] D[j] = A[i, j] - sum_{p<j} t_p L[j, p] (two contiguous rows, no triple product), then
-    # D[i] = A[i, i] - sum_p t_p L[i, p] and L[i, p] = t_p / D[p]
+    # ws[i * m + j] (j < i) holds L[i, j]; ws[i * m + i] holds D[i]
     for i in range(m):
-        ri = i * m
         for j in range(i):
-            rj = j * m
             s = A[lo + i, lo + j]
             for p in range(j):
-                s -= ws[ri + p] * ws[rj + p]
-            ws[ri + j] = s
+                s -= ws[i * m + p] * ws[j * m + p] * ws[p * m + p]
+            ws[i * m + j] = s / ws[j * m + j]
         d = A[lo + i, lo + i]
         for p in range(i):
-            t = ws[ri + p]
-            el = t / ws[p * m + p]
-            d -= el * t
-            ws[ri + p] = el
+            d -= ws[i * m + p] * ws[i * m + p] * ws[p * m + p]
         if not d.real > 0.0:
             for r in range(m):
                 x[r] = np.nan
             return
-        ws[ri + i] = d
+        ws[i * m + i] = d
     ldl_solve(ws, m, b, x)
 
 
